@@ -1,0 +1,39 @@
+// surgeon-console: the surgeon's and the technician's program.
+#include "console_options.h"
+#include "startup.h"
+
+#include "sc/ui/main_window.h"
+
+#include <QApplication>
+#include <QIcon>
+
+#include <cstdio>
+
+int main(int argc, char *argv[])
+{
+    QStringList arguments;
+    for (int i = 0; i < argc; ++i)
+        arguments << QString::fromLocal8Bit(argv[i]);
+    const sc::app::ParseOutcome parsed = sc::app::parseConsoleArguments(arguments);
+    if (!parsed.options) {
+        std::fprintf(parsed.exitCode == 0 ? stdout : stderr, "%s\n", qPrintable(parsed.text));
+        return parsed.exitCode;
+    }
+    const auto resolved = sc::app::resolveConfig(*parsed.options);
+    if (const auto *err = std::get_if<QString>(&resolved)) {
+        std::fprintf(stderr, "surgeon-console: %s\n", qPrintable(*err));
+        return 2;
+    }
+
+    QApplication app(argc, argv);
+    QApplication::setApplicationName(QStringLiteral("surgeon-console"));
+    QApplication::setApplicationVersion(QStringLiteral(SURGEON_VERSION));
+    QApplication::setWindowIcon(QIcon(QStringLiteral(":/surgeon/icons/surgeon-console.svg")));
+    app.setStyleSheet(sc::ui::consoleStyleSheet());
+
+    sc::ui::MainWindow window;
+    window.resize(1280, 720);
+    window.show();
+    window.showMessage(parsed.options->simulate ? QObject::tr("Simulated robot") : QObject::tr("Robot"));
+    return QApplication::exec();
+}

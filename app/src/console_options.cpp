@@ -1,0 +1,90 @@
+#include "console_options.h"
+
+#include <QCommandLineParser>
+
+namespace sc::app {
+
+ParseOutcome parseConsoleArguments(const QStringList &arguments)
+{
+    QCommandLineParser p;
+    p.setApplicationDescription(QStringLiteral(
+        "Surgeon console for the spherical MIS robot: camera, status, teleoperation with a 3D mouse,\n"
+        "homing, calibration and the paper's functional validation."));
+    const QCommandLineOption help(QStringList{QStringLiteral("h"), QStringLiteral("help")}, QStringLiteral("Show this help and exit."));
+    const QCommandLineOption version(QStringList{QStringLiteral("v"), QStringLiteral("version")}, QStringLiteral("Show the version and exit."));
+    const QCommandLineOption simulate(QStringLiteral("simulate"),
+        QStringLiteral("Run on the simulated robot: in-process PLC (Modbus TCP) and Pico (TCP) servers on loopback, synthetic camera."));
+    const QCommandLineOption config(QStringLiteral("config"), QStringLiteral("Robot configuration file (JSON). Default: built-in reference parameters."), QStringLiteral("FILE"));
+    const QCommandLineOption plc(QStringLiteral("plc"), QStringLiteral("PLC Modbus TCP endpoint, overrides the configuration."), QStringLiteral("HOST:PORT"));
+    const QCommandLineOption pico(QStringLiteral("pico"), QStringLiteral("Pico TCP endpoint, overrides the configuration."), QStringLiteral("HOST:PORT"));
+    const QCommandLineOption camera(QStringLiteral("camera"),
+        QStringLiteral("Camera source: V4L2 index or /dev/videoN, video file, rtsp:// URL, GStreamer pipeline, or 'synthetic'."), QStringLiteral("SOURCE"));
+    const QCommandLineOption scenario(QStringLiteral("scenario"), QStringLiteral("Run a scripted session (docs/scenarios.md); exit 0 if every expectation held."), QStringLiteral("FILE"));
+    const QCommandLineOption validate(QStringLiteral("validate"), QStringLiteral("Run the functional validation headless and write its results to OUTDIR."), QStringLiteral("OUTDIR"));
+    const QCommandLineOption mode(QStringLiteral("mode"), QStringLiteral("Validation runs: sequential, simultaneous or both (default)."), QStringLiteral("MODE"), QStringLiteral("both"));
+    const QCommandLineOption from(QStringLiteral("from"), QStringLiteral("Validation start tip position in mm."), QStringLiteral("X,Y,Z"));
+    const QCommandLineOption to(QStringLiteral("to"), QStringLiteral("Validation goal tip position in mm."), QStringLiteral("X,Y,Z"));
+    const QCommandLineOption headless(QStringLiteral("headless"), QStringLiteral("With --scenario: run without a window."));
+    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, headless});
+
+    ParseOutcome out;
+    if (!p.parse(arguments)) {
+        out.exitCode = 2;
+        out.text = p.errorText() + QStringLiteral("\nTry 'surgeon-console --help'.");
+        return out;
+    }
+    if (p.isSet(help)) {
+        out.text = p.helpText();
+        return out;
+    }
+    if (p.isSet(version)) {
+        out.text = QStringLiteral("surgeon-console " SURGEON_VERSION " (ICD-PLC v1, ICD-PICO v1)");
+        return out;
+    }
+    if (!p.positionalArguments().isEmpty()) {
+        out.exitCode = 2;
+        out.text = QStringLiteral("unexpected argument '%1'\nTry 'surgeon-console --help'.").arg(p.positionalArguments().first());
+        return out;
+    }
+    auto fail = [&](const QString &why) {
+        out.exitCode = 2;
+        out.text = why + QStringLiteral("\nTry 'surgeon-console --help'.");
+        return out;
+    };
+    ConsoleOptions o;
+    o.simulate = p.isSet(simulate);
+    o.configPath = p.value(config);
+    if (p.isSet(config) && o.configPath.isEmpty())
+        return fail(QStringLiteral("--config: the file name is empty"));
+    for (const auto &[opt, target] : {std::pair{&plc, &o.plc}, std::pair{&pico, &o.pico}}) {
+        if (!p.isSet(*opt))
+            continue;
+        auto ep = drivers::Endpoint::parse(p.value(*opt));
+        if (!ep)
+            return fail(QStringLiteral("--%1 '%2': expected HOST:PORT with a port in 1..65535")
+                            .arg(opt->names().first(), p.value(*opt)));
+        *target = *ep;
+    }
+    if (o.simulate && (o.plc || o.pico))
+        return fail(QStringLiteral("--simulate cannot be combined with --plc or --pico"));
+    o.camera = p.value(camera);
+    if (p.isSet(camera) && o.camera.trimmed().isEmpty())
+        return fail(QStringLiteral("--camera: the source is empty"));
+    o.scenario = p.value(scenario);
+    o.validateDir = p.value(validate);
+    o.validateMode = p.value(mode);
+    if (o.validateMode != QLatin1String("sequential") && o.validateMode != QLatin1String("simultaneous")
+        && o.validateMode != QLatin1String("both"))
+        return fail(QStringLiteral("--mode '%1': expected sequential, simultaneous or both").arg(o.validateMode));
+    o.validateFrom = p.value(from);
+    o.validateTo = p.value(to);
+    if ((p.isSet(from) || p.isSet(to) || p.isSet(mode)) && o.validateDir.isEmpty())
+        return fail(QStringLiteral("--mode, --from and --to need --validate OUTDIR"));
+    if (!o.scenario.isEmpty() && !o.validateDir.isEmpty())
+        return fail(QStringLiteral("--scenario and --validate cannot be combined"));
+    o.headless = p.isSet(headless);
+    out.options = o;
+    return out;
+}
+
+} // namespace sc::app

@@ -1,0 +1,36 @@
+#pragma once
+/// \file console_options.h
+/// The surgeon-console command line.
+
+#include "sc/drivers/config.h"
+
+#include <QString>
+#include <QStringList>
+
+#include <optional>
+
+namespace sc::app {
+
+struct ConsoleOptions {
+    bool simulate = false;
+    QString configPath;                   ///< empty: built-in defaults
+    std::optional<drivers::Endpoint> plc; ///< overrides the configuration
+    std::optional<drivers::Endpoint> pico;
+    QString camera;                       ///< empty: from the configuration
+    QString scenario;                     ///< --scenario FILE
+    QString validateDir;                  ///< --validate OUTDIR
+    QString validateMode = QStringLiteral("both");
+    QString validateFrom, validateTo;     ///< "X,Y,Z" in mm, as given
+    bool headless = false;
+};
+
+/// What parsing decided: run, or exit now with a code and a text (help, version, error).
+struct ParseOutcome {
+    std::optional<ConsoleOptions> options;
+    int exitCode = 0;     ///< 0 help/version, 2 bad argument
+    QString text;         ///< printed on stdout (code 0) or stderr (code 2)
+};
+
+ParseOutcome parseConsoleArguments(const QStringList &arguments);
+
+} // namespace sc::app

@@ -1,0 +1,564 @@
+#include "sc/drivers/config.h"
+
+#include <QDir>
+#include <QFile>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QRegularExpression>
+#include <QSaveFile>
+
+#include <cmath>
+#include <numbers>
+
+namespace sc::drivers {
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kMm = 1e-3;
+
+struct Refused {
+    ConfigError error;
+};
+
+QString describe(const QJsonValue &v)
+{
+    switch (v.type()) {
+    case QJsonValue::Null: return QStringLiteral("null");
+    case QJsonValue::Bool: return v.toBool() ? QStringLiteral("true") : QStringLiteral("false");
+    case QJsonValue::Double: return QString::number(v.toDouble(), 'g', 12);
+    case QJsonValue::String: return QLatin1Char('"') + v.toString() + QLatin1Char('"');
+    case QJsonValue::Array: return QStringLiteral("[array]");
+    case QJsonValue::Object: return QStringLiteral("{object}");
+    case QJsonValue::Undefined: return QString();
+    }
+    return QString();
+}
+
+[[noreturn]] void refuse(const QString &key, const QString &value, const QString &reason)
+{
+    throw Refused{ConfigError{key, value, reason}};
+}
+
+/// Reads one JSON object, naming every key by its dotted path in errors.
+class Reader {
+public:
+    Reader(QJsonObject object, QString path) : m_object(std::move(object)), m_path(std::move(path)) {}
+
+    QString keyPath(const QString &key) const
+    {
+        return m_path.isEmpty() ? key : m_path + QLatin1Char('.') + key;
+    }
+
+    QJsonValue value(const QString &key) const
+    {
+        const auto it = m_object.constFind(key);
+        if (it == m_object.constEnd())
+            refuse(keyPath(key), QString(), QStringLiteral("missing key"));
+        return *it;
+    }
+
+    Reader object(const QString &key) const
+    {
+        const QJsonValue v = value(key);
+        if (!v.isObject())
+            refuse(keyPath(key), describe(v), QStringLiteral("wrong type: expected an object"));
+        return Reader(v.toObject(), keyPath(key));
+    }
+
+    double number(const QString &key, double min, double max) const
+    {
+        const QJsonValue v = value(key);
+        if (!v.isDouble())
+            refuse(keyPath(key), describe(v), QStringLiteral("wrong type: expected a number"));
+        const double d = v.toDouble();
+        if (!std::isfinite(d))
+            refuse(keyPath(key), describe(v), QStringLiteral("not a finite number"));
+        if (d < min || d > max)
+            refuse(keyPath(key), describe(v),
+                   QStringLiteral("out of range: must be within [%1, %2]").arg(min).arg(max));
+        return d;
+    }
+
+    /// A number strictly greater than zero and at most \a max.
+    double positive(const QString &key, double max) const
+    {
+        const double d = number(key, -std::numeric_limits<double>::max(), max);
+        if (d <= 0.0)
+            refuse(keyPath(key), describe(value(key)), QStringLiteral("out of range: must be > 0"));
+        return d;
+    }
+
+    int integer(const QString &key, int min, int max) const
+    {
+        const double d = number(key, min, max);
+        if (d != std::floor(d))
+            refuse(keyPath(key), describe(value(key)), QStringLiteral("wrong type: expected an integer"));
+        return static_cast<int>(d);
+    }
+
+    bool boolean(const QString &key) const
+    {
+        const QJsonValue v = value(key);
+        if (!v.isBool())
+            refuse(keyPath(key), describe(v), QStringLiteral("wrong type: expected true or false"));
+        return v.toBool();
+    }
+
+    QString string(const QString &key) const
+    {
+        const QJsonValue v = value(key);
+        if (!v.isString())
+            refuse(keyPath(key), describe(v), QStringLiteral("wrong type: expected a string"));
+        return v.toString();
+    }
+
+    QJsonArray array(const QString &key, qsizetype size) const
+    {
+        const QJsonValue v = value(key);
+        if (!v.isArray())
+            refuse(keyPath(key), describe(v), QStringLiteral("wrong type: expected an array"));
+        const QJsonArray a = v.toArray();
+        if (a.size() != size)
+            refuse(keyPath(key), describe(v),
+                   QStringLiteral("wrong size: expected %1 elements, got %2").arg(size).arg(a.size()));
+        return a;
+    }
+
+    Eigen::Vector3d vector3(const QString &key, double limit) const
+    {
+        const QJsonArray a = array(key, 3);
+        Eigen::Vector3d out;
+        for (int i = 0; i < 3; ++i) {
+            const QString k = keyPath(key) + QStringLiteral("[%1]").arg(i);
+            if (!a[i].isDouble())
+                refuse(k, describe(a[i]), QStringLiteral("wrong type: expected a number"));
+            const double d = a[i].toDouble();
+            if (!std::isfinite(d))
+                refuse(k, describe(a[i]), QStringLiteral("not a finite number"));
+            if (std::abs(d) > limit)
+                refuse(k, describe(a[i]), QStringLiteral("out of range: must be within ±%1").arg(limit));
+            out[i] = d;
+        }
+        return out;
+    }
+
+    void rejectUnknown(const QStringList &known) const
+    {
+        for (auto it = m_object.constBegin(); it != m_object.constEnd(); ++it)
+            if (!known.contains(it.key()))
+                refuse(keyPath(it.key()), describe(it.value()), QStringLiteral("unknown key"));
+    }
+
+private:
+    QJsonObject m_object;
+    QString m_path;
+};
+
+Endpoint readEndpoint(const Reader &r)
+{
+    Endpoint e;
+    e.host = r.string(QStringLiteral("host"));
+    if (e.host.trimmed().isEmpty() || e.host.contains(QLatin1Char(' ')))
+        refuse(r.keyPath(QStringLiteral("host")), describe(e.host), QStringLiteral("must be a host name or address"));
+    e.port = static_cast<quint16>(r.integer(QStringLiteral("port"), 1, 65535));
+    return e;
+}
+
+core::JointLimits readJoint(const Reader &r, bool angular, double travelLo, double travelHi)
+{
+    // Keys carry the unit of the file; memory is SI.
+    const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
+    const double k = angular ? kDeg : kMm;
+    auto key = [&](const char *name, const QString &suffix) { return QLatin1String(name) + QLatin1Char('_') + suffix; };
+    core::JointLimits j;
+    j.travelMin = r.number(key("travel_min", u), travelLo, travelHi) * k;
+    j.travelMax = r.number(key("travel_max", u), travelLo, travelHi) * k;
+    if (j.travelMax <= j.travelMin)
+        refuse(r.keyPath(key("travel_max", u)), QString::number(j.travelMax / k),
+               QStringLiteral("out of range: must be greater than travel_min"));
+    j.softMin = r.number(key("soft_min", u), j.travelMin / k, j.travelMax / k) * k;
+    j.softMax = r.number(key("soft_max", u), j.softMin / k, j.travelMax / k) * k;
+    j.maxVelocity = r.positive(key("max_velocity", u + QStringLiteral("_s")), angular ? 114.0 : 2000.0) * k;
+    j.maxAcceleration = r.positive(key("max_acceleration", u + QStringLiteral("_s2")), angular ? 1145.0 : 20000.0) * k;
+    j.maxJerk = r.positive(key("max_jerk", u + QStringLiteral("_s3")), angular ? 114591.0 : 2.0e6) * k;
+    j.maxFollowingError = r.positive(key("max_following_error", u), angular ? 5.72 : 100.0) * k;
+    j.homeOffset = r.number(key("home_offset", u), j.travelMin / k, j.travelMax / k) * k;
+    r.rejectUnknown({key("travel_min", u), key("travel_max", u), key("soft_min", u), key("soft_max", u),
+                     key("max_velocity", u + QStringLiteral("_s")), key("max_acceleration", u + QStringLiteral("_s2")),
+                     key("max_jerk", u + QStringLiteral("_s3")), key("max_following_error", u), key("home_offset", u)});
+    return j;
+}
+
+core::ToolProfile readTool(const Reader &r, bool usesPico)
+{
+    core::ToolProfile t;
+    t.offsetM = r.positive(QStringLiteral("offset_m_mm"), 2000.0) * kMm;
+    t.minInsertion = r.number(QStringLiteral("min_insertion_mm"), 0.0, 1000.0) * kMm;
+    t.usesPico = usesPico;
+    r.rejectUnknown({QStringLiteral("offset_m_mm"), QStringLiteral("min_insertion_mm")});
+    return t;
+}
+
+Config parse(const QJsonObject &root)
+{
+    const Reader top(root, QString());
+    Config c;
+    c.schemaVersion = top.integer(QStringLiteral("schema_version"), 0, 1000);
+    if (c.schemaVersion != Config::kSchemaVersion)
+        refuse(QStringLiteral("schema_version"), QString::number(c.schemaVersion),
+               QStringLiteral("unsupported schema version: this console reads version %1").arg(Config::kSchemaVersion));
+    c.revision = top.integer(QStringLiteral("revision"), 1, std::numeric_limits<int>::max());
+
+    const Reader robot = top.object(QStringLiteral("robot"));
+    c.robot.railRadius = robot.positive(QStringLiteral("rail_radius_mm"), 5000.0) * kMm;
+    c.robot.rcm = robot.vector3(QStringLiteral("rcm_mm"), 10000.0) * kMm;
+    const QString tool = robot.string(QStringLiteral("active_tool"));
+    if (tool == QLatin1String("endoscope"))
+        c.robot.activeTool = core::ToolKind::Endoscope;
+    else if (tool == QLatin1String("instrument"))
+        c.robot.activeTool = core::ToolKind::Instrument;
+    else
+        refuse(robot.keyPath(QStringLiteral("active_tool")), describe(tool),
+               QStringLiteral("must be \"endoscope\" or \"instrument\""));
+    const Reader tools = robot.object(QStringLiteral("tools"));
+    c.robot.endoscope = readTool(tools.object(QStringLiteral("endoscope")), false);
+    c.robot.instrument = readTool(tools.object(QStringLiteral("instrument")), true);
+    tools.rejectUnknown({QStringLiteral("endoscope"), QStringLiteral("instrument")});
+    const Reader joints = robot.object(QStringLiteral("joints"));
+    c.robot.joints[0] = readJoint(joints.object(QStringLiteral("q1")), true, -180.0, 180.0);
+    // q2 is an arc length on the rail: at most a half circle (ψ from −90° to +90°).
+    const double halfArcMm = std::numbers::pi * c.robot.railRadius / kMm;
+    c.robot.joints[1] = readJoint(joints.object(QStringLiteral("q2")), false, 0.0, halfArcMm + 1e-6);
+    c.robot.joints[2] = readJoint(joints.object(QStringLiteral("q3")), false, 0.0, 2000.0);
+    joints.rejectUnknown({QStringLiteral("q1"), QStringLiteral("q2"), QStringLiteral("q3")});
+    robot.rejectUnknown({QStringLiteral("rail_radius_mm"), QStringLiteral("rcm_mm"), QStringLiteral("active_tool"),
+                         QStringLiteral("tools"), QStringLiteral("joints")});
+
+    const Reader plc = top.object(QStringLiteral("plc"));
+    c.plc.endpoint = readEndpoint(plc);
+    c.plc.cycleHz = plc.integer(QStringLiteral("cycle_hz"), 10, 1000);
+    c.plc.responseTimeoutMs = plc.integer(QStringLiteral("response_timeout_ms"), 10, 1000);
+    c.plc.watchdogMs = plc.integer(QStringLiteral("watchdog_ms"), 50, 1000);
+    plc.rejectUnknown({QStringLiteral("host"), QStringLiteral("port"), QStringLiteral("cycle_hz"),
+                       QStringLiteral("response_timeout_ms"), QStringLiteral("watchdog_ms")});
+
+    const Reader pico = top.object(QStringLiteral("pico"));
+    c.pico.endpoint = readEndpoint(pico);
+    c.pico.token = pico.string(QStringLiteral("token"));
+    static const QRegularExpression tokenRe(QStringLiteral("^[A-Za-z0-9_-]{1,64}$"));
+    if (!tokenRe.match(c.pico.token).hasMatch())
+        refuse(pico.keyPath(QStringLiteral("token")), describe(c.pico.token),
+               QStringLiteral("must be 1..64 characters of [A-Za-z0-9_-]"));
+    c.pico.commandTimeoutMs = pico.integer(QStringLiteral("command_timeout_ms"), 20, 2000);
+    c.pico.pingHz = pico.integer(QStringLiteral("ping_hz"), 20, 100);
+    pico.rejectUnknown({QStringLiteral("host"), QStringLiteral("port"), QStringLiteral("token"),
+                        QStringLiteral("command_timeout_ms"), QStringLiteral("ping_hz")});
+
+    const Reader cam = top.object(QStringLiteral("camera"));
+    c.camera.source = cam.string(QStringLiteral("source"));
+    if (c.camera.source.trimmed().isEmpty())
+        refuse(cam.keyPath(QStringLiteral("source")), describe(c.camera.source), QStringLiteral("must not be empty"));
+    c.camera.width = cam.integer(QStringLiteral("width"), 16, 7680);
+    c.camera.height = cam.integer(QStringLiteral("height"), 16, 4320);
+    c.camera.fps = cam.number(QStringLiteral("fps"), 1.0, 240.0);
+    cam.rejectUnknown({QStringLiteral("source"), QStringLiteral("width"), QStringLiteral("height"), QStringLiteral("fps")});
+
+    const Reader rec = top.object(QStringLiteral("recording"));
+    c.recording.directory = rec.string(QStringLiteral("directory"));
+    if (c.recording.directory.trimmed().isEmpty())
+        refuse(rec.keyPath(QStringLiteral("directory")), describe(c.recording.directory), QStringLiteral("must not be empty"));
+    c.recording.codec = rec.string(QStringLiteral("codec"));
+    if (c.recording.codec.size() != 4)
+        refuse(rec.keyPath(QStringLiteral("codec")), describe(c.recording.codec), QStringLiteral("must be a four-character FOURCC"));
+    c.recording.container = rec.string(QStringLiteral("container"));
+    static const QStringList containers{QStringLiteral("mkv"), QStringLiteral("avi"), QStringLiteral("mp4")};
+    if (!containers.contains(c.recording.container))
+        refuse(rec.keyPath(QStringLiteral("container")), describe(c.recording.container),
+               QStringLiteral("must be one of mkv, avi, mp4"));
+    c.recording.splitBytes = static_cast<qint64>(rec.integer(QStringLiteral("split_megabytes"), 0, 1000000)) * 1000 * 1000;
+    c.recording.splitSeconds = rec.integer(QStringLiteral("split_minutes"), 0, 24 * 60) * 60;
+    c.recording.minFreeBytes = static_cast<qint64>(rec.integer(QStringLiteral("min_free_megabytes"), 1, 1000000)) * 1000 * 1000;
+    rec.rejectUnknown({QStringLiteral("directory"), QStringLiteral("codec"), QStringLiteral("container"),
+                       QStringLiteral("split_megabytes"), QStringLiteral("split_minutes"), QStringLiteral("min_free_megabytes")});
+
+    const Reader in = top.object(QStringLiteral("input"));
+    c.input.fullScale = in.positive(QStringLiteral("full_scale"), 10000.0);
+    c.input.deadBand = in.number(QStringLiteral("dead_band"), 0.0, 0.5);
+    const QJsonArray map = in.array(QStringLiteral("axis_map"), 6);
+    const QJsonArray inv = in.array(QStringLiteral("axis_invert"), 6);
+    for (int i = 0; i < 6; ++i) {
+        const QString k = in.keyPath(QStringLiteral("axis_map[%1]").arg(i));
+        if (!map[i].isDouble() || map[i].toDouble() != std::floor(map[i].toDouble()))
+            refuse(k, describe(map[i]), QStringLiteral("wrong type: expected an integer"));
+        if (map[i].toInt() < 0 || map[i].toInt() > 5)
+            refuse(k, describe(map[i]), QStringLiteral("out of range: must be within [0, 5]"));
+        c.input.axisMap[i] = map[i].toInt();
+        if (!inv[i].isBool())
+            refuse(in.keyPath(QStringLiteral("axis_invert[%1]").arg(i)), describe(inv[i]),
+                   QStringLiteral("wrong type: expected true or false"));
+        c.input.axisInvert[i] = inv[i].toBool();
+    }
+    c.input.dominantAxis = in.boolean(QStringLiteral("dominant_axis"));
+    c.input.clutchButton = in.integer(QStringLiteral("clutch_button"), -1, 31);
+    c.input.gripButton = in.integer(QStringLiteral("grip_button"), -1, 31);
+    c.input.estopButton = in.integer(QStringLiteral("estop_button"), -1, 31);
+    for (const auto &[name, b] : {std::pair{QStringLiteral("grip_button"), c.input.gripButton},
+                                  std::pair{QStringLiteral("estop_button"), c.input.estopButton}}) {
+        if (b >= 0 && (b == c.input.clutchButton || (name == QLatin1String("estop_button") && b == c.input.gripButton)))
+            refuse(in.keyPath(name), QString::number(b), QStringLiteral("button already assigned to another function"));
+    }
+    in.rejectUnknown({QStringLiteral("full_scale"), QStringLiteral("dead_band"), QStringLiteral("axis_map"),
+                      QStringLiteral("axis_invert"), QStringLiteral("dominant_axis"), QStringLiteral("clutch_button"),
+                      QStringLiteral("grip_button"), QStringLiteral("estop_button")});
+
+    const Reader tel = top.object(QStringLiteral("teleop"));
+    c.teleop.loopHz = tel.integer(QStringLiteral("loop_hz"), 50, 500);
+    c.teleop.motionScale = tel.number(QStringLiteral("motion_scale"), 0.05, 1.0);
+    c.teleop.maxTipSpeed = tel.positive(QStringLiteral("max_tip_speed_mm_s"), 200.0) * kMm;
+    c.teleop.maxWristRate = tel.positive(QStringLiteral("max_wrist_rate_deg_s"), 720.0) * kDeg;
+    c.teleop.gripRate = tel.positive(QStringLiteral("grip_rate_permille_s"), 10000.0) / 1000.0;
+    c.teleop.slowdownZoneAngle = tel.positive(QStringLiteral("slowdown_zone_deg"), 45.0) * kDeg;
+    c.teleop.slowdownZoneLength = tel.positive(QStringLiteral("slowdown_zone_mm"), 100.0) * kMm;
+    c.teleop.staleInputMs = tel.integer(QStringLiteral("stale_input_ms"), 10, 1000);
+    tel.rejectUnknown({QStringLiteral("loop_hz"), QStringLiteral("motion_scale"), QStringLiteral("max_tip_speed_mm_s"),
+                       QStringLiteral("max_wrist_rate_deg_s"), QStringLiteral("grip_rate_permille_s"),
+                       QStringLiteral("slowdown_zone_deg"), QStringLiteral("slowdown_zone_mm"), QStringLiteral("stale_input_ms")});
+
+    const Reader val = top.object(QStringLiteral("validation"));
+    c.validation.from = val.vector3(QStringLiteral("from_mm"), 10000.0) * kMm;
+    c.validation.to = val.vector3(QStringLiteral("to_mm"), 10000.0) * kMm;
+    const Reader ptol = val.object(QStringLiteral("position_tolerance"));
+    c.validation.positionTolerance = {ptol.positive(QStringLiteral("q1_mrad"), 1000.0) * 1e-3,
+                                      ptol.positive(QStringLiteral("q2_mm"), 100.0) * kMm,
+                                      ptol.positive(QStringLiteral("q3_mm"), 100.0) * kMm};
+    ptol.rejectUnknown({QStringLiteral("q1_mrad"), QStringLiteral("q2_mm"), QStringLiteral("q3_mm")});
+    c.validation.velocityRmsFraction = val.positive(QStringLiteral("velocity_rms_fraction"), 1.0);
+    c.validation.accelerationRmsFraction = val.positive(QStringLiteral("acceleration_rms_fraction"), 1.0);
+    c.validation.durationFraction = val.positive(QStringLiteral("duration_fraction"), 1.0);
+    c.validation.durationSlackS = val.number(QStringLiteral("duration_slack_ms"), 0.0, 10000.0) * 1e-3;
+    c.validation.tipTolerance = val.positive(QStringLiteral("tip_tolerance_mm"), 100.0) * kMm;
+    val.rejectUnknown({QStringLiteral("from_mm"), QStringLiteral("to_mm"), QStringLiteral("position_tolerance"),
+                       QStringLiteral("velocity_rms_fraction"), QStringLiteral("acceleration_rms_fraction"),
+                       QStringLiteral("duration_fraction"), QStringLiteral("duration_slack_ms"), QStringLiteral("tip_tolerance_mm")});
+
+    const Reader tech = top.object(QStringLiteral("technician"));
+    static const QRegularExpression hexRe(QStringLiteral("^[0-9a-f]+$"));
+    c.technician.pinSalt = tech.string(QStringLiteral("pin_salt"));
+    if (c.technician.pinSalt.size() < 8 || !hexRe.match(c.technician.pinSalt).hasMatch())
+        refuse(tech.keyPath(QStringLiteral("pin_salt")), describe(c.technician.pinSalt),
+               QStringLiteral("must be at least 8 lower-case hex digits"));
+    c.technician.pinSha256 = tech.string(QStringLiteral("pin_sha256"));
+    if (c.technician.pinSha256.size() != 64 || !hexRe.match(c.technician.pinSha256).hasMatch())
+        refuse(tech.keyPath(QStringLiteral("pin_sha256")), describe(c.technician.pinSha256),
+               QStringLiteral("must be 64 lower-case hex digits (SHA-256)"));
+    c.technician.maxAttempts = tech.integer(QStringLiteral("max_attempts"), 1, 10);
+    c.technician.lockoutS = tech.integer(QStringLiteral("lockout_s"), 1, 3600);
+    tech.rejectUnknown({QStringLiteral("pin_salt"), QStringLiteral("pin_sha256"), QStringLiteral("max_attempts"),
+                        QStringLiteral("lockout_s")});
+
+    top.rejectUnknown({QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
+                       QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
+                       QStringLiteral("input"), QStringLiteral("teleop"), QStringLiteral("validation"),
+                       QStringLiteral("technician")});
+    return c;
+}
+
+QJsonArray vec(const Eigen::Vector3d &v, double unit)
+{
+    return QJsonArray{v.x() / unit, v.y() / unit, v.z() / unit};
+}
+
+QJsonObject jointJson(const core::JointLimits &j, bool angular)
+{
+    const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
+    const double k = angular ? kDeg : kMm;
+    auto key = [&](const char *name, const QString &suffix) { return QLatin1String(name) + QLatin1Char('_') + suffix; };
+    return QJsonObject{
+        {key("travel_min", u), j.travelMin / k}, {key("travel_max", u), j.travelMax / k},
+        {key("soft_min", u), j.softMin / k}, {key("soft_max", u), j.softMax / k},
+        {key("max_velocity", u + QStringLiteral("_s")), j.maxVelocity / k},
+        {key("max_acceleration", u + QStringLiteral("_s2")), j.maxAcceleration / k},
+        {key("max_jerk", u + QStringLiteral("_s3")), j.maxJerk / k},
+        {key("max_following_error", u), j.maxFollowingError / k},
+        {key("home_offset", u), j.homeOffset / k},
+    };
+}
+
+QJsonObject endpointJson(const Endpoint &e)
+{
+    return QJsonObject{{QStringLiteral("host"), e.host}, {QStringLiteral("port"), e.port}};
+}
+
+} // namespace
+
+std::optional<Endpoint> Endpoint::parse(const QString &text)
+{
+    const qsizetype colon = text.lastIndexOf(QLatin1Char(':'));
+    if (colon <= 0 || colon == text.size() - 1)
+        return std::nullopt;
+    bool ok = false;
+    const uint port = text.mid(colon + 1).toUInt(&ok);
+    if (!ok || port == 0 || port > 65535)
+        return std::nullopt;
+    const QString host = text.left(colon);
+    if (host.contains(QLatin1Char(' ')))
+        return std::nullopt;
+    return Endpoint{host, static_cast<quint16>(port)};
+}
+
+QString ConfigError::message() const
+{
+    if (key.isEmpty())
+        return reason;
+    if (value.isEmpty())
+        return QStringLiteral("%1: %2").arg(key, reason);
+    return QStringLiteral("%1 = %2: %3").arg(key, value, reason);
+}
+
+QByteArray ConfigStore::defaultsJson()
+{
+    QFile f(QStringLiteral(":/surgeon/config/default-config.json"));
+    if (!f.open(QIODevice::ReadOnly))
+        throw std::runtime_error("built-in default configuration missing from the resources");
+    return f.readAll();
+}
+
+Config ConfigStore::defaults()
+{
+    auto result = fromJson(defaultsJson());
+    if (auto *err = std::get_if<ConfigError>(&result))
+        throw std::runtime_error("built-in default configuration is invalid: " + err->message().toStdString());
+    return std::get<Config>(result);
+}
+
+std::variant<Config, ConfigError> ConfigStore::fromJson(const QByteArray &json)
+{
+    QJsonParseError perr{};
+    const QJsonDocument doc = QJsonDocument::fromJson(json, &perr);
+    if (perr.error != QJsonParseError::NoError)
+        return ConfigError{QString(), QString(),
+                           QStringLiteral("not valid JSON: %1 at offset %2").arg(perr.errorString()).arg(perr.offset)};
+    if (!doc.isObject())
+        return ConfigError{QString(), QString(), QStringLiteral("not valid JSON: the top level must be an object")};
+    try {
+        return parse(doc.object());
+    } catch (const Refused &r) {
+        return r.error;
+    }
+}
+
+std::variant<Config, ConfigError> ConfigStore::load(const QString &path)
+{
+    QFile f(path);
+    if (!f.open(QIODevice::ReadOnly))
+        return ConfigError{QString(), QString(), QStringLiteral("cannot read %1: %2").arg(path, f.errorString())};
+    return fromJson(f.readAll());
+}
+
+QByteArray ConfigStore::toJson(const Config &c)
+{
+    const auto &r = c.robot;
+    QJsonObject robot{
+        {QStringLiteral("rail_radius_mm"), r.railRadius / kMm},
+        {QStringLiteral("rcm_mm"), vec(r.rcm, kMm)},
+        {QStringLiteral("active_tool"), r.activeTool == core::ToolKind::Endoscope ? QStringLiteral("endoscope") : QStringLiteral("instrument")},
+        {QStringLiteral("tools"), QJsonObject{
+            {QStringLiteral("endoscope"), QJsonObject{{QStringLiteral("offset_m_mm"), r.endoscope.offsetM / kMm},
+                                                      {QStringLiteral("min_insertion_mm"), r.endoscope.minInsertion / kMm}}},
+            {QStringLiteral("instrument"), QJsonObject{{QStringLiteral("offset_m_mm"), r.instrument.offsetM / kMm},
+                                                       {QStringLiteral("min_insertion_mm"), r.instrument.minInsertion / kMm}}}}},
+        {QStringLiteral("joints"), QJsonObject{{QStringLiteral("q1"), jointJson(r.joints[0], true)},
+                                               {QStringLiteral("q2"), jointJson(r.joints[1], false)},
+                                               {QStringLiteral("q3"), jointJson(r.joints[2], false)}}},
+    };
+    QJsonObject plc = endpointJson(c.plc.endpoint);
+    plc.insert(QStringLiteral("cycle_hz"), c.plc.cycleHz);
+    plc.insert(QStringLiteral("response_timeout_ms"), c.plc.responseTimeoutMs);
+    plc.insert(QStringLiteral("watchdog_ms"), c.plc.watchdogMs);
+    QJsonObject pico = endpointJson(c.pico.endpoint);
+    pico.insert(QStringLiteral("token"), c.pico.token);
+    pico.insert(QStringLiteral("command_timeout_ms"), c.pico.commandTimeoutMs);
+    pico.insert(QStringLiteral("ping_hz"), c.pico.pingHz);
+    QJsonArray map, inv;
+    for (int i = 0; i < 6; ++i) {
+        map.append(c.input.axisMap[i]);
+        inv.append(c.input.axisInvert[i]);
+    }
+    const QJsonObject root{
+        {QStringLiteral("schema_version"), c.schemaVersion},
+        {QStringLiteral("revision"), c.revision},
+        {QStringLiteral("robot"), robot},
+        {QStringLiteral("plc"), plc},
+        {QStringLiteral("pico"), pico},
+        {QStringLiteral("camera"), QJsonObject{{QStringLiteral("source"), c.camera.source}, {QStringLiteral("width"), c.camera.width},
+                                               {QStringLiteral("height"), c.camera.height}, {QStringLiteral("fps"), c.camera.fps}}},
+        {QStringLiteral("recording"), QJsonObject{{QStringLiteral("directory"), c.recording.directory},
+                                                  {QStringLiteral("codec"), c.recording.codec},
+                                                  {QStringLiteral("container"), c.recording.container},
+                                                  {QStringLiteral("split_megabytes"), static_cast<double>(c.recording.splitBytes / 1000000)},
+                                                  {QStringLiteral("split_minutes"), c.recording.splitSeconds / 60},
+                                                  {QStringLiteral("min_free_megabytes"), static_cast<double>(c.recording.minFreeBytes / 1000000)}}},
+        {QStringLiteral("input"), QJsonObject{{QStringLiteral("full_scale"), c.input.fullScale}, {QStringLiteral("dead_band"), c.input.deadBand},
+                                              {QStringLiteral("axis_map"), map}, {QStringLiteral("axis_invert"), inv},
+                                              {QStringLiteral("dominant_axis"), c.input.dominantAxis},
+                                              {QStringLiteral("clutch_button"), c.input.clutchButton},
+                                              {QStringLiteral("grip_button"), c.input.gripButton},
+                                              {QStringLiteral("estop_button"), c.input.estopButton}}},
+        {QStringLiteral("teleop"), QJsonObject{{QStringLiteral("loop_hz"), c.teleop.loopHz},
+                                               {QStringLiteral("motion_scale"), c.teleop.motionScale},
+                                               {QStringLiteral("max_tip_speed_mm_s"), c.teleop.maxTipSpeed / kMm},
+                                               {QStringLiteral("max_wrist_rate_deg_s"), c.teleop.maxWristRate / kDeg},
+                                               {QStringLiteral("grip_rate_permille_s"), c.teleop.gripRate * 1000.0},
+                                               {QStringLiteral("slowdown_zone_deg"), c.teleop.slowdownZoneAngle / kDeg},
+                                               {QStringLiteral("slowdown_zone_mm"), c.teleop.slowdownZoneLength / kMm},
+                                               {QStringLiteral("stale_input_ms"), c.teleop.staleInputMs}}},
+        {QStringLiteral("validation"), QJsonObject{
+            {QStringLiteral("from_mm"), vec(c.validation.from, kMm)},
+            {QStringLiteral("to_mm"), vec(c.validation.to, kMm)},
+            {QStringLiteral("position_tolerance"), QJsonObject{{QStringLiteral("q1_mrad"), c.validation.positionTolerance[0] * 1e3},
+                                                               {QStringLiteral("q2_mm"), c.validation.positionTolerance[1] / kMm},
+                                                               {QStringLiteral("q3_mm"), c.validation.positionTolerance[2] / kMm}}},
+            {QStringLiteral("velocity_rms_fraction"), c.validation.velocityRmsFraction},
+            {QStringLiteral("acceleration_rms_fraction"), c.validation.accelerationRmsFraction},
+            {QStringLiteral("duration_fraction"), c.validation.durationFraction},
+            {QStringLiteral("duration_slack_ms"), c.validation.durationSlackS * 1e3},
+            {QStringLiteral("tip_tolerance_mm"), c.validation.tipTolerance / kMm}}},
+        {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_salt"), c.technician.pinSalt},
+                                                   {QStringLiteral("pin_sha256"), c.technician.pinSha256},
+                                                   {QStringLiteral("max_attempts"), c.technician.maxAttempts},
+                                                   {QStringLiteral("lockout_s"), c.technician.lockoutS}}},
+    };
+    return QJsonDocument(root).toJson(QJsonDocument::Indented);
+}
+
+std::optional<ConfigError> ConfigStore::validate(const Config &config)
+{
+    // One validation path: what is saved is exactly what a later load accepts.
+    auto result = fromJson(toJson(config));
+    if (auto *err = std::get_if<ConfigError>(&result))
+        return *err;
+    return std::nullopt;
+}
+
+std::optional<ConfigError> ConfigStore::save(const QString &path, const Config &config)
+{
+    if (auto err = validate(config))
+        return err;
+    const QByteArray json = toJson(config);
+    if (QFile::exists(path)) {
+        const QString prev = path + QStringLiteral(".prev");
+        QFile::remove(prev);
+        if (!QFile::copy(path, prev))
+            return ConfigError{QString(), QString(), QStringLiteral("cannot keep the previous version as %1").arg(prev)};
+    }
+    QSaveFile out(path);
+    if (!out.open(QIODevice::WriteOnly))
+        return ConfigError{QString(), QString(), QStringLiteral("cannot write %1: %2").arg(path, out.errorString())};
+    if (out.write(json) != json.size() || !out.commit())
+        return ConfigError{QString(), QString(), QStringLiteral("cannot write %1: %2").arg(path, out.errorString())};
+    return std::nullopt;
+}
+
+} // namespace sc::drivers

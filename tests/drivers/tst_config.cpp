@@ -1,0 +1,195 @@
+// The configuration file: every kind of bad file is refused with its own message, nothing is
+// half-applied, saving is atomic and keeps the previous version.
+#include "sc/drivers/config.h"
+
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include <cmath>
+#include <numbers>
+
+using sc::drivers::Config;
+using sc::drivers::ConfigError;
+using sc::drivers::ConfigStore;
+
+namespace {
+
+QJsonObject defaultsObject()
+{
+    return QJsonDocument::fromJson(ConfigStore::defaultsJson()).object();
+}
+
+/// Sets (or, with an undefined value, removes) the value at a dotted path.
+QJsonObject edited(QJsonObject root, const QStringList &path, const QJsonValue &value)
+{
+    if (path.size() == 1) {
+        if (value.isUndefined())
+            root.remove(path.first());
+        else
+            root.insert(path.first(), value);
+        return root;
+    }
+    root.insert(path.first(), edited(root.value(path.first()).toObject(), path.mid(1), value));
+    return root;
+}
+
+QByteArray editedJson(const QString &dotted, const QJsonValue &value)
+{
+    return QJsonDocument(edited(defaultsObject(), dotted.split(QLatin1Char('.')), value)).toJson();
+}
+
+} // namespace
+
+class TestConfig : public QObject {
+    Q_OBJECT
+private slots:
+    void defaultsHoldTheReferenceParameters()
+    {
+        const Config c = ConfigStore::defaults();
+        QCOMPARE(c.schemaVersion, 1);
+        QCOMPARE(c.robot.railRadius, 0.300);
+        QCOMPARE(c.robot.endoscope.offsetM, 0.450);
+        QCOMPARE(c.robot.rcm, Eigen::Vector3d::Zero().eval());
+        QVERIFY(std::abs(c.robot.joints[0].maxVelocity - 20.0 * std::numbers::pi / 180.0) < 1e-12);
+        QVERIFY(std::abs(c.robot.joints[1].maxAcceleration - 0.100) < 1e-12);
+        QVERIFY(std::abs(c.robot.joints[2].maxJerk - 0.600) < 1e-12);
+        QVERIFY(std::abs(c.robot.joints[1].travelMax - 0.47124) < 1e-12);
+        QVERIFY(std::abs(c.validation.from.x() - 0.2431147) < 1e-12);
+        QVERIFY(std::abs(c.validation.to.z() + 0.0215508) < 1e-12);
+    }
+
+    void badFileIsRefused_data()
+    {
+        QTest::addColumn<QByteArray>("json");
+        QTest::addColumn<QString>("key");
+        QTest::addColumn<QString>("reason");
+
+        QTest::newRow("not json") << QByteArray("{\"schema_version\": 1,") << QString() << "not valid JSON";
+        QTest::newRow("not an object") << QByteArray("[1, 2]") << QString() << "top level must be an object";
+        QTest::newRow("NaN literal") << editedJson("robot.rail_radius_mm", 1).replace("\"rail_radius_mm\": 1", "\"rail_radius_mm\": NaN")
+                                     << QString() << "not valid JSON";
+        QTest::newRow("infinite") << editedJson("robot.rail_radius_mm", 1).replace("\"rail_radius_mm\": 1", "\"rail_radius_mm\": 1e999")
+                                  << QString() << "not valid JSON"; // Qt refuses overflowing numbers
+        QTest::newRow("missing key") << editedJson("robot.joints.q2.max_velocity_mm_s", QJsonValue::Undefined)
+                                     << "robot.joints.q2.max_velocity_mm_s" << "missing key";
+        QTest::newRow("missing section") << editedJson("plc", QJsonValue::Undefined) << "plc" << "missing key";
+        QTest::newRow("wrong type string") << editedJson("robot.rail_radius_mm", QStringLiteral("300"))
+                                           << "robot.rail_radius_mm" << "expected a number";
+        QTest::newRow("wrong type object") << editedJson("robot.joints", 3) << "robot.joints" << "expected an object";
+        QTest::newRow("wrong type integer") << editedJson("plc.port", 502.5) << "plc.port" << "expected an integer";
+        QTest::newRow("negative velocity") << editedJson("robot.joints.q1.max_velocity_deg_s", -20)
+                                           << "robot.joints.q1.max_velocity_deg_s" << "must be > 0";
+        QTest::newRow("zero jerk") << editedJson("robot.joints.q3.max_jerk_mm_s3", 0)
+                                   << "robot.joints.q3.max_jerk_mm_s3" << "must be > 0";
+        QTest::newRow("travel out of range") << editedJson("robot.joints.q1.travel_max_deg", 270)
+                                             << "robot.joints.q1.travel_max_deg" << "out of range";
+        QTest::newRow("soft outside travel") << editedJson("robot.joints.q3.soft_max_mm", 301)
+                                             << "robot.joints.q3.soft_max_mm" << "out of range";
+        QTest::newRow("port out of range") << editedJson("plc.port", 70000) << "plc.port" << "out of range";
+        QTest::newRow("watchdog out of ICD range") << editedJson("plc.watchdog_ms", 20) << "plc.watchdog_ms" << "out of range";
+        QTest::newRow("bad token") << editedJson("pico.token", QStringLiteral("has space")) << "pico.token" << "[A-Za-z0-9_-]";
+        QTest::newRow("bad tool") << editedJson("robot.active_tool", QStringLiteral("laser")) << "robot.active_tool" << "endoscope";
+        QTest::newRow("wrong schema") << editedJson("schema_version", 2) << "schema_version" << "unsupported schema version";
+        QTest::newRow("unknown key") << editedJson("camera.colour", 1) << "camera.colour" << "unknown key";
+        QTest::newRow("vector size") << editedJson("robot.rcm_mm", QJsonArray{0, 0}) << "robot.rcm_mm" << "expected 3 elements";
+        QTest::newRow("vector element type") << editedJson("validation.to_mm", QJsonArray{0, QStringLiteral("x"), 0})
+                                             << "validation.to_mm[1]" << "expected a number";
+        QTest::newRow("motion scale") << editedJson("teleop.motion_scale", 2.0) << "teleop.motion_scale" << "out of range";
+        QTest::newRow("duplicate button") << editedJson("input.grip_button", 0) << "input.grip_button" << "already assigned";
+        QTest::newRow("bad fourcc") << editedJson("recording.codec", QStringLiteral("MJPEG")) << "recording.codec" << "FOURCC";
+        QTest::newRow("bad pin hash") << editedJson("technician.pin_sha256", QStringLiteral("abc")) << "technician.pin_sha256" << "SHA-256";
+    }
+
+    void badFileIsRefused()
+    {
+        QFETCH(QByteArray, json);
+        QFETCH(QString, key);
+        QFETCH(QString, reason);
+        const auto result = ConfigStore::fromJson(json);
+        const auto *err = std::get_if<ConfigError>(&result);
+        QVERIFY2(err, "a bad configuration was accepted");
+        QCOMPARE(err->key, key);
+        QVERIFY2(err->reason.contains(reason), qPrintable(err->message()));
+        if (!key.isEmpty())
+            QVERIFY2(err->message().startsWith(key), qPrintable(err->message()));
+    }
+
+    void messageNamesTheValue()
+    {
+        const auto result = ConfigStore::fromJson(editedJson("robot.joints.q2.max_velocity_mm_s", -5));
+        const ConfigError err = std::get<ConfigError>(result);
+        QCOMPARE(err.value, QStringLiteral("-5"));
+        QCOMPARE(err.message(), QStringLiteral("robot.joints.q2.max_velocity_mm_s = -5: out of range: must be > 0"));
+    }
+
+    void loadOfMissingFileSaysSo()
+    {
+        const auto result = ConfigStore::load(QStringLiteral("/nonexistent/robot.json"));
+        const ConfigError err = std::get<ConfigError>(result);
+        QVERIFY(err.message().contains(QStringLiteral("cannot read /nonexistent/robot.json")));
+    }
+
+    void saveIsAtomicAndKeepsPreviousVersion()
+    {
+        QTemporaryDir dir;
+        const QString path = dir.filePath(QStringLiteral("robot.json"));
+        Config c = ConfigStore::defaults();
+        QVERIFY(!ConfigStore::save(path, c));
+        QVERIFY(!QFile::exists(path + QStringLiteral(".prev")));
+
+        c.revision = 2;
+        c.robot.endoscope.offsetM = 0.455;
+        QVERIFY(!ConfigStore::save(path, c));
+        const Config reread = std::get<Config>(ConfigStore::load(path));
+        QCOMPARE(reread.revision, 2);
+        QVERIFY(std::abs(reread.robot.endoscope.offsetM - 0.455) < 1e-12);
+        const Config previous = std::get<Config>(ConfigStore::load(path + QStringLiteral(".prev")));
+        QCOMPARE(previous.revision, 1);
+        QVERIFY(std::abs(previous.robot.endoscope.offsetM - 0.450) < 1e-12);
+
+        // An invalid config is refused before anything on disk changes.
+        const QByteArray before = [&] { QFile f(path); f.open(QIODevice::ReadOnly); return f.readAll(); }();
+        c.robot.joints[0].maxVelocity = std::nan("");
+        const auto err = ConfigStore::save(path, c);
+        QVERIFY(err);
+        QVERIFY2(err->key.contains(QStringLiteral("max_velocity")), qPrintable(err->message()));
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        QCOMPARE(f.readAll(), before);
+    }
+
+    void roundTripIsLossless()
+    {
+        const Config c = ConfigStore::defaults();
+        const Config again = std::get<Config>(ConfigStore::fromJson(ConfigStore::toJson(c)));
+        QCOMPARE(ConfigStore::toJson(again), ConfigStore::toJson(c));
+        for (int j = 0; j < 3; ++j)
+            QVERIFY(std::abs(again.robot.joints[j].softMax - c.robot.joints[j].softMax) < 1e-12);
+    }
+
+    void endpointParsing_data()
+    {
+        QTest::addColumn<QString>("text");
+        QTest::addColumn<bool>("valid");
+        QTest::newRow("ok") << "127.0.0.1:1502" << true;
+        QTest::newRow("name") << "plc.local:502" << true;
+        QTest::newRow("no port") << "127.0.0.1" << false;
+        QTest::newRow("empty port") << "127.0.0.1:" << false;
+        QTest::newRow("zero port") << "host:0" << false;
+        QTest::newRow("big port") << "host:65536" << false;
+        QTest::newRow("no host") << ":502" << false;
+        QTest::newRow("text port") << "host:abc" << false;
+    }
+    void endpointParsing()
+    {
+        QFETCH(QString, text);
+        QFETCH(bool, valid);
+        QCOMPARE(sc::drivers::Endpoint::parse(text).has_value(), valid);
+    }
+};
+
+QTEST_GUILESS_MAIN(TestConfig)
+#include "tst_config.moc"
