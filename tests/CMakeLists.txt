@@ -1,6 +1,7 @@
 # Every tests/<area>/tst_<name>.cpp is one Qt Test executable and one CTest test, run offscreen.
 # Sources under tests/<area>/support/ are linked into every test of that area.
-# An area may add tests of other kinds (scripts, sanitizer builds) in tests/<area>/extra.cmake.
+# An area may add tests of other kinds (scripts, sanitizer builds) in tests/<area>/*.cmake files,
+# one per topic (e.g. tests/drivers/plc.cmake), each included here.
 set(SURGEON_TEST_ARTIFACTS ${CMAKE_BINARY_DIR}/test-artifacts)
 file(MAKE_DIRECTORY ${SURGEON_TEST_ARTIFACTS})
 
@@ -40,7 +41,8 @@ foreach(area core drivers ui app)
     get_filename_component(name ${src} NAME_WE)
     surgeon_add_qtest(${name} SOURCES ${src} LIBS ${area_libs} LABELS ${area})
   endforeach()
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/extra.cmake)
-    include(${area}/extra.cmake)
-  endif()
+  file(GLOB extra_cmake CONFIGURE_DEPENDS ${area}/*.cmake)
+  foreach(extra IN LISTS extra_cmake)
+    include(${extra})
+  endforeach()
 endforeach()
