@@ -1,0 +1,122 @@
+#pragma once
+/// \file supervisor.h
+/// The system state machine: decides at every cycle whether anything may move. Pure: no clocks
+/// (time is passed in, in seconds of a monotonic clock), no I/O. The GUI only asks (request());
+/// the control loop feeds what the links report (update()) and executes the commands returned.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+
+namespace sc::core {
+
+enum class SystemState : std::uint8_t {
+    Disconnected,  ///< a required link is down; nothing can move
+    Connected,     ///< links up, drives off
+    Enabled,       ///< drives on, not (all) homed
+    Homing,        ///< the PLC homes the axes
+    Ready,         ///< homed, holding position
+    Teleoperation, ///< the surgeon is in control (PLC STREAM)
+    Moving,        ///< a planned point-to-point move (PLC MOVE)
+    Fault,         ///< stopped; reason and what clears it in FaultInfo
+    EStop,         ///< latched emergency stop: cause gone + explicit reset
+};
+inline constexpr int kSystemStateCount = 9;
+const char *describe(SystemState state);
+
+/// What an operator (GUI, scenario, 3D-mouse button) asks for.
+enum class Request : std::uint8_t {
+    Enable, Disable, Home, EngageTeleop, DisengageTeleop, StartMove, ResetFault, EStop, ResetEStop,
+};
+inline constexpr int kRequestCount = 9;
+const char *describe(Request request);
+
+/// What the control loop must send as a consequence of a request or an update.
+enum class Command : std::uint8_t {
+    None, Enable, Disable, Home, StartStreaming, StopStreaming, Move, Reset, EStop, ReleaseEStopAndReset, Hold,
+};
+const char *describe(Command command);
+
+enum class FaultReason : std::uint8_t {
+    None, PlcLinkLost, PicoLinkLost, PlcFault, PicoFault, FollowingError, NonFiniteValue, HomingFailed,
+    MoveFailed, StreamingLost, EnableTimeout, EmergencyStop,
+};
+const char *describe(FaultReason reason);
+/// What the operator must do to clear a fault, in plain words.
+const char *clearHint(FaultReason reason);
+
+/// What the links and the loop report, every cycle.
+struct SupervisorInputs {
+    bool plcLinkUp = false;
+    bool picoRequired = false;   ///< the instrument profile needs the Pico
+    bool picoLinkUp = false;
+    bool drivesEnabled = false;  ///< PLC STATUS.ENABLED
+    bool allHomed = false;       ///< PLC STATUS.HOMED
+    bool homing = false;         ///< PLC STATUS.HOMING
+    bool busy = false;           ///< PLC STATUS.BUSY
+    bool inPosition = false;     ///< PLC STATUS.IN_POSITION
+    bool streaming = false;      ///< PLC STATUS.STREAMING
+    bool plcFault = false;       ///< PLC STATUS.FAULT (code other than 5)
+    std::uint16_t plcFaultCode = 0;
+    bool plcEStop = false;       ///< PLC STATUS.ESTOP or FAULT_CODE 5
+    bool picoFault = false;
+    bool followingErrorExceeded = false; ///< measured by the console against the configured limit
+    bool nonFinite = false;      ///< NaN/inf seen in any input of this cycle
+    bool estopSourceActive = false; ///< an E-stop button still held (the cause is not gone)
+};
+
+struct Transition {
+    SystemState from;
+    SystemState to;
+    double time;           ///< [s], the time passed in
+    const char *cause;     ///< request name or the observation that caused it
+};
+
+struct Decision {
+    bool accepted = false;
+    const char *reason = "";          ///< why refused, or what was done
+    Command command = Command::None;
+    std::optional<Transition> transition;
+};
+
+struct FaultInfo {
+    FaultReason reason = FaultReason::None;
+    std::uint16_t plcFaultCode = 0;
+    double since = 0.0; ///< [s]
+};
+
+/// The guarded state machine. Not thread-safe: owned by the control loop thread.
+class Supervisor {
+public:
+    /// Seconds allowed for the PLC to confirm a command (ENABLE, HOME start, STREAM, MOVE start).
+    static constexpr double kConfirmTimeoutS = 1.0;
+
+    SystemState state() const { return m_state; }
+    const FaultInfo &fault() const { return m_fault; }
+    /// True only in states where the console may send motion (MOVE / STREAM targets).
+    bool motionAllowed() const;
+    /// True when teleoperation targets may be streamed this cycle.
+    bool streamingAllowed() const { return m_state == SystemState::Teleoperation; }
+
+    /// Whether \a request would be accepted now, without doing it.
+    Decision check(Request request, const SupervisorInputs &in) const;
+    /// An operator request: guarded; on acceptance the state may change and a command is returned.
+    Decision request(Request request, const SupervisorInputs &in, double now);
+    /// One cycle of observation: faults, confirmations and link changes.
+    Decision update(const SupervisorInputs &in, double now);
+
+private:
+    Decision enter(SystemState to, double now, const char *cause, Command command);
+    Decision enterFault(FaultReason reason, std::uint16_t code, double now, Command command);
+
+    SystemState m_state = SystemState::Disconnected;
+    FaultInfo m_fault;
+    double m_enteredAt = 0.0;
+    bool m_confirmed = false;    ///< the PLC showed the commanded activity (HOMING, BUSY, STREAMING)
+    bool m_enablePending = false;
+    double m_enableRequestedAt = 0.0;
+    bool m_resetPending = false;
+    double m_resetRequestedAt = 0.0;
+};
+
+} // namespace sc::core

@@ -1,0 +1,339 @@
+// The system state machine, table-driven: every request in every state, accepted or refused,
+// and every observation-driven transition.
+#include "sc/core/supervisor.h"
+
+#include <QTest>
+
+using namespace sc::core;
+
+Q_DECLARE_METATYPE(SystemState)
+Q_DECLARE_METATYPE(Request)
+Q_DECLARE_METATYPE(Command)
+Q_DECLARE_METATYPE(FaultReason)
+
+namespace {
+
+SupervisorInputs nominal()
+{
+    SupervisorInputs in;
+    in.plcLinkUp = true;
+    in.picoLinkUp = true;
+    return in;
+}
+
+/// Drives a fresh supervisor into \a target through the same requests and observations as the
+/// real loop; t advances 10 ms per step.
+Supervisor driveTo(SystemState target, double &t)
+{
+    Supervisor s;
+    SupervisorInputs in = nominal();
+    auto step = [&](const SupervisorInputs &i) { t += 0.01; s.update(i, t); };
+    if (target == SystemState::Disconnected)
+        return s;
+    if (target == SystemState::EStop) {
+        s.request(Request::EStop, in, t);
+        return s;
+    }
+    step(in);
+    if (target == SystemState::Connected)
+        return s;
+    s.request(Request::Enable, in, t);
+    in.drivesEnabled = true;
+    step(in);
+    if (target == SystemState::Enabled)
+        return s;
+    s.request(Request::Home, in, t);
+    if (target == SystemState::Homing)
+        return s;
+    in.homing = true;
+    step(in);
+    in.homing = false;
+    in.allHomed = true;
+    step(in);
+    if (target == SystemState::Ready)
+        return s;
+    if (target == SystemState::Teleoperation) {
+        s.request(Request::EngageTeleop, in, t);
+        in.streaming = true;
+        step(in);
+        return s;
+    }
+    if (target == SystemState::Moving) {
+        s.request(Request::StartMove, in, t);
+        in.busy = true;
+        step(in);
+        return s;
+    }
+    in.plcFault = true;
+    in.plcFaultCode = 2;
+    step(in);
+    return s; // Fault
+}
+
+SupervisorInputs inputsFor(SystemState s)
+{
+    SupervisorInputs in = nominal();
+    const bool powered = s == SystemState::Enabled || s == SystemState::Homing || s == SystemState::Ready
+                      || s == SystemState::Teleoperation || s == SystemState::Moving;
+    in.drivesEnabled = powered;
+    in.allHomed = s == SystemState::Ready || s == SystemState::Teleoperation || s == SystemState::Moving;
+    in.homing = s == SystemState::Homing;
+    in.busy = s == SystemState::Homing || s == SystemState::Moving;
+    in.streaming = s == SystemState::Teleoperation;
+    in.plcFault = s == SystemState::Fault;
+    return in;
+}
+
+constexpr SystemState kStates[] = {SystemState::Disconnected, SystemState::Connected, SystemState::Enabled,
+                                   SystemState::Homing, SystemState::Ready, SystemState::Teleoperation,
+                                   SystemState::Moving, SystemState::Fault, SystemState::EStop};
+constexpr Request kRequests[] = {Request::Enable, Request::Disable, Request::Home, Request::EngageTeleop,
+                                 Request::DisengageTeleop, Request::StartMove, Request::ResetFault,
+                                 Request::EStop, Request::ResetEStop};
+
+} // namespace
+
+class TestSupervisor : public QObject {
+    Q_OBJECT
+private slots:
+    void everyStateIsReachable()
+    {
+        for (SystemState s : kStates) {
+            double t = 0;
+            QCOMPARE(driveTo(s, t).state(), s);
+        }
+    }
+
+    void requestInEveryState_data()
+    {
+        QTest::addColumn<SystemState>("from");
+        QTest::addColumn<Request>("request");
+        QTest::addColumn<bool>("accepted");
+        QTest::addColumn<SystemState>("to");
+        QTest::addColumn<Command>("command");
+        // Expected outcome of each request, per state; anything not listed is refused.
+        struct Allowed { Request r; SystemState from; SystemState to; Command c; };
+        const Allowed allowed[] = {
+            {Request::Enable, SystemState::Connected, SystemState::Connected, Command::Enable},
+            {Request::Disable, SystemState::Enabled, SystemState::Connected, Command::Disable},
+            {Request::Disable, SystemState::Homing, SystemState::Connected, Command::Disable},
+            {Request::Disable, SystemState::Ready, SystemState::Connected, Command::Disable},
+            {Request::Disable, SystemState::Teleoperation, SystemState::Connected, Command::Disable},
+            {Request::Disable, SystemState::Moving, SystemState::Connected, Command::Disable},
+            {Request::Home, SystemState::Enabled, SystemState::Homing, Command::Home},
+            {Request::EngageTeleop, SystemState::Ready, SystemState::Teleoperation, Command::StartStreaming},
+            {Request::DisengageTeleop, SystemState::Teleoperation, SystemState::Ready, Command::StopStreaming},
+            {Request::StartMove, SystemState::Ready, SystemState::Moving, Command::Move},
+            {Request::Home, SystemState::Ready, SystemState::Homing, Command::Home},
+            {Request::ResetFault, SystemState::Fault, SystemState::Fault, Command::Reset},
+            {Request::ResetEStop, SystemState::EStop, SystemState::EStop, Command::ReleaseEStopAndReset},
+        };
+        for (SystemState from : kStates) {
+            for (Request r : kRequests) {
+                bool ok = false;
+                SystemState to = from;
+                Command c = Command::None;
+                if (r == Request::EStop) {
+                    ok = true;
+                    to = SystemState::EStop;
+                    c = Command::EStop;
+                }
+                for (const Allowed &a : allowed)
+                    if (a.r == r && a.from == from) {
+                        ok = true;
+                        to = a.to;
+                        c = a.c;
+                    }
+                QTest::addRow("%s / %s", describe(from), describe(r)) << from << r << ok << to << c;
+            }
+        }
+    }
+
+    void requestInEveryState()
+    {
+        QFETCH(SystemState, from);
+        QFETCH(Request, request);
+        QFETCH(bool, accepted);
+        QFETCH(SystemState, to);
+        QFETCH(Command, command);
+        double t = 0;
+        Supervisor s = driveTo(from, t);
+        SupervisorInputs in = inputsFor(from);
+        in.busy = false; // at rest, so that only the state decides
+        const Decision d = s.request(request, in, t + 0.01);
+        QCOMPARE(d.accepted, accepted);
+        QCOMPARE(s.state(), to);
+        QCOMPARE(d.command, accepted ? command : Command::None);
+        if (!accepted)
+            QVERIFY(std::string(d.reason).size() > 5);
+        if (accepted && to != from) {
+            QVERIFY(d.transition);
+            QCOMPARE(d.transition->from, from);
+            QCOMPARE(d.transition->to, to);
+        }
+    }
+
+    void faultsFromEveryPoweredState_data()
+    {
+        QTest::addColumn<SystemState>("from");
+        QTest::addColumn<QString>("what");
+        QTest::addColumn<SystemState>("to");
+        QTest::addColumn<FaultReason>("reason");
+        for (SystemState s : {SystemState::Enabled, SystemState::Homing, SystemState::Ready,
+                              SystemState::Teleoperation, SystemState::Moving}) {
+            QTest::addRow("%s plc link", describe(s)) << s << "plcLink" << SystemState::Fault << FaultReason::PlcLinkLost;
+            QTest::addRow("%s pico link", describe(s)) << s << "picoLink" << SystemState::Fault << FaultReason::PicoLinkLost;
+            QTest::addRow("%s plc fault", describe(s)) << s << "plcFault" << SystemState::Fault << FaultReason::PlcFault;
+            QTest::addRow("%s pico fault", describe(s)) << s << "picoFault" << SystemState::Fault << FaultReason::PicoFault;
+            QTest::addRow("%s following error", describe(s)) << s << "ferror" << SystemState::Fault << FaultReason::FollowingError;
+            QTest::addRow("%s nan", describe(s)) << s << "nan" << SystemState::Fault << FaultReason::NonFiniteValue;
+            QTest::addRow("%s plc estop", describe(s)) << s << "estop" << SystemState::EStop << FaultReason::EmergencyStop;
+        }
+        QTest::addRow("Connected plc link") << SystemState::Connected << "plcLink" << SystemState::Disconnected << FaultReason::None;
+        QTest::addRow("Connected pico link") << SystemState::Connected << "picoLink" << SystemState::Disconnected << FaultReason::None;
+        QTest::addRow("Connected nan") << SystemState::Connected << "nan" << SystemState::Fault << FaultReason::NonFiniteValue;
+        QTest::addRow("Disconnected nan") << SystemState::Disconnected << "nan" << SystemState::Fault << FaultReason::NonFiniteValue;
+        QTest::addRow("Fault plc estop") << SystemState::Fault << "estop" << SystemState::EStop << FaultReason::EmergencyStop;
+    }
+
+    void faultsFromEveryPoweredState()
+    {
+        QFETCH(SystemState, from);
+        QFETCH(QString, what);
+        QFETCH(SystemState, to);
+        QFETCH(FaultReason, reason);
+        double t = 0;
+        Supervisor s = driveTo(from, t);
+        SupervisorInputs in = inputsFor(from);
+        in.picoRequired = true;
+        if (what == QLatin1String("plcLink")) in.plcLinkUp = false;
+        if (what == QLatin1String("picoLink")) in.picoLinkUp = false;
+        if (what == QLatin1String("plcFault")) { in.plcFault = true; in.plcFaultCode = 6; }
+        if (what == QLatin1String("picoFault")) in.picoFault = true;
+        if (what == QLatin1String("ferror")) in.followingErrorExceeded = true;
+        if (what == QLatin1String("nan")) in.nonFinite = true;
+        if (what == QLatin1String("estop")) in.plcEStop = true;
+        const Decision d = s.update(in, t + 0.01); // within one cycle
+        QCOMPARE(s.state(), to);
+        QCOMPARE(s.fault().reason, reason);
+        QVERIFY(!s.motionAllowed());
+        if (to == SystemState::Fault)
+            QVERIFY(std::string(clearHint(reason)).size() > 5);
+        if (to != from)
+            QVERIFY(d.transition);
+    }
+
+    void faultResetNeedsTheCauseGone()
+    {
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Fault, t);
+        SupervisorInputs in = inputsFor(SystemState::Fault);
+        in.plcLinkUp = false;
+        QVERIFY(!s.request(Request::ResetFault, in, t += 0.01).accepted);
+        in.plcLinkUp = true;
+        QCOMPARE(s.request(Request::ResetFault, in, t += 0.01).command, Command::Reset);
+        s.update(in, t += 0.01); // PLC still reports the fault
+        QCOMPARE(s.state(), SystemState::Fault);
+        in.plcFault = false;
+        in.drivesEnabled = false;
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Connected);
+        QCOMPARE(s.fault().reason, FaultReason::None);
+        // RESET never re-powers: the drives need an explicit Enable again.
+        in.drivesEnabled = true;
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Connected);
+    }
+
+    void estopIsLatched()
+    {
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Teleoperation, t);
+        SupervisorInputs in = inputsFor(SystemState::Teleoperation);
+        QCOMPARE(s.request(Request::EStop, in, t += 0.01).command, Command::EStop);
+        in.plcEStop = true;
+        in.estopSourceActive = true;
+        for (int i = 0; i < 10; ++i)
+            s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::EStop);
+        QVERIFY(!s.request(Request::ResetEStop, in, t += 0.01).accepted); // cause still there
+        QVERIFY(!s.request(Request::ResetFault, in, t += 0.01).accepted);
+        QVERIFY(!s.request(Request::Enable, in, t += 0.01).accepted);
+        in.estopSourceActive = false;
+        QCOMPARE(s.request(Request::ResetEStop, in, t += 0.01).command, Command::ReleaseEStopAndReset);
+        s.update(in, t += 0.01); // PLC has not cleared FAULT 5 yet
+        QCOMPARE(s.state(), SystemState::EStop);
+        in.plcEStop = false;
+        in.drivesEnabled = false;
+        in.streaming = false;
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Connected);
+    }
+
+    void homingOutcomes()
+    {
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Homing, t);
+        SupervisorInputs in = inputsFor(SystemState::Enabled);
+        s.update(in, t += 0.5); // not started yet, within the confirmation time
+        QCOMPARE(s.state(), SystemState::Homing);
+        s.update(in, t += 0.6); // never started
+        QCOMPARE(s.state(), SystemState::Fault);
+        QCOMPARE(s.fault().reason, FaultReason::HomingFailed);
+
+        t = 0;
+        s = driveTo(SystemState::Homing, t);
+        in.homing = true;
+        s.update(in, t += 0.01);
+        in.homing = false; // finished but not all homed
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Fault);
+    }
+
+    void moveAndStreamingOutcomes()
+    {
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Moving, t);
+        SupervisorInputs in = inputsFor(SystemState::Moving);
+        in.busy = false;
+        in.inPosition = true;
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Ready);
+
+        t = 0;
+        s = driveTo(SystemState::Teleoperation, t);
+        in = inputsFor(SystemState::Teleoperation);
+        in.streaming = false; // the PLC dropped STREAM (e.g. STOP)
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Fault);
+        QCOMPARE(s.fault().reason, FaultReason::StreamingLost);
+    }
+
+    void enableTimesOut()
+    {
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Connected, t);
+        SupervisorInputs in = nominal();
+        s.request(Request::Enable, in, t);
+        s.update(in, t += 0.5);
+        QCOMPARE(s.state(), SystemState::Connected);
+        const Decision d = s.update(in, t += 0.6);
+        QCOMPARE(s.state(), SystemState::Fault);
+        QCOMPARE(d.command, Command::Disable);
+        QCOMPARE(s.fault().reason, FaultReason::EnableTimeout);
+    }
+
+    void motionOnlyWhereAllowed()
+    {
+        for (SystemState st : kStates) {
+            double t = 0;
+            const Supervisor s = driveTo(st, t);
+            const bool expected = st == SystemState::Homing || st == SystemState::Teleoperation || st == SystemState::Moving;
+            QCOMPARE(s.motionAllowed(), expected);
+            QCOMPARE(s.streamingAllowed(), st == SystemState::Teleoperation);
+        }
+    }
+};
+
+QTEST_APPLESS_MAIN(TestSupervisor)
+#include "tst_supervisor.moc"
