@@ -72,14 +72,15 @@ public:
     /// Largest |acceleration| reached [unit/s²].
     double peakAcceleration() const { return m_peakAcceleration; }
     ProfileKind kind() const { return m_kind; }
-    /// Number of segments actually used (0 for a rest profile).
+    /// Number of stored segments: 3 (trapezoid), 7 (S-curve), 0 at rest; some may last 0 s.
     int segmentCount() const { return m_segmentCount; }
 
 private:
     static constexpr int kMaxSegments = 7;
-    /// Fills the segments for |d| = distance with peak velocity vp and the given cruise time.
+    /// Fills the segments for peak velocity vp > 0 (cruising for whatever `duration` leaves), or
+    /// a rest profile when vp ≤ 0 or start == target.
     void build(double start, double target, const AxisLimits &limits, ProfileKind kind,
-               double peakVelocity, double cruiseTime, double duration);
+               double peakVelocity, double duration);
 
     double m_start = 0.0;
     double m_target = 0.0;
