@@ -304,9 +304,10 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
         if (in.homing)
             m_confirmed = true;
         if (m_confirmed && !in.homing) {
+            // Per-axis homing leaves the other axes as they were: Ready only once all are homed.
             if (in.allHomed)
                 return enter(SystemState::Ready, now, "homing complete", Command::None);
-            return enterFault(FaultReason::HomingFailed, 0, now, Command::Hold);
+            return enter(SystemState::Enabled, now, "homing finished, not all axes homed", Command::None);
         }
         if (!m_confirmed && inState > kConfirmTimeoutS)
             return enterFault(FaultReason::HomingFailed, 0, now, Command::Hold);

@@ -285,9 +285,9 @@ private slots:
         s = driveTo(SystemState::Homing, t);
         in.homing = true;
         s.update(in, t += 0.01);
-        in.homing = false; // finished but not all homed
+        in.homing = false; // finished (one axis homed) but not all homed
         s.update(in, t += 0.01);
-        QCOMPARE(s.state(), SystemState::Fault);
+        QCOMPARE(s.state(), SystemState::Enabled);
     }
 
     void moveAndStreamingOutcomes()
