@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace sc::core {
 
@@ -11,6 +12,8 @@ namespace {
 constexpr double kDurationSlack = 1e-12;
 /// Bisection steps for the synchronised S-curve: more than enough to exhaust double precision.
 constexpr int kMaxBisection = 200;
+/// Fraction of AMAX the streaming tracker keeps in reserve when it plans to brake.
+constexpr double kBrakingMargin = 1e-6;
 
 bool positiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
 
@@ -323,16 +326,28 @@ PlanStatus streamStep(const StreamState &state, double target, const AxisLimits 
     } else {
         const double e = target - state.position;
         const double cap = std::max(vmax, std::abs(v)) + dv;
-        w = e >= 0.0 ? maxEndVelocity(e, v, limits.maxAcceleration, dt, cap)
-                     : -maxEndVelocity(-e, -v, limits.maxAcceleration, dt, cap);
+        // Braking is planned at slightly less than AMAX: the spare (1e-6·AMAX) absorbs the
+        // rounding of p += v·dt, which would otherwise pile up over a long braking phase and
+        // end in a 1e-13 overshoot.
+        const double brake = limits.maxAcceleration * (1.0 - kBrakingMargin);
+        w = e >= 0.0 ? maxEndVelocity(e, v, brake, dt, cap) : -maxEndVelocity(-e, -v, brake, dt, cap);
         w = std::clamp(w, -vmax, vmax);
+        // Arriving this step (to rounding): land exactly on the target at rest, so that the
+        // residue of the last step does not leave a creeping 1e-16 velocity behind.
+        const double c = e - v * dt / 2.0;
+        // Rounding of p += v·dt over a long braking phase drifts by a few ulp per step: accept a
+        // billionth of this step's scale on top of the ulps of the positions.
+        const double tol = 64.0 * std::numeric_limits<double>::epsilon() * (std::abs(target) + std::abs(state.position))
+                         + 1e-9 * (std::abs(v) * dt + dv * dt);
+        if (std::abs(c) <= tol && std::abs(v) <= dv) {
+            out = StreamState{target, 0.0, -v / dt};
+            return PlanStatus::Ok;
+        }
     }
     w = std::clamp(w, v - dv, v + dv);
     out.position = state.position + (v + w) * dt / 2.0;
     out.velocity = w;
     out.acceleration = (w - v) / dt;
-    if (std::isfinite(target) && w == 0.0 && std::abs(target - out.position) <= 1e-12 * std::max(1.0, std::abs(target)))
-        out.position = target; // at rest on the target: remove the last rounding residue
     return std::isfinite(target) ? PlanStatus::Ok : PlanStatus::InvalidInput;
 }
 
