@@ -1,0 +1,206 @@
+#pragma once
+/// \file technician_panel.h
+/// The technician screen: a PIN page and, once unlocked, tabs for homing, calibration,
+/// diagnostics, joint plots and the event log. Self-contained: it never talks to the drivers
+/// itself; it shows snapshots (updateSnapshot) and asks through signals (homeRequested,
+/// applyToPlcRequested). Leaving the screen (hide or leave()) logs the technician out.
+
+#include "sc/drivers/config.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/ui/technician_auth.h"
+
+#include <QHash>
+#include <QWidget>
+
+#include <array>
+#include <functional>
+
+class QAbstractSpinBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QLineEdit;
+class QListWidget;
+class QPushButton;
+class QSpinBox;
+class QStackedWidget;
+class QTabWidget;
+class QTableWidget;
+class QTimer;
+
+namespace sc::ui {
+
+class JointPlot;
+
+class TechnicianPanel final : public QWidget {
+    Q_OBJECT
+public:
+    using Clock = TechnicianAuth::Clock;
+
+    /// \a log: shown on the Event log page and written on login, lock-out and saves (may be null).
+    explicit TechnicianPanel(drivers::EventLog *log, QWidget *parent = nullptr);
+    ~TechnicianPanel() override;
+
+    /// Stores the latest snapshot; the visible page is redrawn at ≤ 10 Hz. Cheap (≤ 60 Hz calls).
+    void updateSnapshot(const drivers::ControlSnapshot &snapshot);
+
+    bool isUnlocked() const { return m_auth.isUnlocked(); }
+    /// Locks the screen and shows the PIN page.
+    void logout();
+    /// Leaving the technician screen: same as logout().
+    void leave() { logout(); }
+    /// PIN hash, salt, attempts and lock-out; logs out and restarts the attempt count.
+    void setAuth(const drivers::TechnicianSettings &settings);
+    /// The time source of the lock-out (tests inject one; default: steady_clock::now).
+    void setClock(std::function<Clock::time_point()> clock);
+    /// Submits the PIN in the entry field (what Enter and the Unlock button do).
+    TechnicianAuth::Outcome submitPin();
+
+    /// The configuration the calibration page edits and the file Save writes (atomically).
+    void setConfig(const drivers::Config &config, const QString &path);
+    /// The configuration as last set or saved (not the unsaved edits).
+    drivers::Config config() const { return m_config; }
+    /// The configuration with the calibration page's current edits (not validated).
+    drivers::Config editedConfig() const;
+    QString configPath() const { return m_configPath; }
+    /// Validates the edits; marks the refused field red and shows the message. True when valid.
+    bool validateEdits();
+    /// Saves the edits (revision + 1). False with the message shown when refused or not written.
+    bool save();
+    /// Validates the edits and emits applyToPlcRequested. False when refused.
+    bool applyToPlc();
+    /// The outcome of an apply (PLC write and read-back), shown on the calibration page.
+    void showApplyResult(bool ok, const QString &text);
+
+    // Pages and controls (objectNames in brackets) for the main window and the tests.
+    QWidget *pinPage() const { return m_pinPage; }               ///< "technicianPinPage"
+    QLineEdit *pinEdit() const { return m_pinEdit; }             ///< "pinEdit"
+    QPushButton *unlockButton() const { return m_unlockButton; } ///< "unlockButton"
+    QLabel *pinMessage() const { return m_pinMessage; }          ///< "pinMessage"
+    QTabWidget *tabs() const { return m_tabs; }                  ///< "technicianTabs"
+    QPushButton *logoutButton() const { return m_logoutButton; } ///< "logoutButton"
+    QWidget *homingPage() const { return m_homingPage; }         ///< "homingPage"
+    QWidget *calibrationPage() const { return m_calibrationPage; } ///< "calibrationPage"
+    QWidget *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
+    QWidget *plotsPage() const { return m_plotsPage; }           ///< "plotsPage"
+    QWidget *logPage() const { return m_logPage; }               ///< "logPage"
+    /// \a axis 0..2 ("homeQ1Button".."homeQ3Button").
+    QPushButton *homeButton(int axis) const { return m_homeButtons.at(static_cast<std::size_t>(axis)); }
+    QPushButton *homeAllButton() const { return m_homeAllButton; } ///< "homeAllButton"
+    QLabel *homingProgress() const { return m_homingProgress; }    ///< "homingProgress"
+    QLabel *homingResult() const { return m_homingResult; }        ///< "homingResult"
+    /// Limit switch lamp \a bit 0..5 (b0 q1−, b1 q1+, …), home sensor / homed / busy lamp per axis.
+    QLabel *limitLamp(int bit) const { return m_limitLamps.at(static_cast<std::size_t>(bit)); }
+    QLabel *homeSensorLamp(int axis) const { return m_homeSensorLamps.at(static_cast<std::size_t>(axis)); }
+    QLabel *homedLamp(int axis) const { return m_homedLamps.at(static_cast<std::size_t>(axis)); }
+    QLabel *busyLamp(int axis) const { return m_busyLamps.at(static_cast<std::size_t>(axis)); }
+    /// A calibration field by its configuration key, e.g. "robot.joints.q2.soft_max_mm",
+    /// "robot.rcm_mm[0]", "robot.tools.endoscope.offset_m_mm", "plc.watchdog_ms". Null if none.
+    QAbstractSpinBox *calibrationField(const QString &key) const { return m_fields.value(key); }
+    QStringList calibrationKeys() const { return m_fieldOrder; }
+    QPushButton *saveButton() const { return m_saveButton; }       ///< "saveButton"
+    QPushButton *applyButton() const { return m_applyButton; }     ///< "applyButton"
+    QLabel *calibrationMessage() const { return m_calibrationMessage; } ///< "calibrationMessage"
+    QTableWidget *registerTable() const { return m_registerTable; } ///< "registerTable", 44 rows
+    QTableWidget *linkTable() const { return m_linkTable; }        ///< "linkTable"
+    QLabel *telemetryLabel() const { return m_telemetry; }         ///< "picoTelemetry"
+    QLabel *loopLabel() const { return m_loopLabel; }              ///< "loopPeriod"
+    JointPlot *jointPlot() const { return m_plot; }
+    QListWidget *eventList() const { return m_eventList; }         ///< "eventList"
+    QComboBox *eventKindFilter() const { return m_kindFilter; }    ///< "eventKindFilter"
+    QLineEdit *eventTextFilter() const { return m_textFilter; }    ///< "eventTextFilter"
+
+    /// Redraws the visible page from the latest snapshot now (the timer does it at 10 Hz).
+    void refreshVisiblePage();
+
+signals:
+    /// Home the axes in \a mask (b0 q1, b1 q2, b2 q3); the lead wires it to ControlLoop::requestHome.
+    void homeRequested(quint8 mask);
+    /// Write the joint limits and watchdog of \a config to the PLC (then call showApplyResult).
+    void applyToPlcRequested(const sc::drivers::Config &config);
+    /// \a config was written to configPath() with its new revision.
+    void configSaved(const sc::drivers::Config &config);
+    void unlockedChanged(bool unlocked);
+
+protected:
+    void hideEvent(QHideEvent *event) override;
+
+private:
+    QWidget *buildPinPage();
+    QWidget *buildHomingPage();
+    QWidget *buildCalibrationPage();
+    QWidget *buildDiagnosticsPage();
+    QWidget *buildPlotsPage();
+    QWidget *buildLogPage();
+    QDoubleSpinBox *addField(const QString &key, double min, double max, int decimals, const QString &suffix);
+    void loadFields(const drivers::Config &config);
+    void clearFieldErrors();
+    void showCalibrationMessage(const QString &text, bool error);
+    void updatePinMessage();
+    void requestHome(quint8 mask);
+    void trackHoming(const drivers::ControlSnapshot &s);
+    void refreshHoming();
+    void refreshDiagnostics();
+    void addEvent(const drivers::Event &event);
+    void applyEventFilter();
+    bool eventMatches(int row) const;
+
+    drivers::EventLog *m_log;
+    TechnicianAuth m_auth;
+    std::function<Clock::time_point()> m_clock;
+    drivers::Config m_config;
+    QString m_configPath;
+    drivers::ControlSnapshot m_snapshot;
+    bool m_haveSnapshot = false;
+    core::SystemState m_prevState = core::SystemState::Disconnected;
+    bool m_homingActive = false;
+    quint8 m_homeMaskRequested = 0x7;
+
+    QStackedWidget *m_stack = nullptr;
+    QWidget *m_pinPage = nullptr;
+    QLineEdit *m_pinEdit = nullptr;
+    QPushButton *m_unlockButton = nullptr;
+    QLabel *m_pinMessage = nullptr;
+    QTimer *m_lockTimer = nullptr;
+    QWidget *m_unlockedPage = nullptr;
+    QTabWidget *m_tabs = nullptr;
+    QPushButton *m_logoutButton = nullptr;
+    QTimer *m_refreshTimer = nullptr;
+
+    QWidget *m_homingPage = nullptr;
+    std::array<QPushButton *, 3> m_homeButtons{};
+    QPushButton *m_homeAllButton = nullptr;
+    std::array<QLabel *, 6> m_limitLamps{};
+    std::array<QLabel *, 3> m_homeSensorLamps{}, m_homedLamps{}, m_busyLamps{};
+    QLabel *m_stateLabel = nullptr;
+    QLabel *m_homingProgress = nullptr;
+    QLabel *m_homingResult = nullptr;
+
+    QWidget *m_calibrationPage = nullptr;
+    QHash<QString, QAbstractSpinBox *> m_fields;
+    QStringList m_fieldOrder;
+    QSpinBox *m_watchdog = nullptr;
+    QPushButton *m_saveButton = nullptr;
+    QPushButton *m_applyButton = nullptr;
+    QPushButton *m_revertButton = nullptr;
+    QLabel *m_calibrationMessage = nullptr;
+    QLabel *m_revisionLabel = nullptr;
+    bool m_loadingFields = false;
+
+    QWidget *m_diagnosticsPage = nullptr;
+    QTableWidget *m_registerTable = nullptr;
+    QTableWidget *m_linkTable = nullptr;
+    QLabel *m_telemetry = nullptr;
+    QLabel *m_loopLabel = nullptr;
+
+    QWidget *m_plotsPage = nullptr;
+    JointPlot *m_plot = nullptr;
+
+    QWidget *m_logPage = nullptr;
+    QListWidget *m_eventList = nullptr;
+    QComboBox *m_kindFilter = nullptr;
+    QLineEdit *m_textFilter = nullptr;
+};
+
+} // namespace sc::ui

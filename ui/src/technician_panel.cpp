@@ -1,0 +1,989 @@
+#include "sc/ui/technician_panel.h"
+
+#include "sc/drivers/plc_icd.h"
+#include "sc/ui/joint_plot.h"
+
+#include <QComboBox>
+#include <QDateTime>
+#include <QDoubleSpinBox>
+#include <QFileInfo>
+#include <QGridLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QHideEvent>
+#include <QJsonObject>
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QPushButton>
+#include <QRegularExpressionValidator>
+#include <QScrollArea>
+#include <QSpinBox>
+#include <QStackedWidget>
+#include <QTabWidget>
+#include <QTableWidget>
+#include <QTimer>
+#include <QVBoxLayout>
+
+#include <cmath>
+#include <numbers>
+
+namespace sc::ui {
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0; ///< rad per degree
+constexpr double kMm = 1e-3;                      ///< m per mm
+const char *const kAxisNames[3] = {"q1", "q2", "q3"};
+
+/// Additions to the console style sheet for this screen's editors, tables and lamps.
+QString panelStyleSheet()
+{
+    return QStringLiteral(R"(
+QLineEdit, QAbstractSpinBox, QComboBox { background: #0b1014; border: 2px solid #3c6683; border-radius: 4px;
+                                         padding: 4px 6px; min-height: 32px; }
+QLineEdit:focus, QAbstractSpinBox:focus, QComboBox:focus { border-color: #ffd54f; }
+QAbstractSpinBox[invalid="true"] { border-color: #ff5252; background: #4a1414; color: #ffcdd2; }
+QLineEdit#pinEdit { font-size: 28pt; letter-spacing: 6px; min-width: 320px; }
+QTabBar::tab { background: #18222b; border: 1px solid #2c3a46; padding: 8px 18px; min-height: 30px; }
+QTabBar::tab:selected { background: #26435a; border-color: #ffd54f; }
+QGroupBox { border: 1px solid #2c3a46; border-radius: 6px; margin-top: 20px; padding: 10px 6px 6px 6px;
+            font-weight: bold; color: #9fb3c4; }
+QGroupBox::title { subcontrol-origin: margin; left: 10px; padding: 0 4px; }
+QTableWidget, QListWidget { background: #0b1014; gridline-color: #2c3a46; font-size: 12pt;
+                            alternate-background-color: #131b22; }
+QHeaderView::section { background: #18222b; color: #9fb3c4; border: 1px solid #2c3a46; padding: 4px;
+                       font-size: 12pt; font-weight: bold; }
+QLabel[lamp="true"] { border-radius: 6px; padding: 4px 8px; font-size: 12pt; font-weight: bold;
+                      min-width: 64px; qproperty-alignment: AlignCenter; }
+QLabel[lampState="off"] { background: #1c2630; color: #8a98a4; border: 2px solid #2c3a46; }
+QLabel[lampState="green"] { background: #1b5e20; color: #ffffff; border: 2px solid #66bb6a; }
+QLabel[lampState="amber"] { background: #8a5a00; color: #ffffff; border: 2px solid #ffca28; }
+QLabel[lampState="red"] { background: #8e0000; color: #ffffff; border: 2px solid #ff8a80; }
+QLabel#pinMessage[error="true"], QLabel#calibrationMessage[error="true"] { color: #ff8a80; font-weight: bold; }
+QLabel#calibrationMessage[error="false"] { color: #a5d6a7; }
+)");
+}
+
+void repolish(QWidget *w)
+{
+    w->style()->unpolish(w);
+    w->style()->polish(w);
+}
+
+QLabel *makeLamp(const QString &text, QWidget *parent)
+{
+    auto *lamp = new QLabel(text, parent);
+    lamp->setProperty("lamp", true);
+    lamp->setProperty("lampState", QStringLiteral("off"));
+    return lamp;
+}
+
+/// Changes a lamp only when its colour changes (cheap at the refresh rate).
+void setLamp(QLabel *lamp, bool on, const char *onColour)
+{
+    const QString want = on ? QString::fromLatin1(onColour) : QStringLiteral("off");
+    if (lamp->property("lampState").toString() == want)
+        return;
+    lamp->setProperty("lampState", want);
+    lamp->setAccessibleDescription(on ? QStringLiteral("on") : QStringLiteral("off"));
+    repolish(lamp);
+}
+
+void setCell(QTableWidget *table, int row, int column, const QString &text)
+{
+    QTableWidgetItem *item = table->item(row, column);
+    if (!item) {
+        item = new QTableWidgetItem(text);
+        item->setFlags(Qt::ItemIsEnabled | Qt::ItemIsSelectable);
+        table->setItem(row, column, item);
+    } else if (item->text() != text) {
+        item->setText(text);
+    }
+}
+
+/// Input register names of ICD-PLC v1 (int32 values: high word first).
+QString registerName(int address)
+{
+    using namespace drivers::icd::ir;
+    static const char *const single[] = {"STATUS", "FAULT_CODE", "HEARTBEAT_ECHO", "AXIS_HOMED", "LIMIT_SWITCH",
+                                         "HOME_SENSOR", "AXIS_BUSY", "AXIS_FAULT"};
+    if (address < PlcTimeMs)
+        return QString::fromLatin1(single[address]);
+    if (address < ActualPos)
+        return QStringLiteral("PLC_TIME_MS (%1)").arg(address == PlcTimeMs ? QStringLiteral("high") : QStringLiteral("low"));
+    if (address < PlcCycleUs) {
+        static const char *const groups[] = {"ACTUAL_POS", "ACTUAL_VEL", "SETPOINT_POS", "SETPOINT_VEL", "SETPOINT_ACC"};
+        const int offset = address - ActualPos;
+        return QStringLiteral("%1_Q%2 (%3)")
+            .arg(QString::fromLatin1(groups[offset / 6]))
+            .arg(offset % 6 / 2 + 1)
+            .arg(offset % 2 == 0 ? QStringLiteral("high") : QStringLiteral("low"));
+    }
+    switch (address) {
+    case PlcCycleUs: return QStringLiteral("PLC_CYCLE_US");
+    case IcdVersion: return QStringLiteral("ICD_VERSION");
+    case CmdAck: return QStringLiteral("CMD_ACK");
+    case CmdResult: return QStringLiteral("CMD_RESULT");
+    default: return QStringLiteral("?");
+    }
+}
+
+QString maskText(quint16 mask)
+{
+    QStringList axes;
+    for (int i = 0; i < 3; ++i)
+        if (mask & (1u << i))
+            axes << QString::fromLatin1(kAxisNames[i]);
+    return axes.isEmpty() ? QStringLiteral("none") : axes.join(QStringLiteral(", "));
+}
+
+QString healthText(const drivers::LinkView &link)
+{
+    QString text = QString::fromLatin1(drivers::toString(link.health));
+    if (!link.detail.isEmpty())
+        text += QStringLiteral(" (") + link.detail + QLatin1Char(')');
+    return text;
+}
+
+} // namespace
+
+TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
+    : QWidget(parent), m_log(log), m_clock([] { return Clock::now(); }), m_config(drivers::ConfigStore::defaults())
+{
+    setObjectName(QStringLiteral("technicianPanel"));
+    setStyleSheet(panelStyleSheet());
+    m_auth.setSettings(m_config.technician);
+
+    auto *layout = new QVBoxLayout(this);
+    layout->setContentsMargins(8, 8, 8, 8);
+    m_stack = new QStackedWidget(this);
+    layout->addWidget(m_stack);
+
+    m_pinPage = buildPinPage();
+    m_stack->addWidget(m_pinPage);
+
+    m_unlockedPage = new QWidget(m_stack);
+    auto *unlockedLayout = new QVBoxLayout(m_unlockedPage);
+    unlockedLayout->setContentsMargins(0, 0, 0, 0);
+    auto *header = new QHBoxLayout;
+    auto *title = new QLabel(tr("Technician"), m_unlockedPage);
+    title->setProperty("role", QStringLiteral("heading"));
+    header->addWidget(title);
+    header->addStretch();
+    m_logoutButton = new QPushButton(tr("Log &out"), m_unlockedPage);
+    m_logoutButton->setObjectName(QStringLiteral("logoutButton"));
+    header->addWidget(m_logoutButton);
+    unlockedLayout->addLayout(header);
+    m_tabs = new QTabWidget(m_unlockedPage);
+    m_tabs->setObjectName(QStringLiteral("technicianTabs"));
+    m_homingPage = buildHomingPage();
+    m_calibrationPage = buildCalibrationPage();
+    m_diagnosticsPage = buildDiagnosticsPage();
+    m_plotsPage = buildPlotsPage();
+    m_logPage = buildLogPage();
+    m_tabs->addTab(m_homingPage, tr("&Homing"));
+    m_tabs->addTab(m_calibrationPage, tr("&Calibration"));
+    m_tabs->addTab(m_diagnosticsPage, tr("&Diagnostics"));
+    m_tabs->addTab(m_plotsPage, tr("&Plots"));
+    m_tabs->addTab(m_logPage, tr("&Event log"));
+    unlockedLayout->addWidget(m_tabs, 1);
+    m_stack->addWidget(m_unlockedPage);
+    m_stack->setCurrentWidget(m_pinPage);
+
+    connect(m_logoutButton, &QPushButton::clicked, this, &TechnicianPanel::logout);
+    connect(m_tabs, &QTabWidget::currentChanged, this, [this] { refreshVisiblePage(); });
+
+    m_refreshTimer = new QTimer(this);
+    m_refreshTimer->setInterval(100); // the visible page at 10 Hz
+    connect(m_refreshTimer, &QTimer::timeout, this, &TechnicianPanel::refreshVisiblePage);
+
+    loadFields(m_config);
+    if (m_log) {
+        for (const drivers::Event &e : m_log->recent())
+            addEvent(e);
+        connect(m_log, &drivers::EventLog::eventLogged, this, &TechnicianPanel::addEvent);
+    }
+}
+
+TechnicianPanel::~TechnicianPanel() = default;
+
+// ---------------------------------------------------------------- PIN
+
+QWidget *TechnicianPanel::buildPinPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("technicianPinPage"));
+    auto *outer = new QVBoxLayout(page);
+    outer->addStretch(1);
+    auto *heading = new QLabel(tr("Technician access"), page);
+    heading->setProperty("role", QStringLiteral("heading"));
+    heading->setAlignment(Qt::AlignCenter);
+    outer->addWidget(heading);
+    auto *label = new QLabel(tr("Enter the technician &PIN and press Enter:"), page);
+    label->setAlignment(Qt::AlignCenter);
+    outer->addWidget(label);
+
+    auto *row = new QHBoxLayout;
+    row->addStretch(1);
+    m_pinEdit = new QLineEdit(page);
+    m_pinEdit->setObjectName(QStringLiteral("pinEdit"));
+    m_pinEdit->setEchoMode(QLineEdit::Password);
+    m_pinEdit->setMaxLength(12);
+    m_pinEdit->setAlignment(Qt::AlignCenter);
+    m_pinEdit->setValidator(new QRegularExpressionValidator(QRegularExpression(QStringLiteral("[0-9]{0,12}")), m_pinEdit));
+    m_pinEdit->setInputMethodHints(Qt::ImhDigitsOnly | Qt::ImhSensitiveData | Qt::ImhNoPredictiveText);
+    m_pinEdit->setAccessibleName(tr("Technician PIN"));
+    label->setBuddy(m_pinEdit);
+    row->addWidget(m_pinEdit);
+    m_unlockButton = new QPushButton(tr("&Unlock"), page);
+    m_unlockButton->setObjectName(QStringLiteral("unlockButton"));
+    row->addWidget(m_unlockButton);
+    row->addStretch(1);
+    outer->addLayout(row);
+
+    m_pinMessage = new QLabel(page);
+    m_pinMessage->setObjectName(QStringLiteral("pinMessage"));
+    m_pinMessage->setAlignment(Qt::AlignCenter);
+    m_pinMessage->setWordWrap(true);
+    m_pinMessage->setProperty("error", false);
+    outer->addWidget(m_pinMessage);
+    outer->addStretch(2);
+
+    connect(m_pinEdit, &QLineEdit::returnPressed, this, [this] { submitPin(); });
+    connect(m_unlockButton, &QPushButton::clicked, this, [this] { submitPin(); });
+
+    m_lockTimer = new QTimer(this);
+    m_lockTimer->setInterval(500);
+    connect(m_lockTimer, &QTimer::timeout, this, &TechnicianPanel::updatePinMessage);
+    return page;
+}
+
+void TechnicianPanel::setAuth(const drivers::TechnicianSettings &settings)
+{
+    logout();
+    m_auth.setSettings(settings);
+    m_lockTimer->stop();
+    m_pinMessage->clear();
+}
+
+void TechnicianPanel::setClock(std::function<Clock::time_point()> clock)
+{
+    m_clock = clock ? std::move(clock) : [] { return Clock::now(); };
+}
+
+void TechnicianPanel::updatePinMessage()
+{
+    const int left = m_auth.secondsLocked(m_clock());
+    if (left > 0) {
+        m_pinMessage->setText(tr("Too many wrong entries: locked for %n more second(s).", nullptr, left));
+    } else {
+        m_lockTimer->stop();
+        m_pinMessage->setText(tr("You may try again."));
+    }
+}
+
+TechnicianAuth::Outcome TechnicianPanel::submitPin()
+{
+    const QString pin = m_pinEdit->text();
+    m_pinEdit->clear();
+    const auto outcome = m_auth.verify(pin, m_clock());
+    auto showError = [this](const QString &text) {
+        m_pinMessage->setProperty("error", true);
+        m_pinMessage->setText(text);
+        repolish(m_pinMessage);
+    };
+    switch (outcome.result) {
+    case TechnicianAuth::Result::Accepted:
+        m_pinMessage->setProperty("error", false);
+        m_pinMessage->clear();
+        repolish(m_pinMessage);
+        m_stack->setCurrentWidget(m_unlockedPage);
+        m_tabs->setCurrentIndex(0);
+        m_tabs->setFocus();
+        m_refreshTimer->start();
+        refreshVisiblePage();
+        if (m_log)
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"), QStringLiteral("technician logged in"));
+        emit unlockedChanged(true);
+        break;
+    case TechnicianAuth::Result::Wrong:
+        showError(tr("Wrong PIN: %n attempt(s) left before a lock-out.", nullptr, outcome.attemptsLeft));
+        break;
+    case TechnicianAuth::Result::Locked:
+        showError(tr("Too many wrong entries: locked for %n more second(s).", nullptr, outcome.secondsLeft));
+        if (!m_lockTimer->isActive()) {
+            m_lockTimer->start();
+            if (m_log)
+                m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                           QStringLiteral("technician PIN locked out"), QJsonObject{{QStringLiteral("seconds"), outcome.secondsLeft}});
+        }
+        break;
+    case TechnicianAuth::Result::NotConfigured:
+        showError(tr("No technician PIN is configured: the screen stays locked."));
+        break;
+    }
+    return outcome;
+}
+
+void TechnicianPanel::logout()
+{
+    const bool was = m_auth.isUnlocked();
+    m_auth.logout();
+    m_refreshTimer->stop();
+    m_stack->setCurrentWidget(m_pinPage);
+    m_pinEdit->clear();
+    if (was) {
+        if (m_log)
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"), QStringLiteral("technician logged out"));
+        emit unlockedChanged(false);
+    }
+}
+
+void TechnicianPanel::hideEvent(QHideEvent *event)
+{
+    QWidget::hideEvent(event);
+    if (!event->spontaneous()) // minimising the window is not leaving the screen
+        logout();
+}
+
+// ---------------------------------------------------------------- Homing
+
+QWidget *TechnicianPanel::buildHomingPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("homingPage"));
+    auto *layout = new QVBoxLayout(page);
+
+    auto *buttons = new QHBoxLayout;
+    for (int i = 0; i < 3; ++i) {
+        auto *b = new QPushButton(tr("Home q&%1").arg(i + 1), page);
+        b->setObjectName(QStringLiteral("homeQ%1Button").arg(i + 1));
+        buttons->addWidget(b);
+        m_homeButtons[static_cast<std::size_t>(i)] = b;
+        const auto mask = static_cast<quint8>(1u << i);
+        connect(b, &QPushButton::clicked, this, [this, mask] { requestHome(mask); });
+    }
+    m_homeAllButton = new QPushButton(tr("Home &all"), page);
+    m_homeAllButton->setObjectName(QStringLiteral("homeAllButton"));
+    buttons->addWidget(m_homeAllButton);
+    connect(m_homeAllButton, &QPushButton::clicked, this, [this] { requestHome(0x7); });
+    buttons->addStretch();
+    layout->addLayout(buttons);
+
+    m_stateLabel = new QLabel(page);
+    m_stateLabel->setObjectName(QStringLiteral("homingState"));
+    layout->addWidget(m_stateLabel);
+
+    auto *box = new QGroupBox(tr("Sensors"), page);
+    auto *grid = new QGridLayout(box);
+    grid->setHorizontalSpacing(12);
+    const QStringList rows{tr("Limit −"), tr("Limit +"), tr("Home sensor"), tr("Homed"), tr("Busy")};
+    for (int r = 0; r < rows.size(); ++r)
+        grid->addWidget(new QLabel(rows[r], box), r + 1, 0);
+    for (int i = 0; i < 3; ++i) {
+        auto *head = new QLabel(QString::fromLatin1(kAxisNames[i]), box);
+        head->setProperty("role", QStringLiteral("heading"));
+        head->setAlignment(Qt::AlignCenter);
+        grid->addWidget(head, 0, i + 1);
+        const auto k = static_cast<std::size_t>(i);
+        m_limitLamps[2 * k] = makeLamp(QStringLiteral("%1−").arg(QString::fromLatin1(kAxisNames[i])), box);
+        m_limitLamps[2 * k + 1] = makeLamp(QStringLiteral("%1+").arg(QString::fromLatin1(kAxisNames[i])), box);
+        m_homeSensorLamps[k] = makeLamp(tr("HOME"), box);
+        m_homedLamps[k] = makeLamp(tr("HOMED"), box);
+        m_busyLamps[k] = makeLamp(tr("BUSY"), box);
+        m_limitLamps[2 * k]->setObjectName(QStringLiteral("limitLamp%1").arg(2 * i));
+        m_limitLamps[2 * k + 1]->setObjectName(QStringLiteral("limitLamp%1").arg(2 * i + 1));
+        m_homeSensorLamps[k]->setObjectName(QStringLiteral("homeSensorLamp%1").arg(i));
+        m_homedLamps[k]->setObjectName(QStringLiteral("homedLamp%1").arg(i));
+        m_busyLamps[k]->setObjectName(QStringLiteral("busyLamp%1").arg(i));
+        grid->addWidget(m_limitLamps[2 * k], 1, i + 1);
+        grid->addWidget(m_limitLamps[2 * k + 1], 2, i + 1);
+        grid->addWidget(m_homeSensorLamps[k], 3, i + 1);
+        grid->addWidget(m_homedLamps[k], 4, i + 1);
+        grid->addWidget(m_busyLamps[k], 5, i + 1);
+    }
+    grid->setColumnStretch(4, 1);
+    layout->addWidget(box);
+
+    m_homingProgress = new QLabel(page);
+    m_homingProgress->setObjectName(QStringLiteral("homingProgress"));
+    m_homingProgress->setWordWrap(true);
+    layout->addWidget(m_homingProgress);
+    m_homingResult = new QLabel(tr("No homing run yet."), page);
+    m_homingResult->setObjectName(QStringLiteral("homingResult"));
+    m_homingResult->setWordWrap(true);
+    layout->addWidget(m_homingResult);
+    layout->addStretch();
+    return page;
+}
+
+void TechnicianPanel::requestHome(quint8 mask)
+{
+    m_homeMaskRequested = mask;
+    m_homingResult->setText(tr("Homing %1 requested…").arg(maskText(mask)));
+    emit homeRequested(mask);
+}
+
+void TechnicianPanel::trackHoming(const drivers::ControlSnapshot &s)
+{
+    using core::SystemState;
+    if (s.state == SystemState::Homing && m_prevState != SystemState::Homing) {
+        m_homingActive = true;
+        m_homingResult->setText(tr("Homing %1…").arg(maskText(m_homeMaskRequested)));
+    } else if (m_homingActive && s.state != SystemState::Homing) {
+        m_homingActive = false;
+        if (s.state == SystemState::Fault || s.state == SystemState::EStop || s.state == SystemState::Disconnected) {
+            m_homingResult->setText(tr("Homing FAILED: %1").arg(s.faultText.isEmpty() ? QString::fromLatin1(core::describe(s.state)) : s.faultText));
+        } else if ((s.homedMask & m_homeMaskRequested) == m_homeMaskRequested) {
+            m_homingResult->setText(tr("Homed: %1 (all homed: %2)").arg(maskText(m_homeMaskRequested), maskText(s.homedMask)));
+        } else {
+            m_homingResult->setText(tr("Homing ended without homing %1 (homed: %2)")
+                                        .arg(maskText(m_homeMaskRequested & ~s.homedMask), maskText(s.homedMask)));
+        }
+    }
+    m_prevState = s.state;
+}
+
+void TechnicianPanel::refreshHoming()
+{
+    const auto &s = m_snapshot;
+    const bool canHome = s.state == core::SystemState::Enabled || s.state == core::SystemState::Ready;
+    for (QPushButton *b : m_homeButtons)
+        b->setEnabled(canHome);
+    m_homeAllButton->setEnabled(canHome);
+    m_stateLabel->setText(tr("State: %1%2").arg(QString::fromLatin1(core::describe(s.state)),
+                                                canHome ? QString() : tr(" — homing needs the drives enabled (Enabled or Ready)")));
+    for (int b = 0; b < 6; ++b)
+        setLamp(m_limitLamps[static_cast<std::size_t>(b)], s.limitSwitches & (1u << b), "red");
+    for (std::size_t i = 0; i < 3; ++i) {
+        setLamp(m_homeSensorLamps[i], s.homeSensors & (1u << i), "amber");
+        setLamp(m_homedLamps[i], s.homedMask & (1u << i), "green");
+        setLamp(m_busyLamps[i], s.busyMask & (1u << i), "amber");
+    }
+    if (s.state == core::SystemState::Homing)
+        m_homingProgress->setText(tr("Homing in progress — moving: %1; at home sensor: %2; homed so far: %3")
+                                      .arg(maskText(s.busyMask), maskText(s.homeSensors), maskText(s.homedMask)));
+    else
+        m_homingProgress->setText(tr("Homed axes: %1").arg(maskText(s.homedMask)));
+}
+
+// ---------------------------------------------------------------- Calibration
+
+QDoubleSpinBox *TechnicianPanel::addField(const QString &key, double min, double max, int decimals, const QString &suffix)
+{
+    auto *box = new QDoubleSpinBox;
+    box->setObjectName(key);
+    box->setRange(min, max);
+    box->setDecimals(decimals);
+    box->setSuffix(QLatin1Char(' ') + suffix);
+    box->setAccessibleName(key);
+    box->setToolTip(key);
+    box->setMinimumWidth(170);
+    box->setProperty("invalid", false);
+    m_fields.insert(key, box);
+    m_fieldOrder << key;
+    connect(box, &QDoubleSpinBox::valueChanged, this, [this] {
+        if (!m_loadingFields)
+            validateEdits();
+    });
+    return box;
+}
+
+QWidget *TechnicianPanel::buildCalibrationPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("calibrationPage"));
+    auto *layout = new QVBoxLayout(page);
+    auto *scroll = new QScrollArea(page);
+    scroll->setWidgetResizable(true);
+    scroll->setFrameShape(QFrame::NoFrame);
+    auto *content = new QWidget(scroll);
+    auto *contentLayout = new QVBoxLayout(content);
+
+    auto *geometry = new QGroupBox(tr("Geometry"), content);
+    auto *g = new QGridLayout(geometry);
+    g->addWidget(new QLabel(tr("RCM x / y / z"), geometry), 0, 0);
+    for (int i = 0; i < 3; ++i) {
+        auto *f = addField(QStringLiteral("robot.rcm_mm[%1]").arg(i), -10000.0, 10000.0, 3, QStringLiteral("mm"));
+        f->setParent(geometry);
+        g->addWidget(f, 0, i + 1);
+    }
+    g->addWidget(new QLabel(tr("Tool offset m: endoscope / instrument"), geometry), 1, 0);
+    auto *endo = addField(QStringLiteral("robot.tools.endoscope.offset_m_mm"), 0.0, 2000.0, 3, QStringLiteral("mm"));
+    auto *inst = addField(QStringLiteral("robot.tools.instrument.offset_m_mm"), 0.0, 2000.0, 3, QStringLiteral("mm"));
+    g->addWidget(endo, 1, 1);
+    g->addWidget(inst, 1, 2);
+    g->addWidget(new QLabel(tr("PLC watchdog"), geometry), 2, 0);
+    m_watchdog = new QSpinBox(geometry);
+    m_watchdog->setObjectName(QStringLiteral("plc.watchdog_ms"));
+    m_watchdog->setRange(0, 5000); // the configuration check refuses what is outside 50..1000
+    m_watchdog->setSuffix(QStringLiteral(" ms"));
+    m_watchdog->setAccessibleName(QStringLiteral("plc.watchdog_ms"));
+    m_watchdog->setProperty("invalid", false);
+    m_fields.insert(QStringLiteral("plc.watchdog_ms"), m_watchdog);
+    m_fieldOrder << QStringLiteral("plc.watchdog_ms");
+    connect(m_watchdog, &QSpinBox::valueChanged, this, [this] {
+        if (!m_loadingFields)
+            validateEdits();
+    });
+    g->addWidget(m_watchdog, 2, 1);
+    g->setColumnStretch(4, 1);
+    contentLayout->addWidget(geometry);
+
+    auto *joints = new QGroupBox(tr("Joints (q1 in degrees, q2 and q3 in mm, as in the configuration file)"), content);
+    auto *j = new QGridLayout(joints);
+    struct Quantity {
+        const char *name;
+        QString label;
+        const char *suffix; ///< after "_deg" / "_mm"
+        double angular, linear; ///< |range| of the spin box
+        bool signedValue;
+    };
+    const Quantity quantities[] = {
+        {"travel_min", tr("Travel min"), "", 360.0, 5000.0, true},
+        {"travel_max", tr("Travel max"), "", 360.0, 5000.0, true},
+        {"soft_min", tr("Soft limit min"), "", 360.0, 5000.0, true},
+        {"soft_max", tr("Soft limit max"), "", 360.0, 5000.0, true},
+        {"max_velocity", tr("Max velocity"), "_s", 1000.0, 100000.0, false},
+        {"max_acceleration", tr("Max acceleration"), "_s2", 100000.0, 1.0e6, false},
+        {"max_jerk", tr("Max jerk"), "_s3", 1.0e7, 1.0e8, false},
+        {"max_following_error", tr("Following-error limit"), "", 100.0, 1000.0, false},
+        {"home_offset", tr("Home offset"), "", 360.0, 5000.0, true},
+    };
+    for (int i = 0; i < 3; ++i) {
+        auto *head = new QLabel(QString::fromLatin1(kAxisNames[i]), joints);
+        head->setProperty("role", QStringLiteral("heading"));
+        head->setAlignment(Qt::AlignCenter);
+        j->addWidget(head, 0, i + 1);
+    }
+    // Fields are created column by column so that Tab walks one joint at a time.
+    for (int r = 0; r < static_cast<int>(std::size(quantities)); ++r)
+        j->addWidget(new QLabel(quantities[r].label, joints), r + 1, 0);
+    for (int i = 0; i < 3; ++i) {
+        const bool angular = i == 0;
+        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
+        for (int r = 0; r < static_cast<int>(std::size(quantities)); ++r) {
+            const Quantity &q = quantities[r];
+            const QString key = QStringLiteral("robot.joints.%1.%2_%3%4")
+                                    .arg(QString::fromLatin1(kAxisNames[i]), QString::fromLatin1(q.name), u, QString::fromLatin1(q.suffix));
+            const double range = angular ? q.angular : q.linear;
+            QString suffix = u;
+            if (q.suffix[0] != '\0')
+                suffix += QStringLiteral("/s") + (q.suffix[2] == '2' ? QStringLiteral("²") : q.suffix[2] == '3' ? QStringLiteral("³") : QString());
+            auto *f = addField(key, q.signedValue ? -range : 0.0, range, 3, suffix);
+            f->setParent(joints);
+            j->addWidget(f, r + 1, i + 1);
+        }
+    }
+    j->setColumnStretch(4, 1);
+    contentLayout->addWidget(joints);
+    contentLayout->addStretch();
+    scroll->setWidget(content);
+    layout->addWidget(scroll, 1);
+
+    m_calibrationMessage = new QLabel(page);
+    m_calibrationMessage->setObjectName(QStringLiteral("calibrationMessage"));
+    m_calibrationMessage->setWordWrap(true);
+    m_calibrationMessage->setProperty("error", false);
+    m_calibrationMessage->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    layout->addWidget(m_calibrationMessage);
+
+    auto *buttons = new QHBoxLayout;
+    m_revisionLabel = new QLabel(page);
+    buttons->addWidget(m_revisionLabel, 1);
+    m_revertButton = new QPushButton(tr("Re&vert"), page);
+    m_revertButton->setObjectName(QStringLiteral("revertButton"));
+    m_saveButton = new QPushButton(tr("&Save"), page);
+    m_saveButton->setObjectName(QStringLiteral("saveButton"));
+    m_applyButton = new QPushButton(tr("Apply to P&LC"), page);
+    m_applyButton->setObjectName(QStringLiteral("applyButton"));
+    buttons->addWidget(m_revertButton);
+    buttons->addWidget(m_saveButton);
+    buttons->addWidget(m_applyButton);
+    layout->addLayout(buttons);
+
+    connect(m_revertButton, &QPushButton::clicked, this, [this] {
+        loadFields(m_config);
+        showCalibrationMessage(tr("Edits discarded: showing revision %1.").arg(m_config.revision), false);
+    });
+    connect(m_saveButton, &QPushButton::clicked, this, [this] { save(); });
+    connect(m_applyButton, &QPushButton::clicked, this, [this] { applyToPlc(); });
+    return page;
+}
+
+void TechnicianPanel::loadFields(const drivers::Config &c)
+{
+    m_loadingFields = true;
+    auto set = [this](const QString &key, double value) {
+        if (auto *f = qobject_cast<QDoubleSpinBox *>(m_fields.value(key)))
+            f->setValue(value);
+    };
+    for (int i = 0; i < 3; ++i)
+        set(QStringLiteral("robot.rcm_mm[%1]").arg(i), c.robot.rcm[i] / kMm);
+    set(QStringLiteral("robot.tools.endoscope.offset_m_mm"), c.robot.endoscope.offsetM / kMm);
+    set(QStringLiteral("robot.tools.instrument.offset_m_mm"), c.robot.instrument.offsetM / kMm);
+    for (int i = 0; i < 3; ++i) {
+        const core::JointLimits &l = c.robot.joints[static_cast<std::size_t>(i)];
+        const bool angular = i == 0;
+        const double k = angular ? kDeg : kMm;
+        const QString p = QStringLiteral("robot.joints.%1.").arg(QString::fromLatin1(kAxisNames[i]));
+        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
+        set(p + QStringLiteral("travel_min_") + u, l.travelMin / k);
+        set(p + QStringLiteral("travel_max_") + u, l.travelMax / k);
+        set(p + QStringLiteral("soft_min_") + u, l.softMin / k);
+        set(p + QStringLiteral("soft_max_") + u, l.softMax / k);
+        set(p + QStringLiteral("max_velocity_") + u + QStringLiteral("_s"), l.maxVelocity / k);
+        set(p + QStringLiteral("max_acceleration_") + u + QStringLiteral("_s2"), l.maxAcceleration / k);
+        set(p + QStringLiteral("max_jerk_") + u + QStringLiteral("_s3"), l.maxJerk / k);
+        set(p + QStringLiteral("max_following_error_") + u, l.maxFollowingError / k);
+        set(p + QStringLiteral("home_offset_") + u, l.homeOffset / k);
+    }
+    m_watchdog->setValue(c.plc.watchdogMs);
+    m_loadingFields = false;
+    clearFieldErrors();
+    m_revisionLabel->setText(tr("Revision %1 — %2").arg(m_config.revision).arg(m_configPath.isEmpty() ? tr("no file") : m_configPath));
+}
+
+drivers::Config TechnicianPanel::editedConfig() const
+{
+    drivers::Config c = m_config;
+    auto get = [this](const QString &key) {
+        auto *f = qobject_cast<QDoubleSpinBox *>(m_fields.value(key));
+        return f ? f->value() : 0.0;
+    };
+    // Unchanged fields keep their exact value (the spin boxes round to their decimals).
+    auto take = [&](double &si, const QString &key, double k) {
+        auto *f = qobject_cast<QDoubleSpinBox *>(m_fields.value(key));
+        if (!f)
+            return;
+        const double shown = QString::number(si / k, 'f', f->decimals()).toDouble();
+        if (f->value() != shown)
+            si = get(key) * k;
+    };
+    for (int i = 0; i < 3; ++i)
+        take(c.robot.rcm[i], QStringLiteral("robot.rcm_mm[%1]").arg(i), kMm);
+    take(c.robot.endoscope.offsetM, QStringLiteral("robot.tools.endoscope.offset_m_mm"), kMm);
+    take(c.robot.instrument.offsetM, QStringLiteral("robot.tools.instrument.offset_m_mm"), kMm);
+    for (int i = 0; i < 3; ++i) {
+        core::JointLimits &l = c.robot.joints[static_cast<std::size_t>(i)];
+        const bool angular = i == 0;
+        const double k = angular ? kDeg : kMm;
+        const QString p = QStringLiteral("robot.joints.%1.").arg(QString::fromLatin1(kAxisNames[i]));
+        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
+        take(l.travelMin, p + QStringLiteral("travel_min_") + u, k);
+        take(l.travelMax, p + QStringLiteral("travel_max_") + u, k);
+        take(l.softMin, p + QStringLiteral("soft_min_") + u, k);
+        take(l.softMax, p + QStringLiteral("soft_max_") + u, k);
+        take(l.maxVelocity, p + QStringLiteral("max_velocity_") + u + QStringLiteral("_s"), k);
+        take(l.maxAcceleration, p + QStringLiteral("max_acceleration_") + u + QStringLiteral("_s2"), k);
+        take(l.maxJerk, p + QStringLiteral("max_jerk_") + u + QStringLiteral("_s3"), k);
+        take(l.maxFollowingError, p + QStringLiteral("max_following_error_") + u, k);
+        take(l.homeOffset, p + QStringLiteral("home_offset_") + u, k);
+    }
+    c.plc.watchdogMs = m_watchdog->value();
+    return c;
+}
+
+void TechnicianPanel::clearFieldErrors()
+{
+    for (QAbstractSpinBox *f : std::as_const(m_fields)) {
+        if (f->property("invalid").toBool()) {
+            f->setProperty("invalid", false);
+            repolish(f);
+        }
+    }
+}
+
+void TechnicianPanel::showCalibrationMessage(const QString &text, bool error)
+{
+    m_calibrationMessage->setText(text);
+    m_calibrationMessage->setProperty("error", error);
+    repolish(m_calibrationMessage);
+}
+
+bool TechnicianPanel::validateEdits()
+{
+    clearFieldErrors();
+    const auto error = drivers::ConfigStore::validate(editedConfig());
+    if (!error) {
+        showCalibrationMessage(QString(), false);
+        return true;
+    }
+    if (QAbstractSpinBox *f = m_fields.value(error->key)) {
+        f->setProperty("invalid", true);
+        repolish(f);
+    }
+    showCalibrationMessage(tr("Refused: %1").arg(error->message()), true);
+    return false;
+}
+
+void TechnicianPanel::setConfig(const drivers::Config &config, const QString &path)
+{
+    m_config = config;
+    m_configPath = path;
+    loadFields(config);
+    showCalibrationMessage(QString(), false);
+}
+
+bool TechnicianPanel::save()
+{
+    if (!validateEdits())
+        return false;
+    if (m_configPath.isEmpty()) {
+        showCalibrationMessage(tr("Not saved: no configuration file is set."), true);
+        return false;
+    }
+    drivers::Config c = editedConfig();
+    c.revision = m_config.revision + 1;
+    if (const auto error = drivers::ConfigStore::save(m_configPath, c)) {
+        if (QAbstractSpinBox *f = m_fields.value(error->key)) {
+            f->setProperty("invalid", true);
+            repolish(f);
+        }
+        showCalibrationMessage(tr("Not saved: %1").arg(error->message()), true);
+        return false;
+    }
+    m_config = c;
+    loadFields(m_config);
+    showCalibrationMessage(tr("Saved revision %1 to %2 (previous version kept as %3.prev).")
+                               .arg(c.revision)
+                               .arg(m_configPath, QFileInfo(m_configPath).fileName()),
+                           false);
+    if (m_log)
+        m_log->log(drivers::EventKind::Config, QStringLiteral("technician"),
+                   QStringLiteral("configuration saved (revision %1)").arg(c.revision),
+                   QJsonObject{{QStringLiteral("revision"), c.revision}, {QStringLiteral("path"), m_configPath}});
+    emit configSaved(m_config);
+    return true;
+}
+
+bool TechnicianPanel::applyToPlc()
+{
+    if (!validateEdits())
+        return false;
+    showCalibrationMessage(tr("Sending the joint limits and watchdog to the PLC…"), false);
+    emit applyToPlcRequested(editedConfig());
+    return true;
+}
+
+void TechnicianPanel::showApplyResult(bool ok, const QString &text)
+{
+    showCalibrationMessage(ok ? tr("PLC parameters written and read back: %1").arg(text)
+                              : tr("PLC parameters NOT applied: %1").arg(text),
+                           !ok);
+}
+
+// ---------------------------------------------------------------- Diagnostics
+
+QWidget *TechnicianPanel::buildDiagnosticsPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("diagnosticsPage"));
+    auto *layout = new QHBoxLayout(page);
+
+    m_registerTable = new QTableWidget(drivers::icd::kInputCount, 4, page);
+    m_registerTable->setObjectName(QStringLiteral("registerTable"));
+    m_registerTable->setHorizontalHeaderLabels({tr("Addr"), tr("Name (ICD)"), tr("Hex"), tr("Dec")});
+    m_registerTable->verticalHeader()->hide();
+    m_registerTable->setAlternatingRowColors(true);
+    m_registerTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
+    m_registerTable->horizontalHeader()->setSectionResizeMode(1, QHeaderView::Stretch);
+    m_registerTable->verticalHeader()->setDefaultSectionSize(26);
+    for (int a = 0; a < drivers::icd::kInputCount; ++a) {
+        setCell(m_registerTable, a, 0, QString::number(a));
+        setCell(m_registerTable, a, 1, registerName(a));
+        setCell(m_registerTable, a, 2, QStringLiteral("0x0000"));
+        setCell(m_registerTable, a, 3, QStringLiteral("0"));
+    }
+    m_registerTable->resizeColumnToContents(0);
+    m_registerTable->setColumnWidth(2, 90);
+    m_registerTable->setColumnWidth(3, 80);
+    m_registerTable->setMinimumWidth(460);
+    layout->addWidget(m_registerTable, 3);
+
+    auto *right = new QVBoxLayout;
+    auto *links = new QGroupBox(tr("Links"), page);
+    auto *linksLayout = new QVBoxLayout(links);
+    m_linkTable = new QTableWidget(4, 3, links);
+    m_linkTable->setObjectName(QStringLiteral("linkTable"));
+    m_linkTable->setHorizontalHeaderLabels({tr("Health"), tr("RTT [ms]"), tr("Age [ms]")});
+    m_linkTable->setVerticalHeaderLabels({tr("PLC"), tr("Pico"), tr("Input"), tr("Camera")});
+    m_linkTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
+    m_linkTable->horizontalHeader()->setSectionResizeMode(0, QHeaderView::Stretch);
+    m_linkTable->verticalHeader()->setDefaultSectionSize(28);
+    m_linkTable->setFixedHeight(4 * 28 + 40);
+    linksLayout->addWidget(m_linkTable);
+    right->addWidget(links);
+
+    auto *pico = new QGroupBox(tr("Pico telemetry"), page);
+    auto *picoLayout = new QVBoxLayout(pico);
+    m_telemetry = new QLabel(pico);
+    m_telemetry->setObjectName(QStringLiteral("picoTelemetry"));
+    m_telemetry->setProperty("role", QStringLiteral("value"));
+    m_telemetry->setWordWrap(true);
+    picoLayout->addWidget(m_telemetry);
+    right->addWidget(pico);
+
+    auto *loop = new QGroupBox(tr("Control loop"), page);
+    auto *loopLayout = new QVBoxLayout(loop);
+    m_loopLabel = new QLabel(loop);
+    m_loopLabel->setObjectName(QStringLiteral("loopPeriod"));
+    m_loopLabel->setProperty("role", QStringLiteral("value"));
+    m_loopLabel->setWordWrap(true);
+    loopLayout->addWidget(m_loopLabel);
+    right->addWidget(loop);
+    right->addStretch();
+    layout->addLayout(right, 2);
+    return page;
+}
+
+void TechnicianPanel::refreshDiagnostics()
+{
+    const auto &s = m_snapshot;
+    for (int a = 0; a < drivers::icd::kInputCount; ++a) {
+        const std::uint16_t v = s.plcRegisters[static_cast<std::size_t>(a)];
+        setCell(m_registerTable, a, 2, QStringLiteral("0x%1").arg(v, 4, 16, QLatin1Char('0')).toUpper().replace(QLatin1String("0X"), QLatin1String("0x")));
+        setCell(m_registerTable, a, 3, QString::number(v));
+    }
+    const drivers::LinkView *views[] = {&s.plc, &s.pico, &s.inputLink, &s.camera};
+    for (int r = 0; r < 4; ++r) {
+        setCell(m_linkTable, r, 0, healthText(*views[r]));
+        setCell(m_linkTable, r, 1, QString::number(views[r]->rttMs, 'f', 1));
+        setCell(m_linkTable, r, 2, QString::number(views[r]->ageMs, 'f', 0));
+    }
+    m_telemetry->setText(tr("flags 0x%1, axis faults 0x%2\n"
+                            "measured  roll %3° pitch %4° yaw %5° grip %6\n"
+                            "target    roll %7° pitch %8° yaw %9° grip %10\n"
+                            "currents  %11 / %12 / %13 / %14 mA")
+                             .arg(s.picoFlags, 2, 16, QLatin1Char('0'))
+                             .arg(s.picoAxisFaults, 2, 16, QLatin1Char('0'))
+                             .arg(s.wristMeasured.roll / kDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.pitch / kDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.yaw / kDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.grip, 0, 'f', 2)
+                             .arg(s.wristTarget.roll / kDeg, 0, 'f', 1)
+                             .arg(s.wristTarget.pitch / kDeg, 0, 'f', 1)
+                             .arg(s.wristTarget.yaw / kDeg, 0, 'f', 1)
+                             .arg(s.wristTarget.grip, 0, 'f', 2)
+                             .arg(s.wristCurrentMa[0])
+                             .arg(s.wristCurrentMa[1])
+                             .arg(s.wristCurrentMa[2])
+                             .arg(s.wristCurrentMa[3]));
+    m_loopLabel->setText(tr("period p50 %1 µs, p99 %2 µs\njitter p99 %3 µs, %4 cycles\nPLC time %5 ms")
+                             .arg(s.periodP50Us, 0, 'f', 0)
+                             .arg(s.periodP99Us, 0, 'f', 0)
+                             .arg(s.jitterP99Us, 0, 'f', 0)
+                             .arg(s.cycles)
+                             .arg(s.plcTimeMs));
+}
+
+// ---------------------------------------------------------------- Plots
+
+QWidget *TechnicianPanel::buildPlotsPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("plotsPage"));
+    auto *layout = new QVBoxLayout(page);
+    m_plot = new JointPlot(page);
+    layout->addWidget(m_plot);
+    return page;
+}
+
+// ---------------------------------------------------------------- Event log
+
+QWidget *TechnicianPanel::buildLogPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("logPage"));
+    auto *layout = new QVBoxLayout(page);
+    auto *filters = new QHBoxLayout;
+    auto *kindLabel = new QLabel(tr("&Kind:"), page);
+    m_kindFilter = new QComboBox(page);
+    m_kindFilter->setObjectName(QStringLiteral("eventKindFilter"));
+    m_kindFilter->addItem(tr("All"), -1);
+    for (auto kind : {drivers::EventKind::Transition, drivers::EventKind::Command, drivers::EventKind::Fault,
+                      drivers::EventKind::Operator, drivers::EventKind::Link, drivers::EventKind::Config,
+                      drivers::EventKind::Info})
+        m_kindFilter->addItem(QString::fromLatin1(drivers::toString(kind)), static_cast<int>(kind));
+    kindLabel->setBuddy(m_kindFilter);
+    auto *textLabel = new QLabel(tr("&Find:"), page);
+    m_textFilter = new QLineEdit(page);
+    m_textFilter->setObjectName(QStringLiteral("eventTextFilter"));
+    m_textFilter->setPlaceholderText(tr("text in source or message"));
+    m_textFilter->setClearButtonEnabled(true);
+    textLabel->setBuddy(m_textFilter);
+    filters->addWidget(kindLabel);
+    filters->addWidget(m_kindFilter);
+    filters->addWidget(textLabel);
+    filters->addWidget(m_textFilter, 1);
+    layout->addLayout(filters);
+    m_eventList = new QListWidget(page);
+    m_eventList->setObjectName(QStringLiteral("eventList"));
+    m_eventList->setAlternatingRowColors(true);
+    m_eventList->setUniformItemSizes(true);
+    layout->addWidget(m_eventList, 1);
+
+    connect(m_kindFilter, &QComboBox::currentIndexChanged, this, &TechnicianPanel::applyEventFilter);
+    connect(m_textFilter, &QLineEdit::textChanged, this, &TechnicianPanel::applyEventFilter);
+    return page;
+}
+
+void TechnicianPanel::addEvent(const drivers::Event &e)
+{
+    const QString when = QDateTime::fromMSecsSinceEpoch(e.wallMs).toString(QStringLiteral("HH:mm:ss.zzz"));
+    auto *item = new QListWidgetItem(QStringLiteral("%1  %2  %3: %4")
+                                         .arg(when, QString::fromLatin1(drivers::toString(e.kind)).leftJustified(10), e.source, e.message));
+    item->setData(Qt::UserRole, static_cast<int>(e.kind));
+    if (e.kind == drivers::EventKind::Fault)
+        item->setForeground(QColor(0xff, 0x8a, 0x80));
+    else if (e.kind == drivers::EventKind::Config)
+        item->setForeground(QColor(0xa5, 0xd6, 0xa7));
+    m_eventList->addItem(item);
+    while (m_eventList->count() > static_cast<int>(drivers::EventLog::kRecent))
+        delete m_eventList->takeItem(0);
+    const int row = m_eventList->count() - 1;
+    m_eventList->item(row)->setHidden(!eventMatches(row));
+    if (m_eventList->isVisible())
+        m_eventList->scrollToBottom();
+}
+
+bool TechnicianPanel::eventMatches(int row) const
+{
+    const QListWidgetItem *item = m_eventList->item(row);
+    const int kind = m_kindFilter->currentData().toInt();
+    if (kind >= 0 && item->data(Qt::UserRole).toInt() != kind)
+        return false;
+    const QString text = m_textFilter->text().trimmed();
+    return text.isEmpty() || item->text().contains(text, Qt::CaseInsensitive);
+}
+
+void TechnicianPanel::applyEventFilter()
+{
+    for (int row = 0; row < m_eventList->count(); ++row)
+        m_eventList->item(row)->setHidden(!eventMatches(row));
+}
+
+// ---------------------------------------------------------------- Snapshots
+
+void TechnicianPanel::updateSnapshot(const drivers::ControlSnapshot &snapshot)
+{
+    m_snapshot = snapshot;
+    m_haveSnapshot = true;
+    trackHoming(snapshot);
+    m_plot->append(snapshot); // cheap: ≤ 30 Hz into a ring buffer, drawn only while visible
+}
+
+void TechnicianPanel::refreshVisiblePage()
+{
+    if (!m_auth.isUnlocked())
+        return;
+    QWidget *page = m_tabs->currentWidget();
+    if (page == m_homingPage)
+        refreshHoming();
+    else if (page == m_diagnosticsPage)
+        refreshDiagnostics();
+}
+
+} // namespace sc::ui
