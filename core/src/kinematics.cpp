@@ -93,7 +93,7 @@ IkResult Kinematics::inverse(const Eigen::Vector3d &tip, LimitSet limits) const
         r.status = KinematicsStatus::AtRcm;
         return r;
     }
-    const double horizontal = std::hypot(d.x(), d.z()); // ins · cos ψ
+    const double horizontal = std::sqrt(d.x() * d.x() + d.z() * d.z()); // ins · cos ψ (no overflow at robot scales)
     if (!(horizontal > kCosPsiTolerance * ins)) {
         r.status = KinematicsStatus::OrientationUndefined;
         return r;

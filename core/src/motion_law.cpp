@@ -10,7 +10,8 @@ namespace {
 
 /// Relative slack accepted on a requested duration shorter than the time-optimal one.
 constexpr double kDurationSlack = 1e-12;
-/// Bisection steps for the synchronised S-curve: more than enough to exhaust double precision.
+/// Iteration bound of the synchronised S-curve root finder (Newton inside a bisection bracket:
+/// converges in a handful of steps; the bound only guarantees termination).
 constexpr int kMaxBisection = 200;
 /// Fraction of AMAX the streaming tracker keeps in reserve when it plans to brake.
 constexpr double kBrakingMargin = 1e-6;
@@ -69,6 +70,46 @@ double optimalPeak(double D, const AxisLimits &l, ProfileKind kind)
         vp = (-b + std::sqrt(b * b + 4.0 * a * D)) / 2.0;
     }
     return std::min(vp, v);
+}
+
+
+/// S-curve cruise velocity vp ≤ vOpt whose profile lasts exactly T ≥ T(vOpt), for D > 0.
+/// T(vp) = Tacc(vp) + D/vp decreases strictly on (0, vOpt]. When a is reached (vp ≥ a²/j) it is
+/// the smaller root of vp²/a + (a/j − T)·vp + D = 0; otherwise, with s = √vp, the smaller positive
+/// root of 2s³/√j − T·s² + D = 0, found by Newton's method kept inside a bisection bracket.
+double sCurveCruiseForDuration(double D, const AxisLimits &l, double T, double vOpt)
+{
+    const double a = l.maxAcceleration, j = l.maxJerk;
+    const double aj = a / j;
+    const double b = T - aj;
+    const double disc = b * b - 4.0 * D / a;
+    if (b > 0.0 && disc >= 0.0) {
+        const double vp = 2.0 * D / (b + std::sqrt(disc)); // = a(b − √disc)/2 without cancellation
+        if (vp * j >= a * a)
+            return std::min(vp, vOpt);
+    }
+    const double sj = std::sqrt(j);
+    auto g = [&](double x) { return 2.0 * x * x * x / sj - T * x * x + D; };
+    double lo = std::sqrt(D / T);                          // g(lo) = 2 lo³/√j > 0
+    double hi = std::min(std::sqrt(vOpt), std::sqrt(a * a / j)); // g(hi) ≤ 0 here
+    double x = hi;
+    for (int i = 0; i < kMaxBisection; ++i) {
+        const double gx = g(x);
+        if (gx > 0.0)
+            lo = x;
+        else
+            hi = x;
+        if (gx == 0.0 || hi - lo <= 4.0 * std::numeric_limits<double>::epsilon() * hi)
+            break;
+        const double dg = 6.0 * x * x / sj - 2.0 * T * x;
+        double next = dg != 0.0 ? x - gx / dg : 0.5 * (lo + hi);
+        if (!(next > lo && next < hi))
+            next = 0.5 * (lo + hi);
+        if (std::abs(next - x) <= 2.0 * std::numeric_limits<double>::epsilon() * x)
+            break; // converged (Newton approaches from one side, so the bracket need not shrink)
+        x = next;
+    }
+    return std::min(hi * hi, vOpt); // g(hi) ≤ 0: the profile is not shorter than T
 }
 
 } // namespace
@@ -188,18 +229,7 @@ PlanStatus AxisProfile::planWithDuration(double start, double target, const Axis
             const double disc = std::max(0.0, a * a * duration * duration - 4.0 * a * D);
             vp = 2.0 * a * D / (a * duration + std::sqrt(disc));
         } else {
-            // T(vp) = Tacc(vp) + D/vp decreases strictly on (0, vOpt]; T(D/T) > T ≥ T(vOpt).
-            double lo = D / duration, hi = vOpt;
-            for (int i = 0; i < kMaxBisection; ++i) {
-                const double mid = 0.5 * (lo + hi);
-                if (mid <= lo || mid >= hi)
-                    break;
-                if (accelTime(mid, limits, kind) + D / mid > duration)
-                    lo = mid;
-                else
-                    hi = mid;
-            }
-            vp = hi;
+            vp = sCurveCruiseForDuration(D, limits, duration, vOpt);
         }
         vp = std::min(vp, vOpt);
     }
