@@ -1,5 +1,6 @@
 // Suite "core": cost of the kinematic model and of the motion-law planner, per call.
-// Each figure is the median of 7 timed repetitions over fixed-seed inputs (machine is shared).
+// Each figure is the best (least disturbed) of 41 short timed repetitions over fixed-seed inputs: on a
+// shared, loaded machine preemption only ever adds time, so the minimum estimates the cost.
 #include "bench.h"
 
 #include "sc/core/kinematics.h"
@@ -14,18 +15,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Median over repetitions of the time per call [ns] of fn(i) for i in 0..calls-1.
-template <typename Fn> double medianNsPerCall(int calls, Fn &&fn)
+/// Best over repetitions of the time per call [ns] of fn(i) for i in 0..calls-1.
+template <typename Fn> double bestNsPerCall(int calls, Fn &&fn)
 {
     std::vector<double> runs;
-    for (int rep = 0; rep < 7; ++rep) {
+    for (int rep = 0; rep < 41; ++rep) {
         const auto t0 = Clock::now();
         for (int i = 0; i < calls; ++i)
             fn(i);
         runs.push_back(std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / calls);
     }
-    std::sort(runs.begin(), runs.end());
-    return runs[runs.size() / 2];
+    return *std::min_element(runs.begin(), runs.end());
 }
 
 void benchCore(sc::bench::Reporter &r)
@@ -43,17 +43,17 @@ void benchCore(sc::bench::Reporter &r)
         tips[i] = k.forward(qs[i]).tip;
         vels[i] = Eigen::Vector3d(uni(-0.05, 0.05), uni(-0.05, 0.05), uni(-0.05, 0.05));
     }
-    constexpr int kCalls = 400000;
-    r.figure("igm_ns", medianNsPerCall(kCalls, [&](int i) {
+    constexpr int kCalls = 20000;
+    r.figure("igm_ns", bestNsPerCall(kCalls, [&](int i) {
         sc::bench::doNotOptimize(k.inverse(tips[static_cast<std::size_t>(i % kInputs)]));
     }), "ns");
-    r.figure("fgm_ns", medianNsPerCall(kCalls, [&](int i) {
+    r.figure("fgm_ns", bestNsPerCall(kCalls, [&](int i) {
         sc::bench::doNotOptimize(k.forward(qs[static_cast<std::size_t>(i % kInputs)]));
     }), "ns");
-    r.figure("jacobian_ns", medianNsPerCall(kCalls, [&](int i) {
+    r.figure("jacobian_ns", bestNsPerCall(kCalls, [&](int i) {
         sc::bench::doNotOptimize(k.jacobian(qs[static_cast<std::size_t>(i % kInputs)]));
     }), "ns");
-    r.figure("joint_velocity_ns", medianNsPerCall(kCalls, [&](int i) {
+    r.figure("joint_velocity_ns", bestNsPerCall(kCalls, [&](int i) {
         const auto n = static_cast<std::size_t>(i % kInputs);
         sc::bench::doNotOptimize(k.jointVelocity(qs[n], vels[n]));
     }), "ns");
@@ -69,9 +69,9 @@ void benchCore(sc::bench::Reporter &r)
         const auto &q = qs[static_cast<std::size_t>((i + 1) % kInputs)];
         to[n] = {q.x(), q.y(), q.z()};
     }
-    constexpr int kPlans = 50000;
+    constexpr int kPlans = 2000;
     for (ProfileKind kind : {ProfileKind::Trapezoidal, ProfileKind::SCurve}) {
-        const double ns = medianNsPerCall(kPlans, [&](int i) {
+        const double ns = bestNsPerCall(kPlans, [&](int i) {
             const auto n = static_cast<std::size_t>(i % kInputs);
             MultiAxisMove m;
             sc::bench::doNotOptimize(MultiAxisMove::plan(from[n], to[n], limits, 7, kind, true, m));
@@ -81,10 +81,10 @@ void benchCore(sc::bench::Reporter &r)
     }
     MultiAxisMove move;
     MultiAxisMove::plan(from[0], to[0], limits, 7, ProfileKind::SCurve, true, move);
-    r.figure("profile_sample_ns", medianNsPerCall(kCalls, [&](int i) {
+    r.figure("profile_sample_ns", bestNsPerCall(kCalls, [&](int i) {
         sc::bench::doNotOptimize(move.sample(move.duration * (i % 1000) / 1000.0));
     }), "ns");
-    r.figure("stream_step_ns", medianNsPerCall(kCalls, [&](int i) {
+    r.figure("stream_step_ns", bestNsPerCall(kCalls, [&](int i) {
         const StreamState s{0.01 * (i % 100), 0.0, 0.0};
         sc::bench::doNotOptimize(streamStep(s, 0.5, limits[1], 0.001));
     }), "ns");
