@@ -106,10 +106,10 @@ double sCurveCruiseForDuration(double D, const AxisLimits &l, double T, double v
         if (!(next > lo && next < hi))
             next = 0.5 * (lo + hi);
         if (std::abs(next - x) <= 2.0 * std::numeric_limits<double>::epsilon() * x)
-            break; // converged (Newton approaches from one side, so the bracket need not shrink)
+            return std::min(next * next, vOpt); // Newton converged (from one side: the bracket need not close)
         x = next;
     }
-    return std::min(hi * hi, vOpt); // g(hi) ≤ 0: the profile is not shorter than T
+    return std::min(hi * hi, vOpt); // bracket closed on the root
 }
 
 } // namespace

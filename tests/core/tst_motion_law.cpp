@@ -220,6 +220,29 @@ private slots:
         }
     }
 
+    void stretchedProfilesStillArrive_data() { randomProfiles_data(); }
+    void stretchedProfilesStillArrive()
+    {
+        // Many cheap cases over wide ranges (stretch up to 1000×): the cruise velocity found for
+        // the requested duration must make the segments end on the target, within the limits.
+        QFETCH(ProfileKind, kind);
+        std::mt19937_64 rng(kind == ProfileKind::Trapezoidal ? 41 : 42);
+        for (int n = 0; n < 20000; ++n) {
+            const AxisLimits l{logUniform(rng, 1e-3, 10), logUniform(rng, 1e-3, 100), logUniform(rng, 1e-2, 1e5)};
+            const double D = logUniform(rng, 1e-9, 10);
+            AxisProfile opt, p;
+            QCOMPARE(AxisProfile::plan(0.0, D, l, kind, opt), PlanStatus::Ok);
+            const double T = opt.duration() * logUniform(rng, 1.0, 1000.0);
+            QCOMPARE(AxisProfile::planWithDuration(0.0, D, l, kind, T, p), PlanStatus::Ok);
+            QCOMPARE(p.duration(), T);
+            const MotionSample end = p.sample(T * (1.0 - 1e-13));
+            QVERIFY2(std::abs(end.position - D) <= 1e-9 * D,
+                     qPrintable(QStringLiteral("case %1: ends %2 off").arg(n).arg((end.position - D) / D)));
+            QVERIFY(p.peakVelocity() <= std::min(l.maxVelocity, opt.peakVelocity()) * (1 + 1e-12));
+            QVERIFY(p.peakAcceleration() <= l.maxAcceleration * (1 + 1e-12));
+        }
+    }
+
     void trapezoidSyncVelocityIsTheIcdFormula()
     {
         std::mt19937_64 rng(3);
