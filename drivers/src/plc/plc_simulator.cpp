@@ -41,6 +41,11 @@ std::array<PlcSimAxisLayout, 3> PlcSimOptions::defaultLayout()
     a[1] = {0, 471240, 5000, 2000, 1000, 3000, 12000, 50000, 100000, 1000000, 2000};
     // q3: 0..300 mm insertion, home 5 mm, 30 mm/s, 60 mm/s², 600 mm/s³, FERROR 2 mm.
     a[2] = {0, 300000, 5000, 2000, 1000, 3000, 12000, 30000, 60000, 600000, 2000};
+    // The home cam is active from its edge down past the negative limit switch, so the ICD's
+    // rule (back off positive while on the sensor or the negative limit, then search negative)
+    // finds the edge from any start position.
+    for (PlcSimAxisLayout &l : a)
+        l.homeSensorWidth = l.homeSensorEdge - l.travelMin + 2 * l.limitMargin;
     return a;
 }
 
@@ -804,8 +809,12 @@ struct PlcSimulator::Impl {
             if (mode == Mode::Homing && a.home == HomePhase::BackOff && !a.sensor && !a.limit[0]) {
                 a.home = HomePhase::Search;
             } else if (mode == Mode::Homing && a.home == HomePhase::Search && a.sensor && !a.prevSensor) {
-                a.encOffset = latchedHomeOffset[i] - a.phys;
-                a.sp = latchedHomeOffset[i];
+                // The encoder is latched at the edge itself (touch-probe capture): at that
+                // instant encoder and setpoint read HOME_OFFSET. Shifting both by the same amount
+                // keeps the drive command continuous.
+                const double shift = (latchedHomeOffset[i] - static_cast<double>(opt.axes[i].homeSensorEdge)) - a.encOffset;
+                a.encOffset += shift;
+                a.sp += shift;
                 a.home = HomePhase::Decel;
             }
             a.prevSensor = a.sensor;

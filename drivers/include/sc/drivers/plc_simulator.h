@@ -23,7 +23,7 @@ struct PlcSimAxisLayout {
     std::int32_t travelMin = 0;      ///< mechanical travel, also the SOFT/HOME range checked
     std::int32_t travelMax = 0;
     std::int32_t homeSensorEdge = 0; ///< searching negative, the sensor rises here
-    std::int32_t homeSensorWidth = 2000; ///< active for [edge − width, edge]
+    std::int32_t homeSensorWidth = 2000; ///< active for [edge − width, edge] (default: down past the − limit)
     std::int32_t limitMargin = 1000; ///< limit switches active beyond travel ± margin
     /// Seeded random start: physical position = edge + uniform[startAboveMin, startAboveMax].
     std::int32_t startAboveMin = 3000;

@@ -1,0 +1,694 @@
+// PlcClient against the simulated PLC on loopback: commands, homing, moves, refusals, streaming,
+// watchdog, link-loss detection and reconnection, range checks, E-stop, single master, faults.
+#include "sc/core/motion_law.h"
+#include "sc/drivers/config.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_simulator.h"
+
+#include <modbus/modbus.h>
+
+#include <QSignalSpy>
+#include <QTest>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+using namespace sc::drivers;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr auto kWait = 5000ms;
+
+core::RobotParams robot() { return ConfigStore::defaults().robot; }
+
+/// Physical start positions a little above the home sensors (fast homing).
+std::array<std::int32_t, 3> nearHome()
+{
+    const auto L = PlcSimOptions::defaultLayout();
+    return {L[0].homeSensorEdge + 8000, L[1].homeSensorEdge + 2000, L[2].homeSensorEdge + 2000};
+}
+
+struct Rig {
+    std::unique_ptr<PlcSimulator> sim;
+    std::unique_ptr<PlcClient> client;
+
+    explicit Rig(PlcSimOptions opt = {}, int cycleHz = 200, int watchdogMs = 200)
+    {
+        if (!opt.startPosition)
+            opt.startPosition = nearHome();
+        sim = std::make_unique<PlcSimulator>(opt);
+        QString error;
+        if (!sim->start(&error))
+            qFatal("simulator: %s", qPrintable(error));
+        PlcSettings s;
+        s.endpoint = {QStringLiteral("127.0.0.1"), sim->port()};
+        s.cycleHz = cycleHz;
+        s.responseTimeoutMs = 100;
+        s.watchdogMs = watchdogMs;
+        client = std::make_unique<PlcClient>(s, robot());
+    }
+    ~Rig()
+    {
+        client.reset();
+        sim.reset();
+    }
+    bool connect()
+    {
+        if (!client->start().ok())
+            return false;
+        return client->waitForSnapshot([](const PlcSnapshot &s) { return s.link == PlcLinkState::Connected && s.valid; }, kWait);
+    }
+    bool waitFor(const std::function<bool(const PlcSnapshot &)> &p, std::chrono::milliseconds t = kWait)
+    {
+        return client->waitForSnapshot(p, t);
+    }
+    PlcError run(const PlcTicket &t) { return client->waitFor(t, kWait); }
+    bool enableAndHome()
+    {
+        if (!run(client->enable()).ok())
+            return false;
+        if (!run(client->home(7)).ok())
+            return false;
+        return waitFor([](const PlcSnapshot &s) { return s.homed && !s.busy && !s.homing; }, 15000ms);
+    }
+};
+
+std::int32_t u(double si) { return static_cast<std::int32_t>(std::llround(si * 1e6)); }
+
+} // namespace
+
+class TstPlcClient : public QObject {
+    Q_OBJECT
+private slots:
+    void connectsWritesAndVerifiesParameters();
+    void homingFromUnknownOffset();
+    void moves_data();
+    void moves();
+    void refusals();
+    void streamingClampsToSoftLimits();
+    void watchdogTripsWhenHeartbeatStops();
+    void linkLossDetectedAndReconnects_data();
+    void linkLossDetectedAndReconnects();
+    void outOfRangeRefusedBeforeSending();
+    void estopLatchAndResetRules();
+    void stopLevelCancelsMove();
+    void secondMasterIsRefused();
+    void parameterWritesAndWatchdogChange();
+    void injectedFaults();
+    void versionMismatchIsReadOnly();
+    void sustains500Hz();
+};
+
+void TstPlcClient::connectsWritesAndVerifiesParameters()
+{
+    Rig rig;
+    QSignalSpy linkSpy(rig.client.get(), &PlcClient::linkStateChanged);
+    QVERIFY(rig.connect());
+    const PlcSnapshot s = rig.client->latest();
+    QVERIFY(s.parametersVerified);
+    QCOMPARE(s.icdVersion, 1);
+    QVERIFY(s.brakes);
+    QVERIFY(!s.enabled);
+    QVERIFY(!s.homed);
+    QVERIFY(s.plcCycleUs > 500 && s.plcCycleUs < 20000);
+    QVERIFY(!linkSpy.isEmpty());
+    // The PLC holds exactly the robot's limits in µrad / µm.
+    const auto h = rig.sim->holdingRegisters();
+    const core::RobotParams r = robot();
+    QCOMPARE(h[icd::hr::WatchdogMs], 200);
+    for (std::size_t i = 0; i < 3; ++i) {
+        QCOMPARE(icd::getI32(&h[icd::hr::Vmax + 2 * i]), u(r.joints[i].maxVelocity));
+        QCOMPARE(icd::getI32(&h[icd::hr::Amax + 2 * i]), u(r.joints[i].maxAcceleration));
+        QCOMPARE(icd::getI32(&h[icd::hr::Jmax + 2 * i]), u(r.joints[i].maxJerk));
+        QCOMPARE(icd::getI32(&h[icd::hr::SoftMin + 2 * i]), u(r.joints[i].softMin));
+        QCOMPARE(icd::getI32(&h[icd::hr::SoftMax + 2 * i]), u(r.joints[i].softMax));
+        QCOMPARE(icd::getI32(&h[icd::hr::HomeOffset + 2 * i]), u(r.joints[i].homeOffset));
+        QCOMPARE(icd::getI32(&h[icd::hr::Ferror + 2 * i]), u(r.joints[i].maxFollowingError));
+    }
+    // Heartbeat increments every cycle and the PLC echoes it; the rate follows cycleHz.
+    const auto c0 = rig.client->latest().stats.cycles;
+    const auto hb0 = rig.sim->holdingRegisters()[icd::hr::Heartbeat];
+    QTest::qWait(1000);
+    const auto c1 = rig.client->latest().stats.cycles;
+    const auto hb1 = rig.sim->holdingRegisters()[icd::hr::Heartbeat];
+    QVERIFY2(c1 - c0 > 120 && c1 - c0 < 260, qPrintable(QString::number(c1 - c0)));
+    QVERIFY(static_cast<std::uint16_t>(hb1 - hb0) >= c1 - c0 - 5);
+    const int lag = static_cast<std::uint16_t>(rig.sim->holdingRegisters()[icd::hr::Heartbeat] - rig.client->latest().heartbeatEcho);
+    QVERIFY2(lag >= 0 && lag < 20, qPrintable(QString::number(lag)));
+    QVERIFY(rig.client->latest().stats.rttP99Ms > 0.0);
+    QCOMPARE(rig.client->latest().stats.errors, 0u);
+}
+
+void TstPlcClient::homingFromUnknownOffset()
+{
+    PlcSimOptions opt;
+    opt.seed = 42;
+    opt.startPosition = std::nullopt;
+    opt.axes = PlcSimOptions::defaultLayout();
+    auto sim = std::make_unique<PlcSimulator>(opt); // random start, random encoder offset
+    QVERIFY(sim->start());
+    PlcSettings s;
+    s.endpoint = {QStringLiteral("127.0.0.1"), sim->port()};
+    PlcClient client(s, robot());
+    QVERIFY(client.start().ok());
+    QVERIFY(client.waitForSnapshot([](const PlcSnapshot &x) { return x.link == PlcLinkState::Connected && x.valid; }, kWait));
+    // Before homing, the encoder means nothing: it differs from the physical position.
+    const auto phys0 = sim->physicalPosition();
+    const PlcSnapshot before = client.latest();
+    double offsetSum = 0;
+    for (int i = 0; i < 3; ++i)
+        offsetSum += std::abs(before.actualPosition[i] * 1e6 - phys0[static_cast<std::size_t>(i)]);
+    QVERIFY2(offsetSum > 10000, "the simulator should start with an unknown encoder offset");
+    QVERIFY(client.waitFor(client.enable(), kWait).ok());
+    QVERIFY(client.waitFor(client.home(7), kWait).ok());
+    QVERIFY(client.waitForSnapshot([](const PlcSnapshot &x) { return x.homing && x.busy && !x.inPosition; }, kWait));
+    QVERIFY(client.waitForSnapshot([](const PlcSnapshot &x) { return x.homed && !x.busy && !x.homing; }, 20000ms));
+    const PlcSnapshot after = client.latest();
+    QCOMPARE(after.axisHomed, 7);
+    const auto phys = sim->physicalPosition();
+    const core::RobotParams r = robot();
+    for (int i = 0; i < 3; ++i) {
+        // Positions are now meaningful: encoder = physical position, near the home offset.
+        QVERIFY(std::abs(after.actualPosition[i] * 1e6 - phys[static_cast<std::size_t>(i)]) <= 2.0);
+        QVERIFY(std::abs(after.actualPosition[i] - r.joints[static_cast<std::size_t>(i)].homeOffset) < 2e-3);
+        QVERIFY(after.actualPosition[i] < r.joints[static_cast<std::size_t>(i)].homeOffset); // slightly past the sensor
+    }
+    client.stop();
+}
+
+void TstPlcClient::moves_data()
+{
+    QTest::addColumn<int>("profile");
+    QTest::addColumn<bool>("sync");
+    QTest::newRow("trapezoid-async") << 0 << false;
+    QTest::newRow("trapezoid-sync") << 0 << true;
+    QTest::newRow("scurve-async") << 1 << false;
+    QTest::newRow("scurve-sync") << 1 << true;
+}
+
+void TstPlcClient::moves()
+{
+    QFETCH(int, profile);
+    QFETCH(bool, sync);
+    Rig rig;
+    QVERIFY(rig.connect());
+    QVERIFY(rig.enableAndHome());
+    std::mutex m;
+    std::vector<PlcSnapshot> images;
+    connect(rig.client.get(), &PlcClient::snapshotUpdated, this, [&](const PlcSnapshot &s) {
+        std::lock_guard lock(m);
+        images.push_back(s);
+    }, Qt::DirectConnection);
+    const PlcSnapshot start = rig.client->latest();
+    const Eigen::Vector3d target = start.setpointPosition + Eigen::Vector3d(0.05, 0.02, 0.012);
+    const auto kind = static_cast<core::ProfileKind>(profile);
+    QVERIFY(rig.run(rig.client->move(target, kind, sync, 7)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.inPosition && !s.busy; }, 10000ms));
+    QTest::qWait(50);
+    disconnect(rig.client.get(), &PlcClient::snapshotUpdated, this, nullptr);
+    const PlcSnapshot end = rig.client->latest();
+    const auto par = rig.client->parameters();
+    for (int i = 0; i < 3; ++i)
+        QVERIFY2(std::abs(end.actualPosition[i] - target[i]) <= 10e-6, qPrintable(QString::number(end.actualPosition[i] - target[i])));
+
+    // Reference: the same plan from sc::core in ICD units.
+    std::array<double, 3> s0{}, t0{};
+    std::array<core::AxisLimits, 3> lim{};
+    for (std::size_t i = 0; i < 3; ++i) {
+        s0[i] = icd::getI32(&start.raw[icd::ir::SetpointPos + 2 * i]);
+        t0[i] = u(target[static_cast<int>(i)]);
+        lim[i] = {double(u(par.axes[i].maxVelocity)), double(u(par.axes[i].maxAcceleration)), double(u(par.axes[i].maxJerk))};
+    }
+    core::MultiAxisMove plan;
+    QCOMPARE(core::MultiAxisMove::plan(s0, t0, lim, 7, kind, sync, plan), core::PlanStatus::Ok);
+    std::vector<PlcSnapshot> moving;
+    {
+        std::lock_guard lock(m);
+        for (const PlcSnapshot &s : images)
+            if (s.busy)
+                moving.push_back(s);
+    }
+    QVERIFY(moving.size() > 20);
+    // Fit the move's start time (PLC_TIME_MS is truncated to ms), then compare every image.
+    const double firstMs = moving.front().plcTimeMs;
+    double bestErr = 1e18, bestT0 = 0;
+    for (double c = firstMs - 30.0; c <= firstMs; c += 0.1) {
+        double err = 0;
+        for (const PlcSnapshot &s : moving) {
+            const auto ref = plan.sample((s.plcTimeMs - c) / 1000.0);
+            for (std::size_t i = 0; i < 3; ++i)
+                err = std::max(err, std::abs(icd::getI32(&s.raw[icd::ir::SetpointPos + 2 * i]) - ref[i].position));
+        }
+        if (err < bestErr) {
+            bestErr = err;
+            bestT0 = c;
+        }
+    }
+    const double peakV = std::max({plan.axes[0].peakVelocity(), plan.axes[1].peakVelocity(), plan.axes[2].peakVelocity()});
+    qInfo("setpoint vs core::MultiAxisMove: max error %.1f units (peak v %.0f units/s)", bestErr, peakV);
+    QVERIFY2(bestErr <= 2.0 + 0.0015 * peakV, qPrintable(QString::number(bestErr)));
+    for (const PlcSnapshot &s : moving) {
+        const auto ref = plan.sample((s.plcTimeMs - bestT0) / 1000.0);
+        for (std::size_t i = 0; i < 3; ++i) {
+            const double vErr = std::abs(icd::getI32(&s.raw[icd::ir::SetpointVel + 2 * i]) - ref[i].velocity);
+            QVERIFY2(vErr <= 2.0 + 0.0015 * lim[i].maxAcceleration, qPrintable(QString::number(vErr)));
+            // The encoder stays within the following-error limit all along.
+            const double fe = std::abs(s.setpointPosition[static_cast<int>(i)] - s.actualPosition[static_cast<int>(i)]);
+            QVERIFY(fe <= par.axes[i].maxFollowingError);
+        }
+        QVERIFY(!s.fault);
+    }
+    // Synchronised: all axes end together; otherwise each keeps its own time-optimal duration.
+    if (sync) {
+        QVERIFY(std::abs(plan.axes[0].duration() - plan.axes[1].duration()) < 1e-6);
+        QVERIFY(std::abs(plan.axes[0].duration() - plan.axes[2].duration()) < 1e-6);
+    } else {
+        QVERIFY(std::abs(plan.axes[0].duration() - plan.axes[1].duration()) > 1e-3);
+    }
+    const double observed = (moving.back().plcTimeMs - bestT0) / 1000.0;
+    QVERIFY2(std::abs(observed - plan.duration) < 0.05, qPrintable(QString::number(observed - plan.duration)));
+}
+
+void TstPlcClient::refusals()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    const Eigen::Vector3d somewhere(-3.0, 0.01, 0.01);
+    auto refusedWith = [&](const PlcTicket &t, int code) {
+        const PlcError e = rig.run(t);
+        if (e.kind != PlcErrorKind::CommandRefused || e.code != code) {
+            qWarning("expected refusal %d, got %s", code, qPrintable(e.describe()));
+            return false;
+        }
+        return !e.describe().isEmpty();
+    };
+    QVERIFY(refusedWith(rig.client->move(somewhere, core::ProfileKind::Trapezoidal, false, 7), 2)); // not enabled
+    QVERIFY(refusedWith(rig.client->home(7), 2));
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.enabled && !s.brakes; }));
+    QVERIFY(refusedWith(rig.client->move(somewhere, core::ProfileKind::Trapezoidal, false, 7), 8)); // not homed
+    QVERIFY(refusedWith(rig.client->home(0), 7));                                                  // empty mask
+    QVERIFY(refusedWith(rig.client->startStreaming(), 8));                                         // nothing homed
+    QVERIFY(rig.run(rig.client->home(7)).ok());
+    QVERIFY(refusedWith(rig.client->home(1), 1));                                                  // BUSY
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.homed && !s.busy; }, 15000ms));
+    const core::RobotParams r = robot();
+    const Eigen::Vector3d outside(r.joints[0].softMax + 0.01, 0.1, 0.1);
+    QVERIFY(refusedWith(rig.client->move(outside, core::ProfileKind::SCurve, true, 7), 4));
+    // A refused command moves nothing and does not fault.
+    QVERIFY(!rig.client->latest().fault);
+    QVERIFY(!rig.client->latest().busy);
+    const Eigen::Vector3d inside(-2.9, 0.05, 0.05);
+    QVERIFY(rig.run(rig.client->move(inside, core::ProfileKind::Trapezoidal, false, 7)).ok());
+    QVERIFY(refusedWith(rig.client->move(inside, core::ProfileKind::Trapezoidal, false, 7), 1)); // BUSY
+    rig.sim->setFault(PlcSimFault::DriveFault, 1, true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.fault && s.faultCode == 6; }));
+    QVERIFY(refusedWith(rig.client->move(inside, core::ProfileKind::Trapezoidal, false, 1), 3)); // in FAULT
+    QVERIFY(refusedWith(rig.client->enable(), 3));
+}
+
+void TstPlcClient::streamingClampsToSoftLimits()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QVERIFY(rig.enableAndHome());
+    const core::RobotParams r = robot();
+    const PlcSnapshot s0 = rig.client->latest();
+    // A stale target far from the setpoint is never chased: engage refused (4).
+    QVERIFY(rig.client->setStreamTarget(s0.setpointPosition + Eigen::Vector3d(0.0, 0.010, 0.0)).ok());
+    PlcError e = rig.run(rig.client->startStreaming());
+    QCOMPARE(e.kind, PlcErrorKind::CommandRefused);
+    QCOMPARE(e.code, 4);
+    QVERIFY(!rig.client->latest().streaming);
+    rig.client->stopStreaming();
+    // Engage at the setpoint (seeded automatically), then follow.
+    QVERIFY(rig.run(rig.client->startStreaming()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.streaming; }));
+    const PlcError moveWhileStreaming = rig.run(rig.client->move(s0.setpointPosition, core::ProfileKind::Trapezoidal, false, 7));
+    QCOMPARE(moveWhileStreaming.code, 1);
+    const Eigen::Vector3d goal = s0.setpointPosition + Eigen::Vector3d(0.02, 0.01, 0.005);
+    QVERIFY(rig.client->setStreamTarget(goal).ok());
+    QVERIFY(rig.waitFor([&](const PlcSnapshot &s) {
+        return (s.setpointPosition - goal).cwiseAbs().maxCoeff() < 2e-6 && s.setpointVelocity.isZero();
+    }));
+    QVERIFY(!rig.client->latest().limitClamp);
+    // Beyond the soft limit of q2: clamped to SOFT_MIN, LIMIT_CLAMP set, no fault.
+    const Eigen::Vector3d beyond(goal[0], r.joints[1].softMin - 0.01, goal[2]);
+    QVERIFY(rig.client->setStreamTarget(beyond).ok());
+    QVERIFY(rig.waitFor([&](const PlcSnapshot &s) {
+        return s.limitClamp && std::abs(s.setpointPosition[1] - r.joints[1].softMin) < 2e-6 && s.setpointVelocity.isZero();
+    }));
+    QVERIFY(!rig.client->latest().fault);
+    QVERIFY(rig.client->latest().streaming);
+    // RESET clears LIMIT_CLAMP; stopping the stream leaves the axes at rest.
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    rig.client->stopStreaming();
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.streaming && !s.limitClamp && !s.busy; }));
+}
+
+void TstPlcClient::watchdogTripsWhenHeartbeatStops()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.enabled; }));
+    QTest::qWait(400); // heartbeat keeps it alive beyond WATCHDOG_MS
+    QVERIFY(!(rig.sim->inputImage()[icd::ir::Status] & icd::status::Fault));
+    rig.client->stop(); // heartbeat stops (the TCP close itself is not a fault)
+    const auto stopped = Clock::now();
+    QTest::qWait(100);
+    QVERIFY(!(rig.sim->inputImage()[icd::ir::Status] & icd::status::Fault));
+    QTRY_VERIFY_WITH_TIMEOUT(rig.sim->inputImage()[icd::ir::FaultCode] == 1, 3000);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - stopped).count();
+    qInfo("watchdog fault seen %.0f ms after the client stopped (WATCHDOG_MS 200)", ms);
+    const auto img = rig.sim->inputImage();
+    QVERIFY(img[icd::ir::Status] & icd::status::Watchdog);
+    QVERIFY(ms >= 190);
+}
+
+void TstPlcClient::linkLossDetectedAndReconnects_data()
+{
+    QTest::addColumn<QString>("kind");
+    QTest::newRow("frozen") << QStringLiteral("frozen");
+    QTest::newRow("stale-image") << QStringLiteral("stale");
+    QTest::newRow("dropped") << QStringLiteral("drop");
+    QTest::newRow("latency-under-timeout") << QStringLiteral("latency");
+}
+
+void TstPlcClient::linkLossDetectedAndReconnects()
+{
+    QFETCH(QString, kind);
+    Rig rig;
+    QVERIFY(rig.connect());
+    QTest::qWait(200);
+    const auto reconnects0 = rig.client->latest().stats.reconnects;
+    const auto t0 = Clock::now();
+    if (kind == QLatin1String("frozen"))
+        rig.sim->setFrozen(true);
+    else if (kind == QLatin1String("stale"))
+        rig.sim->setStaleImage(true);
+    else if (kind == QLatin1String("drop"))
+        rig.sim->dropConnections();
+    else
+        rig.sim->setLatencyMs(30);
+    if (kind == QLatin1String("latency")) {
+        // 30 ms latency stays within the 100 ms limits: still connected, RTT reflects it.
+        QTest::qWait(800);
+        QCOMPARE(rig.client->linkState(), PlcLinkState::Connected);
+        QVERIFY(rig.client->latest().stats.rttLastMs >= 25.0);
+        return;
+    }
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.link == PlcLinkState::Lost; }, 3000ms));
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    const QString reason = rig.client->latest().linkReason;
+    qInfo("%s: link lost after %.0f ms: %s", qPrintable(kind), ms, qPrintable(reason));
+    QVERIFY(!reason.isEmpty());
+    // ICD: 100 ms (response timeout or PLC_TIME_MS frozen) + one 5 ms cycle; slack for a loaded host.
+    QVERIFY2(ms < 100 + 5 + 250, qPrintable(QString::number(ms)));
+    if (kind == QLatin1String("frozen"))
+        QVERIFY(reason.contains(QLatin1String("no answer")));
+    if (kind == QLatin1String("stale"))
+        QVERIFY(reason.contains(QLatin1String("PLC_TIME_MS")));
+    QCOMPARE(rig.client->home(7).error.kind, PlcErrorKind::NotConnected); // refused synchronously
+    // Back: the client reconnects by itself.
+    rig.sim->setFrozen(false);
+    rig.sim->setStaleImage(false);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.link == PlcLinkState::Connected && s.valid; }, 8000ms));
+    QVERIFY(rig.client->latest().stats.reconnects > reconnects0);
+}
+
+void TstPlcClient::outOfRangeRefusedBeforeSending()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QTest::qWait(50);
+    const auto seq0 = rig.sim->holdingRegisters()[icd::hr::CmdSeq];
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const double inf = std::numeric_limits<double>::infinity();
+    QCOMPARE(rig.client->move(Eigen::Vector3d(nan, 0, 0), core::ProfileKind::Trapezoidal, false, 7).error.kind, PlcErrorKind::InvalidArgument);
+    QCOMPARE(rig.client->move(Eigen::Vector3d(0, inf, 0), core::ProfileKind::Trapezoidal, false, 7).error.kind, PlcErrorKind::InvalidArgument);
+    QCOMPARE(rig.client->move(Eigen::Vector3d(0, 0, 1e4), core::ProfileKind::Trapezoidal, false, 7).error.kind, PlcErrorKind::InvalidArgument);
+    QCOMPARE(rig.client->move(Eigen::Vector3d(0, 0, 0), static_cast<core::ProfileKind>(2), false, 7).error.kind, PlcErrorKind::InvalidArgument);
+    QCOMPARE(rig.client->home(8).error.kind, PlcErrorKind::InvalidArgument);
+    QCOMPARE(rig.client->setStreamTarget(Eigen::Vector3d(0, nan, 0)).kind, PlcErrorKind::InvalidArgument);
+    PlcParameters p = rig.client->parameters();
+    auto refused = [&](PlcParameters bad) {
+        const PlcTicket t = rig.client->writeParameters(bad);
+        return t.error.kind == PlcErrorKind::InvalidArgument && !t.error.describe().isEmpty();
+    };
+    PlcParameters bad = p;
+    bad.watchdogMs = 20;
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[0].maxVelocity = 0.0;
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[1].maxVelocity = 2.5; // 2,500,000 µm/s > 2,000,000
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[2].maxFollowingError = 0.2; // 200,000 µm > 100,000
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[1].softMin = 0.3;
+    bad.axes[1].softMax = 0.2;
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[0].homeOffset = 4.0; // outside the travel
+    QVERIFY(refused(bad));
+    bad = p;
+    bad.axes[2].maxJerk = nan;
+    QVERIFY(refused(bad));
+    QTest::qWait(100);
+    QCOMPARE(rig.sim->holdingRegisters()[icd::hr::CmdSeq], seq0); // nothing was sent
+    QCOMPARE(rig.client->parameters(), p);
+}
+
+void TstPlcClient::estopLatchAndResetRules()
+{
+    Rig rig(PlcSimOptions{}, 100);
+    QVERIFY(rig.connect());
+    QVERIFY(rig.enableAndHome());
+    std::mutex m;
+    std::vector<PlcSnapshot> images;
+    connect(rig.client.get(), &PlcClient::snapshotUpdated, this, [&](const PlcSnapshot &s) {
+        std::lock_guard lock(m);
+        images.push_back(s);
+    }, Qt::DirectConnection);
+    const Eigen::Vector3d far(-2.5, 0.2, 0.15);
+    QVERIFY(rig.run(rig.client->move(far, core::ProfileKind::Trapezoidal, false, 7)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return std::abs(s.setpointVelocity[0]) > 0.3; }));
+    // ESTOP on the wire well before the next 10 ms cycle.
+    double wireMs = 0;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+        QTest::qWait(3);
+        const auto t0 = Clock::now();
+        rig.client->setEstop(true);
+        while (!(rig.sim->holdingRegisters()[icd::hr::Cmd] & icd::cmd::Estop) && Clock::now() - t0 < 1s)
+            std::this_thread::yield();
+        wireMs = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        if (wireMs < 5.0)
+            break;
+        rig.client->setEstop(false);
+        QTest::qWait(20);
+    }
+    qInfo("ESTOP reached the PLC's registers %.2f ms after setEstop(true)", wireMs);
+    QVERIFY2(wireMs < 5.0, qPrintable(QString::number(wireMs)));
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.fault && s.faultCode == 5 && s.estop; }));
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.enabled && s.brakes && !s.busy; }));
+    disconnect(rig.client.get(), &PlcClient::snapshotUpdated, this, nullptr);
+    // Deceleration at 3 × AMAX.
+    const double amax = rig.client->parameters().axes[0].maxAcceleration;
+    double peakDecel = 0;
+    {
+        std::lock_guard lock(m);
+        for (const PlcSnapshot &s : images)
+            if (s.estop)
+                peakDecel = std::max(peakDecel, std::abs(s.setpointAcceleration[0]));
+    }
+    QVERIFY2(std::abs(peakDecel - 3 * amax) < 0.05 * amax, qPrintable(QString::number(peakDecel / amax)));
+    // RESET with ESTOP still set: refused, the fault stays latched.
+    PlcError e = rig.run(rig.client->reset());
+    QCOMPARE(e.kind, PlcErrorKind::CommandRefused);
+    QCOMPARE(e.code, 3);
+    QVERIFY(rig.client->latest().fault);
+    // ESTOP released alone: still latched.
+    rig.client->setEstop(false);
+    QTest::qWait(100);
+    QVERIFY(rig.client->latest().fault);
+    QCOMPARE(rig.client->latest().faultCode, 5);
+    // RESET clears it, and never re-powers.
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault && !s.estop && s.faultCode == 0; }));
+    QTest::qWait(100);
+    QVERIFY(!rig.client->latest().enabled);
+    QVERIFY(rig.client->latest().brakes);
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.enabled && !s.brakes; }));
+}
+
+void TstPlcClient::stopLevelCancelsMove()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QVERIFY(rig.enableAndHome());
+    QVERIFY(rig.run(rig.client->move(Eigen::Vector3d(-2.5, 0.2, 0.15), core::ProfileKind::SCurve, true, 7)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.busy && std::abs(s.setpointVelocity[0]) > 0.1; }));
+    rig.client->setStop(true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.busy && s.setpointVelocity.isZero(); }));
+    const PlcError e = rig.run(rig.client->move(Eigen::Vector3d(-2.5, 0.2, 0.15), core::ProfileKind::SCurve, true, 7));
+    QCOMPARE(e.code, 2); // STOP set
+    rig.client->setStop(false);
+    QTest::qWait(100);
+    QVERIFY(!rig.client->latest().busy); // cancelled, not resumed
+    QVERIFY(!rig.client->latest().inPosition);
+    QVERIFY(rig.client->latest().enabled);
+    QVERIFY(rig.run(rig.client->move(Eigen::Vector3d(-3.0, 0.02, 0.02), core::ProfileKind::SCurve, true, 7)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.inPosition; }, 15000ms));
+    rig.client->disable();
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.enabled && s.brakes; }));
+}
+
+void TstPlcClient::secondMasterIsRefused()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    // A raw second master: reads are open, writes get exception 06.
+    modbus_t *raw = modbus_new_tcp("127.0.0.1", rig.sim->port());
+    QVERIFY(raw);
+    QCOMPARE(modbus_connect(raw), 0);
+    std::uint16_t regs[icd::kInputCount];
+    QCOMPARE(modbus_read_input_registers(raw, 0, icd::kInputCount, regs), icd::kInputCount);
+    QCOMPARE(modbus_write_register(raw, icd::hr::Heartbeat, 1234), -1);
+    QCOMPARE(errno, EMBXSBUSY);
+    modbus_close(raw);
+    modbus_free(raw);
+    // A second console: its parameter write is refused (06), it reports that and keeps retrying.
+    PlcSettings s;
+    s.endpoint = {QStringLiteral("127.0.0.1"), rig.sim->port()};
+    PlcClient second(s, robot());
+    QVERIFY(second.start().ok());
+    QVERIFY(second.waitForSnapshot([](const PlcSnapshot &x) { return x.link == PlcLinkState::Lost; }, kWait));
+    QVERIFY2(second.latest().linkReason.contains(QLatin1String("06")), qPrintable(second.latest().linkReason));
+    QCOMPARE(rig.client->linkState(), PlcLinkState::Connected);
+    // When the first closes, the second takes over.
+    rig.client->stop();
+    QVERIFY(second.waitForSnapshot([](const PlcSnapshot &x) { return x.link == PlcLinkState::Connected; }, 8000ms));
+    second.stop();
+}
+
+void TstPlcClient::parameterWritesAndWatchdogChange()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QSignalSpy spy(rig.client.get(), &PlcClient::parametersFinished);
+    PlcParameters p = rig.client->parameters();
+    p.axes[1].maxVelocity = 0.040;
+    p.axes[2].softMax = 0.250;
+    p.watchdogMs = 300;
+    const PlcTicket t = rig.client->writeParameters(p);
+    QVERIFY(t.ok());
+    QVERIFY(rig.run(t).ok());
+    QCOMPARE(rig.client->parameters(), p);
+    auto h = rig.sim->holdingRegisters();
+    QCOMPARE(icd::getI32(&h[icd::hr::Vmax + 2]), 40000);
+    QCOMPARE(icd::getI32(&h[icd::hr::SoftMax + 4]), 250000);
+    QCOMPARE(h[icd::hr::WatchdogMs], 300);
+    QTRY_VERIFY(!spy.isEmpty());
+    // Changing WATCHDOG_MS while ENABLED: exception 06; the same value is accepted.
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.enabled; }));
+    PlcParameters q = p;
+    q.watchdogMs = 500;
+    const PlcError e = rig.run(rig.client->writeParameters(q));
+    QCOMPARE(e.kind, PlcErrorKind::ModbusException);
+    QCOMPARE(e.code, 6);
+    QCOMPARE(rig.sim->holdingRegisters()[icd::hr::WatchdogMs], 300);
+    q.watchdogMs = 300;
+    q.axes[0].maxFollowingError = 0.01;
+    QVERIFY(rig.run(rig.client->writeParameters(q)).ok());
+    QCOMPARE(rig.client->linkState(), PlcLinkState::Connected);
+    QVERIFY(!rig.client->latest().fault);
+}
+
+void TstPlcClient::injectedFaults()
+{
+    Rig rig;
+    QVERIFY(rig.connect());
+    QVERIFY(rig.enableAndHome());
+    // Drive fault on q2: FAULT 6, AXIS_FAULT b1, q2 loses its homed flag, power removed.
+    rig.sim->setFault(PlcSimFault::DriveFault, 1, true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) {
+        return s.fault && s.faultCode == 6 && s.axisFault == 2 && s.axisHomed == 5 && !s.enabled && s.brakes;
+    }));
+    QCOMPARE(rig.client->latest().describeFault(), QStringLiteral("drive fault"));
+    QCOMPARE(rig.run(rig.client->reset()).code, 3); // cause still there
+    rig.sim->setFault(PlcSimFault::DriveFault, 1, false);
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault && !s.enabled; }));
+    // Hard limit: FAULT 3; RESET clears it while the switch is still active; HOME recovers.
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    rig.sim->setFault(PlcSimFault::LimitPositive, 2, true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.faultCode == 3 && s.axisFault == 4 && (s.limitSwitch & 0x20) && !(s.axisHomed & 4); }));
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault && (s.limitSwitch & 0x20); }));
+    rig.sim->setFault(PlcSimFault::LimitPositive, 2, false);
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    QVERIFY(rig.run(rig.client->home(4)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.axisHomed == 7 && !s.busy; }, 15000ms));
+    // Following error: a disturbance on the q1 encoder larger than FERROR → FAULT 2.
+    rig.sim->setEncoderDisturbance(0, 20000.0);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.faultCode == 2 && s.axisFault == 1; }));
+    rig.sim->setEncoderDisturbance(0, 0.0);
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault; }));
+    // Encoder loss on q3 → FAULT 9, homed flag cleared.
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    rig.sim->setFault(PlcSimFault::EncoderLoss, 2, true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.faultCode == 9 && s.axisFault == 4 && !(s.axisHomed & 4); }));
+    QCOMPARE(PlcError::fault(9).describe(), QStringLiteral("PLC fault 9: encoder loss"));
+    rig.sim->setFault(PlcSimFault::EncoderLoss, 2, false);
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    // Watchdog etc. come out in words too.
+    QVERIFY(PlcError::refused(4).describe().contains(QLatin1String("SOFT_MIN")));
+    QVERIFY(PlcError::modbusException(6).describe().contains(QLatin1String("BUSY")));
+}
+
+void TstPlcClient::versionMismatchIsReadOnly()
+{
+    PlcSimOptions opt;
+    opt.icdVersion = 2;
+    Rig rig(opt);
+    QVERIFY(rig.connect());
+    QCOMPARE(rig.client->latest().icdVersion, 2);
+    QVERIFY(rig.client->latest().linkReason.contains(QLatin1String("ICD_VERSION")));
+    const PlcTicket t = rig.client->enable();
+    QCOMPARE(t.error.kind, PlcErrorKind::VersionMismatch);
+    QTest::qWait(100);
+    const auto h = rig.sim->holdingRegisters();
+    QCOMPARE(h[icd::hr::Cmd], 0); // nothing written to an unknown PLC
+    QCOMPARE(h[icd::hr::Heartbeat], 0);
+}
+
+void TstPlcClient::sustains500Hz()
+{
+    Rig rig(PlcSimOptions{}, 500);
+    QVERIFY(rig.connect());
+    QTest::qWait(200);
+    const auto c0 = rig.client->latest().stats.cycles;
+    const auto t0 = Clock::now();
+    QTest::qWait(2000);
+    const auto s = rig.client->latest();
+    const double hz = (s.stats.cycles - c0) / std::chrono::duration<double>(Clock::now() - t0).count();
+    qInfo("500 Hz requested: %.1f Hz measured, cycle p50 %.3f ms p99 %.3f ms, jitter p99 %.0f us, overruns %llu",
+          hz, s.stats.cycleP50Ms, s.stats.cycleP99Ms, s.stats.jitterP99Us, static_cast<unsigned long long>(s.stats.overruns));
+    QVERIFY2(hz > 400 && hz < 520, qPrintable(QString::number(hz)));
+    QCOMPARE(s.link, PlcLinkState::Connected);
+}
+
+QTEST_GUILESS_MAIN(TstPlcClient)
+#include "tst_plc_client.moc"
