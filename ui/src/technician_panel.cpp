@@ -277,7 +277,7 @@ void TechnicianPanel::updatePinMessage()
 {
     const int left = m_auth.secondsLocked(m_clock());
     if (left > 0) {
-        m_pinMessage->setText(tr("Too many wrong entries: locked for %n more second(s).", nullptr, left));
+        m_pinMessage->setText(tr("Too many wrong entries: locked for %1 more %2.").arg(left).arg(left == 1 ? tr("second") : tr("seconds")));
     } else {
         m_lockTimer->stop();
         m_pinMessage->setText(tr("You may try again."));
@@ -309,10 +309,10 @@ TechnicianAuth::Outcome TechnicianPanel::submitPin()
         emit unlockedChanged(true);
         break;
     case TechnicianAuth::Result::Wrong:
-        showError(tr("Wrong PIN: %n attempt(s) left before a lock-out.", nullptr, outcome.attemptsLeft));
+        showError(tr("Wrong PIN: %1 %2 left before a lock-out.").arg(outcome.attemptsLeft).arg(outcome.attemptsLeft == 1 ? tr("attempt") : tr("attempts")));
         break;
     case TechnicianAuth::Result::Locked:
-        showError(tr("Too many wrong entries: locked for %n more second(s).", nullptr, outcome.secondsLeft));
+        showError(tr("Too many wrong entries: locked for %1 more %2.").arg(outcome.secondsLeft).arg(outcome.secondsLeft == 1 ? tr("second") : tr("seconds")));
         if (!m_lockTimer->isActive()) {
             m_lockTimer->start();
             if (m_log)

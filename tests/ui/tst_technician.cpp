@@ -1,0 +1,443 @@
+// The technician screen offscreen: PIN gating with an injected clock, calibration validation and
+// atomic save, homing masks, diagnostics registers, bounded plots, and a PNG of every page.
+#include "sc/drivers/config.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/ui/joint_plot.h"
+#include "sc/ui/main_window.h"
+#include "sc/ui/technician_auth.h"
+#include "sc/ui/technician_panel.h"
+
+#include <QAbstractSpinBox>
+#include <QApplication>
+#include <QComboBox>
+#include <QCryptographicHash>
+#include <QDoubleSpinBox>
+#include <QFile>
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QPushButton>
+#include <QSignalSpy>
+#include <QTabWidget>
+#include <QTableWidget>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include <chrono>
+
+using namespace std::chrono_literals;
+using sc::ui::TechnicianAuth;
+using sc::ui::TechnicianPanel;
+
+namespace {
+
+const QString kSalt = QStringLiteral("0a1b2c3d4e5f6071");
+const QString kPin = QStringLiteral("2468");
+
+sc::drivers::TechnicianSettings settings()
+{
+    sc::drivers::TechnicianSettings s;
+    s.pinSalt = kSalt;
+    s.pinSha256 = TechnicianAuth::hashPin(kSalt, kPin);
+    s.maxAttempts = 3;
+    s.lockoutS = 60;
+    return s;
+}
+
+void typePin(TechnicianPanel &panel, const QString &pin)
+{
+    panel.pinEdit()->setFocus();
+    QTest::keyClicks(panel.pinEdit(), pin);
+    QTest::keyClick(panel.pinEdit(), Qt::Key_Return);
+}
+
+QString artifact(const char *name) { return QStringLiteral(SURGEON_TEST_ARTIFACTS "/") + QLatin1String(name); }
+
+} // namespace
+
+class TestTechnician : public QObject {
+    Q_OBJECT
+private slots:
+    void initTestCase()
+    {
+        qApp->setStyleSheet(sc::ui::consoleStyleSheet());
+        qRegisterMetaType<sc::drivers::Config>();
+    }
+
+    void hashIsSaltedSha256()
+    {
+        // sha256("ab" + "12") = sha256("ab12"), computed independently.
+        QCOMPARE(TechnicianAuth::hashPin(QStringLiteral("ab"), QStringLiteral("12")),
+                 QStringLiteral("59d937723564937cd1441370c7c7cd9f669f93253dcfab8c50affad3b18d645e"));
+        QVERIFY(TechnicianAuth::hashPin(QStringLiteral("ab"), QStringLiteral("12")) != TechnicianAuth::hashPin(QStringLiteral("ac"), QStringLiteral("12")));
+    }
+
+    void authLocksOutAndRecovers()
+    {
+        TechnicianAuth auth(settings());
+        const auto t0 = TechnicianAuth::Clock::time_point{} + 1000s;
+        auto o = auth.verify(QStringLiteral("1111"), t0);
+        QCOMPARE(o.result, TechnicianAuth::Result::Wrong);
+        QCOMPARE(o.attemptsLeft, 2);
+        QCOMPARE(auth.verify(QStringLiteral("1112"), t0).attemptsLeft, 1);
+        o = auth.verify(QStringLiteral("1113"), t0);
+        QCOMPARE(o.result, TechnicianAuth::Result::Locked);
+        QCOMPARE(o.secondsLeft, 60);
+        // The right PIN is refused while locked.
+        o = auth.verify(kPin, t0 + 59s);
+        QCOMPARE(o.result, TechnicianAuth::Result::Locked);
+        QCOMPARE(o.secondsLeft, 1);
+        QVERIFY(!auth.isUnlocked());
+        // After the lock-out the right PIN works.
+        QCOMPARE(auth.verify(kPin, t0 + 60s).result, TechnicianAuth::Result::Accepted);
+        QVERIFY(auth.isUnlocked());
+        auth.logout();
+        QVERIFY(!auth.isUnlocked());
+        // No hash configured: nothing unlocks, not even an empty PIN.
+        TechnicianAuth none{sc::drivers::TechnicianSettings{}};
+        QCOMPARE(none.verify(QString(), t0).result, TechnicianAuth::Result::NotConfigured);
+    }
+
+    void pinGatingOnTheScreen()
+    {
+        sc::drivers::EventLog log;
+        TechnicianPanel panel(&log);
+        auto now = TechnicianAuth::Clock::time_point{} + 5000s;
+        panel.setClock([&now] { return now; });
+        panel.setAuth(settings());
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        QVERIFY(!panel.isUnlocked());
+        QVERIFY(panel.pinPage()->isVisible());
+        QVERIFY(!panel.tabs()->isVisible());
+
+        // Only digits are accepted by the field.
+        QTest::keyClicks(panel.pinEdit(), QStringLiteral("12ab"));
+        QCOMPARE(panel.pinEdit()->text(), QStringLiteral("12"));
+        panel.pinEdit()->clear();
+
+        typePin(panel, QStringLiteral("1357"));
+        QVERIFY(!panel.isUnlocked());
+        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("2 attempts left")), qPrintable(panel.pinMessage()->text()));
+        QVERIFY(panel.pinEdit()->text().isEmpty());
+        QVERIFY(panel.grab().save(artifact("technician_pin.png")));
+        typePin(panel, QStringLiteral("1358"));
+        QVERIFY(panel.pinMessage()->text().contains(QStringLiteral("1 attempt left")));
+        typePin(panel, QStringLiteral("1359"));
+        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinMessage()->text()));
+
+        now += 30s;
+        typePin(panel, kPin);
+        QVERIFY(!panel.isUnlocked());
+        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 30")), qPrintable(panel.pinMessage()->text()));
+
+        now += 31s;
+        QSignalSpy unlocked(&panel, &TechnicianPanel::unlockedChanged);
+        typePin(panel, kPin);
+        QVERIFY(panel.isUnlocked());
+        QCOMPARE(unlocked.count(), 1);
+        QVERIFY(panel.tabs()->isVisible());
+
+        // Logout button (keyboard mnemonic Alt+O) locks again.
+        QTest::mouseClick(panel.logoutButton(), Qt::LeftButton);
+        QVERIFY(!panel.isUnlocked());
+        QVERIFY(panel.pinPage()->isVisible());
+
+        // Hiding the screen (leaving it) locks again.
+        typePin(panel, kPin);
+        QVERIFY(panel.isUnlocked());
+        panel.hide();
+        QVERIFY(!panel.isUnlocked());
+        panel.show();
+        QVERIFY(panel.pinPage()->isVisible());
+
+        // Logins, lock-out and logouts are in the event log.
+        int operatorEvents = 0;
+        for (const auto &e : log.recent())
+            operatorEvents += e.kind == sc::drivers::EventKind::Operator && e.source == QStringLiteral("technician");
+        QVERIFY(operatorEvents >= 5);
+    }
+
+    void calibrationRefusesAndSaves_data()
+    {
+        QTest::addColumn<QString>("key");
+        QTest::addColumn<double>("value");
+        QTest::newRow("soft max below soft min") << QStringLiteral("robot.joints.q2.soft_max_mm") << 1.0;
+        QTest::newRow("zero velocity") << QStringLiteral("robot.joints.q3.max_velocity_mm_s") << 0.0;
+        QTest::newRow("soft min outside travel") << QStringLiteral("robot.joints.q1.soft_min_deg") << -200.0;
+        QTest::newRow("watchdog too short") << QStringLiteral("plc.watchdog_ms") << 20.0;
+    }
+
+    void calibrationRefusesAndSaves()
+    {
+        QFETCH(QString, key);
+        QFETCH(double, value);
+        QTemporaryDir dir;
+        QVERIFY(dir.isValid());
+        const QString path = dir.filePath(QStringLiteral("console.json"));
+        sc::drivers::Config config = sc::drivers::ConfigStore::defaults();
+        QVERIFY(!sc::drivers::ConfigStore::save(path, config));
+        QFile::remove(path + QStringLiteral(".prev"));
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        const QByteArray before = f.readAll();
+        f.close();
+
+        sc::drivers::EventLog log;
+        TechnicianPanel panel(&log);
+        panel.setAuth(settings());
+        panel.setConfig(config, path);
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        panel.tabs()->setCurrentWidget(panel.calibrationPage());
+        QSignalSpy saved(&panel, &TechnicianPanel::configSaved);
+        QSignalSpy apply(&panel, &TechnicianPanel::applyToPlcRequested);
+
+        QAbstractSpinBox *field = panel.calibrationField(key);
+        QVERIFY2(field, qPrintable(key));
+        if (auto *d = qobject_cast<QDoubleSpinBox *>(field))
+            d->setValue(value);
+        else if (auto *i = qobject_cast<QSpinBox *>(field))
+            i->setValue(static_cast<int>(value));
+        QVERIFY(field->property("invalid").toBool());
+        QVERIFY2(panel.calibrationMessage()->text().contains(key), qPrintable(panel.calibrationMessage()->text()));
+        QTest::mouseClick(panel.saveButton(), Qt::LeftButton);
+        QTest::mouseClick(panel.applyButton(), Qt::LeftButton);
+        QCOMPARE(saved.count(), 0);
+        QCOMPARE(apply.count(), 0);
+        QVERIFY(panel.calibrationMessage()->text().contains(key));
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        QCOMPARE(f.readAll(), before); // nothing written
+        f.close();
+        QVERIFY(!QFile::exists(path + QStringLiteral(".prev")));
+        if (QTest::currentDataTag() == QLatin1String("soft max below soft min"))
+            QVERIFY(panel.grab().save(artifact("technician_calibration_refused.png")));
+
+        // A valid value: saved atomically with revision + 1 and sent to the PLC.
+        auto *softMax = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q2.soft_max_mm")));
+        auto *velocity = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q3.max_velocity_mm_s")));
+        auto *softMin = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q1.soft_min_deg")));
+        auto *watchdog = qobject_cast<QSpinBox *>(panel.calibrationField(QStringLiteral("plc.watchdog_ms")));
+        softMax->setValue(460.5);
+        velocity->setValue(25.0);
+        softMin->setValue(-170.0);
+        watchdog->setValue(250);
+        QVERIFY2(!field->property("invalid").toBool(), qPrintable(panel.calibrationMessage()->text()));
+        QTest::mouseClick(panel.saveButton(), Qt::LeftButton);
+        QCOMPARE(saved.count(), 1);
+        auto loaded = sc::drivers::ConfigStore::load(path);
+        if (auto *err = std::get_if<sc::drivers::ConfigError>(&loaded))
+            QFAIL(qPrintable(err->message()));
+        const auto &c = std::get<sc::drivers::Config>(loaded);
+        QCOMPARE(c.revision, config.revision + 1);
+        QVERIFY(std::abs(c.robot.joints[1].softMax - 0.4605) < 1e-9);
+        QVERIFY(std::abs(c.robot.joints[2].maxVelocity - 0.025) < 1e-9);
+        QCOMPARE(c.plc.watchdogMs, 250);
+        // Untouched values are kept exactly.
+        QCOMPARE(c.robot.joints[1].travelMax, config.robot.joints[1].travelMax);
+        QCOMPARE(c.robot.joints[0].maxJerk, config.robot.joints[0].maxJerk);
+        QVERIFY(QFile::exists(path + QStringLiteral(".prev")));
+        QCOMPARE(panel.config().revision, config.revision + 1);
+        bool configEvent = false;
+        for (const auto &e : log.recent())
+            configEvent |= e.kind == sc::drivers::EventKind::Config && e.data.value(QStringLiteral("revision")).toInt() == c.revision;
+        QVERIFY(configEvent);
+
+        QTest::mouseClick(panel.applyButton(), Qt::LeftButton);
+        QCOMPARE(apply.count(), 1);
+        const auto sent = apply.at(0).at(0).value<sc::drivers::Config>();
+        QVERIFY(std::abs(sent.robot.joints[1].softMax - 0.4605) < 1e-9);
+        QCOMPARE(sent.plc.watchdogMs, 250);
+        panel.showApplyResult(false, QStringLiteral("read-back differs at SOFT_MAX_Q2"));
+        QVERIFY(panel.calibrationMessage()->text().contains(QStringLiteral("NOT applied")));
+        panel.showApplyResult(true, QStringLiteral("58 registers"));
+        QVERIFY(panel.calibrationMessage()->text().contains(QStringLiteral("read back")));
+        if (QTest::currentDataTag() == QLatin1String("zero velocity"))
+            QVERIFY(panel.grab().save(artifact("technician_calibration.png")));
+    }
+
+    void homingButtonsAndLamps()
+    {
+        TechnicianPanel panel(nullptr);
+        panel.setAuth(settings());
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        QVERIFY(panel.isUnlocked());
+        panel.tabs()->setCurrentWidget(panel.homingPage());
+
+        sc::drivers::ControlSnapshot s;
+        s.state = sc::core::SystemState::Connected;
+        panel.updateSnapshot(s);
+        panel.refreshVisiblePage();
+        QVERIFY(!panel.homeAllButton()->isEnabled()); // drives off: no homing
+
+        s.state = sc::core::SystemState::Enabled;
+        s.limitSwitches = 0b100001; // q1−, q3+
+        s.homeSensors = 0b010;
+        panel.updateSnapshot(s);
+        panel.refreshVisiblePage();
+        QVERIFY(panel.homeAllButton()->isEnabled());
+        QCOMPARE(panel.limitLamp(0)->property("lampState").toString(), QStringLiteral("red"));
+        QCOMPARE(panel.limitLamp(1)->property("lampState").toString(), QStringLiteral("off"));
+        QCOMPARE(panel.limitLamp(5)->property("lampState").toString(), QStringLiteral("red"));
+        QCOMPARE(panel.homeSensorLamp(1)->property("lampState").toString(), QStringLiteral("amber"));
+        QCOMPARE(panel.homeSensorLamp(0)->property("lampState").toString(), QStringLiteral("off"));
+
+        QSignalSpy spy(&panel, &TechnicianPanel::homeRequested);
+        for (int axis = 0; axis < 3; ++axis)
+            QTest::mouseClick(panel.homeButton(axis), Qt::LeftButton);
+        QTest::mouseClick(panel.homeAllButton(), Qt::LeftButton);
+        QCOMPARE(spy.count(), 4);
+        QCOMPARE(spy.at(0).at(0).value<quint8>(), quint8(0x1));
+        QCOMPARE(spy.at(1).at(0).value<quint8>(), quint8(0x2));
+        QCOMPARE(spy.at(2).at(0).value<quint8>(), quint8(0x4));
+        QCOMPARE(spy.at(3).at(0).value<quint8>(), quint8(0x7));
+
+        // A homing run: busy, then homed.
+        s.state = sc::core::SystemState::Homing;
+        s.busyMask = 0x7;
+        s.homedMask = 0x1;
+        panel.updateSnapshot(s);
+        panel.refreshVisiblePage();
+        QVERIFY(panel.homingProgress()->text().contains(QStringLiteral("in progress")));
+        QCOMPARE(panel.busyLamp(2)->property("lampState").toString(), QStringLiteral("amber"));
+        QCOMPARE(panel.homedLamp(0)->property("lampState").toString(), QStringLiteral("green"));
+        QVERIFY(panel.grab().save(artifact("technician_homing.png")));
+        s.state = sc::core::SystemState::Ready;
+        s.busyMask = 0;
+        s.homedMask = 0x7;
+        panel.updateSnapshot(s);
+        QVERIFY2(panel.homingResult()->text().startsWith(QStringLiteral("Homed")), qPrintable(panel.homingResult()->text()));
+
+        // A failed run names the fault.
+        QTest::mouseClick(panel.homeButton(1), Qt::LeftButton);
+        s.state = sc::core::SystemState::Homing;
+        panel.updateSnapshot(s);
+        s.state = sc::core::SystemState::Fault;
+        s.faultText = QStringLiteral("hard limit switch q2+");
+        panel.updateSnapshot(s);
+        QVERIFY(panel.homingResult()->text().contains(QStringLiteral("FAILED")));
+        QVERIFY(panel.homingResult()->text().contains(QStringLiteral("hard limit switch q2+")));
+    }
+
+    void diagnosticsShowsRegisters()
+    {
+        TechnicianPanel panel(nullptr);
+        panel.setAuth(settings());
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        panel.tabs()->setCurrentWidget(panel.diagnosticsPage());
+        sc::drivers::ControlSnapshot s;
+        for (int a = 0; a < 44; ++a)
+            s.plcRegisters[static_cast<std::size_t>(a)] = static_cast<std::uint16_t>(a * 1000 + 7);
+        s.plcRegisters[0] = 0x020B;
+        s.plc = {sc::drivers::LinkHealth::Up, QString(), 1.8, 9.0};
+        s.pico = {sc::drivers::LinkHealth::Lost, QStringLiteral("no answer for 300 ms"), 0.0, 300.0};
+        s.periodP50Us = 10001;
+        s.periodP99Us = 10420;
+        s.picoFlags = 0x5;
+        s.wristCurrentMa = {120, 80, 95, 40};
+        panel.updateSnapshot(s);
+        QTableWidget *t = panel.registerTable();
+        QCOMPARE(t->rowCount(), 44);
+        QTRY_COMPARE(t->item(0, 2)->text(), QStringLiteral("0x020B"));
+        QCOMPARE(t->item(0, 1)->text(), QStringLiteral("STATUS"));
+        QCOMPARE(t->item(0, 3)->text(), QStringLiteral("523"));
+        QCOMPARE(t->item(43, 1)->text(), QStringLiteral("CMD_RESULT"));
+        QCOMPARE(t->item(43, 3)->text(), QStringLiteral("43007"));
+        QCOMPARE(t->item(12, 1)->text(), QStringLiteral("ACTUAL_POS_Q2 (high)"));
+        QCOMPARE(t->item(12, 3)->text(), QString::number(12007));
+        QCOMPARE(t->item(35, 1)->text(), QStringLiteral("SETPOINT_ACC_Q1 (low)"));
+        QCOMPARE(t->item(40, 1)->text(), QStringLiteral("PLC_CYCLE_US"));
+        QVERIFY(panel.linkTable()->item(1, 0)->text().contains(QStringLiteral("no answer")));
+        QCOMPARE(panel.linkTable()->item(0, 1)->text(), QStringLiteral("1.8"));
+        QVERIFY(panel.loopLabel()->text().contains(QStringLiteral("10420")));
+        QVERIFY(panel.telemetryLabel()->text().contains(QStringLiteral("120 / 80 / 95 / 40")));
+        QVERIFY(panel.grab().save(artifact("technician_diagnostics.png")));
+    }
+
+    void plotsAreBounded()
+    {
+        TechnicianPanel panel(nullptr);
+        panel.setAuth(settings());
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        sc::ui::JointPlot *plot = panel.jointPlot();
+        const auto t0 = std::chrono::steady_clock::now();
+        // 1000 snapshots at 100 Hz (10 s) while the plot is hidden: buffered, not drawn.
+        for (int i = 0; i < 1000; ++i) {
+            sc::drivers::ControlSnapshot s;
+            s.time = t0 + std::chrono::milliseconds(10 * i);
+            const double t = 0.01 * i;
+            s.setpointQ = {0.5 * std::sin(t), 0.1 + 0.05 * std::sin(t), 0.05 * t / 10.0};
+            s.setpointQd = {0.5 * std::cos(t), 0.05 * std::cos(t), 0.005};
+            s.setpointQdd = {-0.5 * std::sin(t), -0.05 * std::sin(t), 0.0};
+            s.measuredQ = s.setpointQ * 0.98;
+            s.measuredQd = s.setpointQd * 0.98;
+            panel.updateSnapshot(s);
+        }
+        QCOMPARE(plot->pointCount(), 0); // hidden: nothing drawn
+        QVERIFY(plot->sampleCount() <= plot->capacity());
+        QVERIFY2(plot->sampleCount() >= 200 && plot->sampleCount() <= 310, qPrintable(QString::number(plot->sampleCount())));
+        panel.tabs()->setCurrentWidget(panel.plotsPage());
+        QTRY_VERIFY(plot->pointCount() > 0);
+        QVERIFY(plot->pointCount() <= 6 * plot->capacity());
+        // 5000 more: the buffer does not grow.
+        for (int i = 1000; i < 6000; ++i) {
+            sc::drivers::ControlSnapshot s;
+            s.time = t0 + std::chrono::milliseconds(10 * i);
+            panel.updateSnapshot(s);
+        }
+        QVERIFY(plot->sampleCount() <= plot->capacity());
+        QVERIFY(plot->capacity() <= 310);
+        plot->setJoint(1);
+        plot->refresh();
+        QVERIFY(plot->pointCount() <= 6 * plot->capacity());
+        QVERIFY(panel.grab().save(artifact("technician_plots.png")));
+    }
+
+    void eventLogFilters()
+    {
+        sc::drivers::EventLog log;
+        log.log(sc::drivers::EventKind::Transition, QStringLiteral("supervisor"), QStringLiteral("Connected -> Enabled"));
+        log.log(sc::drivers::EventKind::Fault, QStringLiteral("plc"), QStringLiteral("following error on q2"));
+        TechnicianPanel panel(&log);
+        panel.setAuth(settings());
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        panel.tabs()->setCurrentWidget(panel.logPage());
+        log.log(sc::drivers::EventKind::Link, QStringLiteral("pico"), QStringLiteral("Pico link lost"));
+        QListWidget *list = panel.eventList();
+        auto visible = [list] {
+            int n = 0;
+            for (int i = 0; i < list->count(); ++i)
+                n += !list->item(i)->isHidden();
+            return n;
+        };
+        QTRY_VERIFY(list->count() >= 4); // 2 before, the login, 1 live
+        const int all = visible();
+        panel.eventKindFilter()->setCurrentIndex(panel.eventKindFilter()->findData(static_cast<int>(sc::drivers::EventKind::Fault)));
+        QCOMPARE(visible(), 1);
+        panel.eventKindFilter()->setCurrentIndex(0);
+        QCOMPARE(visible(), all);
+        QTest::keyClicks(panel.eventTextFilter(), QStringLiteral("pico"));
+        QCOMPARE(visible(), 1);
+        panel.eventTextFilter()->clear();
+        QVERIFY(panel.grab().save(artifact("technician_log.png")));
+    }
+};
+
+QTEST_MAIN(TestTechnician)
+#include "tst_technician.moc"
