@@ -4,6 +4,7 @@
 #include "sc/drivers/scripted_input.h"
 #include "sc/ui/input_settings_panel.h"
 #include "sc/ui/jog_pad.h"
+#include "sc/ui/main_window.h"
 
 #include <QApplication>
 #include <QCheckBox>
@@ -120,6 +121,7 @@ private slots:
 
     void liveViewShowsRawAndMapped()
     {
+        qApp->setStyleSheet(sc::ui::consoleStyleSheet()); // as in the console, for the screenshot
         InputSettingsPanel panel;
         InputSettings s;
         s.deadBand = 0.0;

@@ -85,6 +85,11 @@ InputSettingsPanel::InputSettingsPanel(QWidget *parent) : QWidget(parent)
 void InputSettingsPanel::buildUi()
 {
     setObjectName(QStringLiteral("inputSettingsPanel"));
+    // Large, high-contrast check boxes over the application's dark style sheet.
+    setStyleSheet(QStringLiteral(
+        "QCheckBox::indicator { width: 24px; height: 24px; border: 2px solid #5c8fb3; border-radius: 4px;"
+        " background: #1b242d; }"
+        "QCheckBox::indicator:checked { background: #3d9be9; border-color: #9fd0ff; }"));
     auto *root = new QVBoxLayout(this);
 
     auto *scaleBox = new QGroupBox(tr("Scale"), this);

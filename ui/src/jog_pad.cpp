@@ -40,18 +40,20 @@ constexpr int idx(JogAction a) { return static_cast<int>(a); }
 JogPad::JogPad(QWidget *parent) : QWidget(parent)
 {
     setObjectName(QStringLiteral("jogPad"));
+    // Cascades over the application's dark style sheet: large targets, clear pressed/latched state.
+    setStyleSheet(QStringLiteral(
+        "QPushButton[jog=\"true\"] { min-height: 64px; min-width: 72px; font-size: 18pt; font-weight: bold; }"
+        "QPushButton[jog=\"true\"]:pressed { background: #3d7ea6; }"
+        "QPushButton[jog=\"true\"]:checked { background: #2e7d32; border-color: #81c784; }"));
     auto *root = new QVBoxLayout(this);
     auto *pads = new QHBoxLayout;
 
     auto makeButton = [this](JogAction action, const QString &text, QWidget *owner) {
         auto *b = new QPushButton(text, owner);
         b->setObjectName(QStringLiteral("jog_%1").arg(idx(action)));
+        b->setProperty("jog", true);
         b->setMinimumSize(72, 64);
         b->setFocusPolicy(Qt::NoFocus); // keyboard jog keys keep going to the window
-        QFont f = b->font();
-        f.setPointSizeF(f.pointSizeF() * 1.4);
-        f.setBold(true);
-        b->setFont(f);
         b->setToolTip(tr("Hold to jog (key %1)").arg(KeyboardJogInput::keyName(action)));
         m_buttons[idx(action)] = b;
         if (action != JogAction::Clutch) {

@@ -187,6 +187,7 @@ void SpaceMouseInput::run()
         return m_stop.load();
     };
 
+    SpnavClient::blockSigpipeInThisThread(); // a daemon dying mid-write must not kill the process
     std::unique_ptr<SpnavClient> client = SpnavClient::acquire();
     if (!client) {
         setLink(InputLinkState::Disconnected,
@@ -232,9 +233,12 @@ void SpaceMouseInput::run()
                 continue;
             }
             setLink(InputLinkState::Connecting, QStringLiteral("connecting to spacenavd"));
-            if (!client->open()) {
+            // A daemon that died during the handshake can leave libspnav "open" on a dead
+            // socket (it falls back to v0 after the 300 ms timeout): check before trusting it.
+            if (!client->open() || client->peerClosed()) {
+                client->close();
                 setLink(InputLinkState::Disconnected,
-                        QStringLiteral("spacenavd socket found but the connection was refused (%1); %2")
+                        QStringLiteral("spacenavd socket found but connecting failed (%1); %2")
                             .arg(pathList(), retryText));
                 if (pause(retryMs))
                     break;

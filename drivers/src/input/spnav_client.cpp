@@ -8,6 +8,10 @@
 #include <cstdlib>
 #include <fstream>
 
+#include <csignal>
+#include <ctime>
+
+#include <pthread.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 
@@ -77,11 +81,30 @@ bool SpnavClient::anySocketPresent()
     return false;
 }
 
+void SpnavClient::blockSigpipeInThisThread()
+{
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+
+void SpnavClient::discardPendingSigpipe()
+{
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGPIPE);
+    const timespec zero{0, 0};
+    while (sigtimedwait(&set, nullptr, &zero) == SIGPIPE) {
+    }
+}
+
 bool SpnavClient::open()
 {
     if (m_open)
         return true;
     m_open = spnav_open() == 0;
+    discardPendingSigpipe();
     return m_open;
 }
 
@@ -91,6 +114,7 @@ void SpnavClient::close()
         return;
     spnav_close();
     m_open = false;
+    discardPendingSigpipe();
 }
 
 int SpnavClient::fd() const

@@ -40,6 +40,13 @@ public:
     /// says a daemon may be listening.
     static bool anySocketPresent();
 
+    /// Blocks SIGPIPE in the calling thread. libspnav writes to its socket without MSG_NOSIGNAL
+    /// (e.g. the v0 fallback after a handshake timeout), and a daemon that dies mid-handshake
+    /// would otherwise kill the whole process. Call once on the thread that uses the client.
+    static void blockSigpipeInThisThread();
+    /// Discards a SIGPIPE left pending on this thread by a failed libspnav write.
+    static void discardPendingSigpipe();
+
     /// spnav_open(): connect and negotiate the protocol (up to 300 ms). False on failure.
     bool open();
     void close();

@@ -79,17 +79,18 @@ void FakeSpnavd::stop()
     const char c = 1;
     [[maybe_unused]] const ssize_t n = ::write(m_wakePipe[1], &c, 1);
     m_thread.join();
+    // Listener first, so nobody connects to a daemon that is going away; then the clients.
+    ::unlink(m_path.c_str());
+    ::close(m_listenFd);
     {
         std::lock_guard lock(m_mutex);
         for (Client &cl : m_clients)
             ::close(cl.fd);
         m_clients.clear();
     }
-    ::close(m_listenFd);
     ::close(m_wakePipe[0]);
     ::close(m_wakePipe[1]);
     m_listenFd = m_wakePipe[0] = m_wakePipe[1] = -1;
-    ::unlink(m_path.c_str());
     m_running.store(false);
 }
 
