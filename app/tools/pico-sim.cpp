@@ -56,11 +56,11 @@ int main(int argc, char **argv)
         "  delay:MS           hold every answer MS ms before sending it"));
     const QCommandLineOption helpOption = parser.addHelpOption();
     const QCommandLineOption versionOption = parser.addVersionOption();
-    const QCommandLineOption portOpt(QStringLiteral("port"), QStringLiteral("TCP port to listen on (0: any free port)."),
+    const QCommandLineOption portOpt(QStringLiteral("port"), QStringLiteral("TCP port to listen on (0: any free port; default 14210)."),
                                      QStringLiteral("P"), QStringLiteral("14210"));
-    const QCommandLineOption bindOpt(QStringLiteral("bind"), QStringLiteral("Address to listen on."),
+    const QCommandLineOption bindOpt(QStringLiteral("bind"), QStringLiteral("Address to listen on (default 127.0.0.1)."),
                                      QStringLiteral("ADDR"), QStringLiteral("127.0.0.1"));
-    const QCommandLineOption tokenOpt(QStringLiteral("token"), QStringLiteral("Shared secret expected in HELLO (1..64 of [A-Za-z0-9_-])."),
+    const QCommandLineOption tokenOpt(QStringLiteral("token"), QStringLiteral("Shared secret expected in HELLO, 1..64 of [A-Za-z0-9_-] (default sim-token)."),
                                       QStringLiteral("T"), QStringLiteral("sim-token"));
     const QCommandLineOption faultOpt(QStringLiteral("fault"), QStringLiteral("Inject a fault (see above); may be repeated."),
                                       QStringLiteral("FAULT"));
@@ -139,7 +139,8 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, nullptr);
 
     sc::drivers::PicoSimulator sim(options);
-    QObject::connect(&sim, &sc::drivers::PicoSimulator::logMessage, &app, &logLine);
+    // Direct: the log lines come from the simulator thread in order, stderr is thread-safe.
+    QObject::connect(&sim, &sc::drivers::PicoSimulator::logMessage, &app, &logLine, Qt::DirectConnection);
     for (const auto axis : faults.overcurrent)
         sim.injectOvercurrent(axis);
     if (faults.stall)
@@ -154,7 +155,6 @@ int main(int argc, char **argv)
         logLine(error);
         return 1;
     }
-    logLine(QStringLiteral("ready on %1:%2 (token of %3 characters)").arg(options.bindAddress).arg(sim.port()).arg(options.token.size()));
     const int rc = app.exec();
     sim.stop();
     return rc;
