@@ -87,8 +87,10 @@ void CameraView::onFrameAvailable()
     m_frame = std::move(frame);
     // No copy: the QImage reads the frame's pixels; its cleanup releases a heap cv::Mat header
     // that keeps them alive as long as the QImage (or a copy of it) exists.
-    auto *keep = new cv::Mat(m_frame->image);
-    m_image = QImage(keep->data, keep->cols, keep->rows, int(keep->step), QImage::Format_BGR888,
+    // The 32-bit display copy made on the capture thread scales ~20x faster than BGR888.
+    const bool bgrx = m_frame->display.type() == CV_8UC4 && m_frame->display.size() == m_frame->image.size();
+    auto *keep = new cv::Mat(bgrx ? m_frame->display : m_frame->image);
+    m_image = QImage(keep->data, keep->cols, keep->rows, int(keep->step), bgrx ? QImage::Format_RGB32 : QImage::Format_BGR888,
                      [](void *mat) { delete static_cast<cv::Mat *>(mat); }, keep);
     // A frame proves the camera runs, even if its stateChanged is still queued behind it.
     if (m_cameraState != CameraSource::State::Running)

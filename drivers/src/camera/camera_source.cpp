@@ -121,6 +121,7 @@ CameraFramePtr CameraSource::takeLatestFrame()
     std::lock_guard lock(m_mutex);
     m_notifyPending = false;
     m_consumerSeen = true;
+    m_wantDisplay = true;
     if (m_latestTaken)
         return nullptr;
     m_latestTaken = true;
@@ -137,8 +138,8 @@ CameraSource::Stats CameraSource::stats() const
 {
     std::lock_guard lock(m_mutex);
     Stats s = m_stats;
-    // The window only moves when frames arrive: a stalled source must not keep its old rate.
-    if (!m_fpsWindow.empty() && Clock::now() - m_fpsWindow.back() > std::chrono::seconds(1))
+    // The window only moves when frames arrive: a lost or stalled source must not keep its old rate.
+    if (s.state != State::Running || (!m_fpsWindow.empty() && Clock::now() - m_fpsWindow.back() > std::chrono::seconds(1)))
         s.measuredFps = 0.0;
     return s;
 }
@@ -192,19 +193,20 @@ bool CameraSource::sleepUntil(Clock::time_point deadline)
     return !m_stopRequested;
 }
 
-cv::Mat &CameraSource::acquireBuffer()
+cv::Mat &CameraSource::acquireBuffer(std::vector<cv::Mat> &pool)
 {
     // A buffer only the pool references is free: every consumer has let go of its frame.
-    for (cv::Mat &m : m_pool) {
+    // (A shared buffer must never be handed out: Mat::create() reuses memory of the same size.)
+    for (cv::Mat &m : pool) {
         if (!m.u || m.u->refcount == 1)
             return m;
     }
-    if (m_pool.size() < kPoolSize)
-        return m_pool.emplace_back();
+    if (pool.size() < kPoolSize)
+        return pool.emplace_back();
     // All busy (a slow consumer holds many frames): hand out a new buffer in place of one busy
     // entry; the consumer keeps its reference alive.
-    m_pool.front() = cv::Mat();
-    return m_pool.front();
+    pool.front() = cv::Mat();
+    return pool.front();
 }
 
 void CameraSource::publish(cv::Mat &image, Clock::time_point captured)
@@ -218,6 +220,11 @@ void CameraSource::publish(cv::Mat &image, Clock::time_point captured)
         cv::cvtColor(image, frame->image, cv::COLOR_BGRA2BGR);
     } else {
         image.convertTo(frame->image, CV_8U);
+    }
+    if (m_wantDisplay) {
+        cv::Mat &display = acquireBuffer(m_displayPool);
+        cv::cvtColor(frame->image, display, cv::COLOR_BGR2BGRA);
+        frame->display = display;
     }
     frame->index = m_nextIndex++;
     frame->captureTime = captured;
@@ -267,7 +274,7 @@ void CameraSource::run()
                 if (Clock::now() - next > period)
                     next = Clock::now(); // fell behind (loaded machine): do not burst to catch up
             }
-            cv::Mat &buffer = acquireBuffer();
+            cv::Mat &buffer = acquireBuffer(m_pool);
             status = grabber->read(buffer, error);
             const auto captured = Clock::now();
             if (status != detail::ReadStatus::Frame || buffer.empty()) {

@@ -27,6 +27,10 @@ namespace sc::drivers {
 /// One captured picture. Immutable once published: every consumer shares the same pixels.
 struct CameraFrame {
     cv::Mat image;         ///< CV_8UC3, BGR
+    /// The same picture as CV_8UC4 BGRx (alpha 255: QImage::Format_RGB32 without a copy), made
+    /// on the capture thread once a display consumer exists; empty before. Qt scales 32-bit
+    /// images about 20× faster than 24-bit ones (docs/camera.md), so the GUI thread uses this.
+    cv::Mat display;
     std::int64_t index = -1; ///< frame number since CameraSource::start(), counting every captured frame
     std::chrono::steady_clock::time_point captureTime; ///< when the capture thread got the frame
     QSize size() const { return {image.cols, image.rows}; } ///< [px]
@@ -115,7 +119,7 @@ private:
     void run();
     void setState(State state, const QString &reason);
     void publish(cv::Mat &image, std::chrono::steady_clock::time_point captured);
-    cv::Mat &acquireBuffer();
+    static cv::Mat &acquireBuffer(std::vector<cv::Mat> &pool);
     /// Sleeps until \a deadline or stop(); returns false when stopped.
     bool sleepUntil(std::chrono::steady_clock::time_point deadline);
 
@@ -138,6 +142,8 @@ private:
     std::atomic<std::int64_t> m_stallUntilNs{0}; ///< steady_clock, synthetic test API
     std::int64_t m_nextIndex = 0;                 ///< capture thread only
     std::vector<cv::Mat> m_pool;                  ///< capture thread only: reusable frame buffers
+    std::vector<cv::Mat> m_displayPool;           ///< capture thread only: reusable display buffers
+    std::atomic<bool> m_wantDisplay{false};       ///< a display consumer took a frame
 };
 
 } // namespace sc::drivers
