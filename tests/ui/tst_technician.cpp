@@ -403,6 +403,20 @@ private slots:
         plot->setJoint(1);
         plot->refresh();
         QVERIFY(plot->pointCount() <= 6 * plot->capacity());
+        plot->setJoint(0);
+        for (int i = 6000; i < 7000; ++i) {
+            sc::drivers::ControlSnapshot s;
+            s.time = t0 + std::chrono::milliseconds(10 * i);
+            const double t = 0.01 * i;
+            s.setpointQ = {0.5 * std::sin(t), 0.1 + 0.05 * std::sin(t), 0.0};
+            s.setpointQd = {0.5 * std::cos(t), 0.05 * std::cos(t), 0.0};
+            s.setpointQdd = {-0.5 * std::sin(t), -0.05 * std::sin(t), 0.0};
+            s.measuredQ = {0.5 * std::sin(t - 0.05), 0.1 + 0.05 * std::sin(t - 0.05), 0.0};
+            s.measuredQd = {0.5 * std::cos(t - 0.05), 0.05 * std::cos(t - 0.05), 0.0};
+            panel.updateSnapshot(s);
+        }
+        plot->refresh();
+        QVERIFY(plot->pointCount() <= 6 * plot->capacity());
         QVERIFY(panel.grab().save(artifact("technician_plots.png")));
     }
 

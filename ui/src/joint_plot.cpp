@@ -98,6 +98,7 @@ JointPlot::Chart JointPlot::makeChart(const QString &title)
     }
     c.x->setRange(-m_windowS, 0.0);
     c.x->setLabelFormat(QStringLiteral("%.0f"));
+    c.x->setTickCount(static_cast<int>(std::lround(m_windowS / 2.0)) + 1);
     c.x->setTitleText(tr("time [s]"));
     c.y->setLabelFormat(QStringLiteral("%.1f"));
     chart->addAxis(c.x, Qt::AlignBottom);

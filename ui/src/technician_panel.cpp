@@ -53,6 +53,7 @@ QGroupBox { border: 1px solid #2c3a46; border-radius: 6px; margin-top: 20px; pad
 QGroupBox::title { subcontrol-origin: margin; left: 10px; padding: 0 4px; }
 QTableWidget, QListWidget { background: #0b1014; gridline-color: #2c3a46; font-size: 12pt;
                             alternate-background-color: #131b22; }
+QListWidget#eventList { font-family: "DejaVu Sans Mono"; }
 QHeaderView::section { background: #18222b; color: #9fb3c4; border: 1px solid #2c3a46; padding: 4px;
                        font-size: 12pt; font-weight: bold; }
 QLabel[lamp="true"] { border-radius: 6px; padding: 4px 8px; font-size: 12pt; font-weight: bold;
@@ -454,7 +455,7 @@ void TechnicianPanel::refreshHoming()
         b->setEnabled(canHome);
     m_homeAllButton->setEnabled(canHome);
     m_stateLabel->setText(tr("State: %1%2").arg(QString::fromLatin1(core::describe(s.state)),
-                                                canHome ? QString() : tr(" — homing needs the drives enabled (Enabled or Ready)")));
+                                                canHome || s.state == core::SystemState::Homing ? QString() : tr(" — homing needs the drives enabled (Enabled or Ready)")));
     for (int b = 0; b < 6; ++b)
         setLamp(m_limitLamps[static_cast<std::size_t>(b)], s.limitSwitches & (1u << b), "red");
     for (std::size_t i = 0; i < 3; ++i) {
@@ -480,7 +481,7 @@ QDoubleSpinBox *TechnicianPanel::addField(const QString &key, double min, double
     box->setSuffix(QLatin1Char(' ') + suffix);
     box->setAccessibleName(key);
     box->setToolTip(key);
-    box->setMinimumWidth(170);
+    box->setMinimumWidth(150);
     box->setProperty("invalid", false);
     m_fields.insert(key, box);
     m_fieldOrder << key;
@@ -801,7 +802,7 @@ QWidget *TechnicianPanel::buildDiagnosticsPage()
     m_registerTable->setColumnWidth(2, 90);
     m_registerTable->setColumnWidth(3, 80);
     m_registerTable->setMinimumWidth(460);
-    layout->addWidget(m_registerTable, 3);
+    layout->addWidget(m_registerTable, 1);
 
     auto *right = new QVBoxLayout;
     auto *links = new QGroupBox(tr("Links"), page);
@@ -835,7 +836,7 @@ QWidget *TechnicianPanel::buildDiagnosticsPage()
     loopLayout->addWidget(m_loopLabel);
     right->addWidget(loop);
     right->addStretch();
-    layout->addLayout(right, 2);
+    layout->addLayout(right, 1);
     return page;
 }
 
@@ -854,9 +855,9 @@ void TechnicianPanel::refreshDiagnostics()
         setCell(m_linkTable, r, 2, QString::number(views[r]->ageMs, 'f', 0));
     }
     m_telemetry->setText(tr("flags 0x%1, axis faults 0x%2\n"
-                            "measured  roll %3° pitch %4° yaw %5° grip %6\n"
-                            "target    roll %7° pitch %8° yaw %9° grip %10\n"
-                            "currents  %11 / %12 / %13 / %14 mA")
+                            "measured r %3° p %4° y %5° grip %6\n"
+                            "target   r %7° p %8° y %9° grip %10\n"
+                            "currents %11 / %12 / %13 / %14 mA")
                              .arg(s.picoFlags, 2, 16, QLatin1Char('0'))
                              .arg(s.picoAxisFaults, 2, 16, QLatin1Char('0'))
                              .arg(s.wristMeasured.roll / kDeg, 0, 'f', 1)
