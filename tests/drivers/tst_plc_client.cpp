@@ -17,6 +17,7 @@
 #include <vector>
 
 using namespace sc::drivers;
+namespace core = sc::core;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
@@ -345,10 +346,12 @@ void TstPlcClient::streamingClampsToSoftLimits()
     }));
     QVERIFY(!rig.client->latest().fault);
     QVERIFY(rig.client->latest().streaming);
-    // RESET clears LIMIT_CLAMP; stopping the stream leaves the axes at rest.
-    QVERIFY(rig.run(rig.client->reset()).ok());
+    // Stopping the stream leaves the axes at rest; RESET then clears LIMIT_CLAMP.
     rig.client->stopStreaming();
-    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.streaming && !s.limitClamp && !s.busy; }));
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.streaming && !s.busy; }));
+    QVERIFY(rig.client->latest().limitClamp);
+    QVERIFY(rig.run(rig.client->reset()).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.limitClamp && !s.fault && s.enabled; }));
 }
 
 void TstPlcClient::watchdogTripsWhenHeartbeatStops()
@@ -638,7 +641,7 @@ void TstPlcClient::injectedFaults()
     QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault && (s.limitSwitch & 0x20); }));
     rig.sim->setFault(PlcSimFault::LimitPositive, 2, false);
     QVERIFY(rig.run(rig.client->enable()).ok());
-    QVERIFY(rig.run(rig.client->home(4)).ok());
+    QVERIFY(rig.run(rig.client->home(6)).ok()); // q2 lost its flag with the drive fault, q3 now
     QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.axisHomed == 7 && !s.busy; }, 15000ms));
     // Following error: a disturbance on the q1 encoder larger than FERROR → FAULT 2.
     rig.sim->setEncoderDisturbance(0, 20000.0);
