@@ -1,5 +1,7 @@
 // surgeon-console: the surgeon's and the technician's program.
 #include "console_options.h"
+#include "console_system.h"
+#include "console_window.h"
 #include "startup.h"
 
 #include "sc/ui/main_window.h"
@@ -7,7 +9,15 @@
 #include <QApplication>
 #include <QIcon>
 
+#include <csignal>
 #include <cstdio>
+
+namespace {
+void quitOnSignal(int)
+{
+    QCoreApplication::quit();
+}
+} // namespace
 
 int main(int argc, char *argv[])
 {
@@ -24,16 +34,26 @@ int main(int argc, char *argv[])
         std::fprintf(stderr, "surgeon-console: %s\n", qPrintable(*err));
         return 2;
     }
+    const sc::drivers::Config &config = std::get<sc::drivers::Config>(resolved);
 
     QApplication app(argc, argv);
     QApplication::setApplicationName(QStringLiteral("surgeon-console"));
     QApplication::setApplicationVersion(QStringLiteral(SURGEON_VERSION));
     QApplication::setWindowIcon(QIcon(QStringLiteral(":/surgeon/icons/surgeon-console.svg")));
     app.setStyleSheet(sc::ui::consoleStyleSheet());
+    std::signal(SIGINT, quitOnSignal);
+    std::signal(SIGTERM, quitOnSignal);
 
-    sc::ui::MainWindow window;
-    window.resize(1280, 720);
-    window.show();
-    window.showMessage(parsed.options->simulate ? QObject::tr("Simulated robot") : QObject::tr("Robot"));
-    return QApplication::exec();
+    sc::app::ConsoleSystem system(config, *parsed.options);
+    QString error;
+    if (!system.start(&error)) {
+        std::fprintf(stderr, "surgeon-console: %s\n", qPrintable(error));
+        return 2;
+    }
+    sc::app::ConsoleWindow ui(system);
+    ui.window()->resize(1280, 720);
+    ui.window()->show();
+    const int code = QApplication::exec();
+    system.shutdown();
+    return code;
 }

@@ -5,6 +5,7 @@
 #include <QLabel>
 #include <QPushButton>
 #include <QShortcut>
+#include <QStackedWidget>
 #include <QStatusBar>
 #include <QVBoxLayout>
 
@@ -13,15 +14,16 @@ namespace sc::ui {
 QString consoleStyleSheet()
 {
     return QStringLiteral(R"(
-QWidget { background: #10161c; color: #eef3f7; font-family: "DejaVu Sans"; font-size: 15pt; }
+QWidget { background: #10161c; color: #eef3f7; font-family: "DejaVu Sans"; font-size: 13pt; }
+QLabel { background: transparent; }
 QFrame#statusPanel, QFrame#controlsPanel { background: #18222b; border: 1px solid #2c3a46; border-radius: 6px; }
 QLabel[role="heading"] { font-size: 13pt; font-weight: bold; color: #9fb3c4; }
 QLabel[role="value"] { font-family: "DejaVu Sans Mono"; }
-QPushButton { background: #26435a; border: 2px solid #3c6683; border-radius: 6px; padding: 8px 16px; min-height: 36px; }
+QPushButton { background: #26435a; border: 2px solid #3c6683; border-radius: 6px; padding: 6px 10px; min-height: 36px; font-size: 12pt; }
 QPushButton:focus { border-color: #ffd54f; }
 QPushButton:disabled { color: #6c7a86; background: #1c2630; border-color: #2c3a46; }
 QPushButton#estopButton { background: #c62828; border: 3px solid #ff8a80; color: white; font-size: 22pt;
-                          font-weight: bold; min-height: 72px; min-width: 200px; }
+                          font-weight: bold; min-height: 72px; min-width: 180px; }
 QPushButton#estopButton:pressed { background: #8e0000; }
 QStatusBar { background: #0b1014; color: #cfd8dc; }
 )");
@@ -38,8 +40,10 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
     grid->setContentsMargins(8, 8, 8, 8);
     grid->setSpacing(8);
 
-    m_cameraArea = new QFrame(central);
+    m_centre = new QStackedWidget(central);
+    m_cameraArea = new QFrame(m_centre);
     m_cameraArea->setObjectName(QStringLiteral("cameraArea"));
+    m_centre->addWidget(m_cameraArea);
     auto *camLayout = new QVBoxLayout(m_cameraArea);
     camLayout->setContentsMargins(0, 0, 0, 0);
     auto *noCamera = new QLabel(tr("No camera"), m_cameraArea);
@@ -48,7 +52,7 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
 
     auto *status = new QFrame(central);
     status->setObjectName(QStringLiteral("statusPanel"));
-    status->setMinimumWidth(340);
+    status->setMinimumWidth(430);
     auto *statusLayout = new QVBoxLayout(status);
     auto *heading = new QLabel(tr("System status"), status);
     heading->setProperty("role", "heading");
@@ -66,7 +70,7 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
     controlsLayout->addWidget(m_estopButton);
     m_controlsPanel = controls;
 
-    grid->addWidget(m_cameraArea, 0, 0);
+    grid->addWidget(m_centre, 0, 0);
     grid->addWidget(m_statusPanel, 0, 1);
     grid->addWidget(m_controlsPanel, 1, 0, 1, 2);
     grid->setColumnStretch(0, 1);
@@ -93,6 +97,41 @@ void MainWindow::setCameraWidget(QWidget *widget)
     }
     widget->setParent(m_cameraArea);
     layout->addWidget(widget);
+}
+
+void MainWindow::setStatusWidget(QWidget *widget)
+{
+    auto *layout = static_cast<QVBoxLayout *>(m_statusPanel->layout());
+    widget->setParent(m_statusPanel);
+    layout->insertWidget(1, widget, 1);
+}
+
+void MainWindow::setControlsWidget(QWidget *widget)
+{
+    auto *layout = static_cast<QHBoxLayout *>(m_controlsPanel->layout());
+    widget->setParent(m_controlsPanel);
+    layout->insertWidget(0, widget, 1);
+}
+
+void MainWindow::setTechnicianWidget(QWidget *widget)
+{
+    if (m_centre->count() > 1) {
+        QWidget *old = m_centre->widget(1);
+        m_centre->removeWidget(old);
+        delete old;
+    }
+    m_centre->addWidget(widget);
+}
+
+void MainWindow::showTechnician(bool show)
+{
+    if (m_centre->count() > 1)
+        m_centre->setCurrentIndex(show ? 1 : 0);
+}
+
+bool MainWindow::technicianShown() const
+{
+    return m_centre->currentIndex() == 1;
 }
 
 void MainWindow::showMessage(const QString &text)

@@ -3,7 +3,6 @@
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/pico_client.h"
 #include "sc/drivers/plc_client.h"
-#include "sc/drivers/spacemouse_input.h"
 
 #include <QJsonArray>
 
@@ -371,11 +370,10 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     } else {
         w.inputLink = LinkView{LinkHealth::Down, QStringLiteral("no input device"), 0, 0};
     }
-    // A 3D mouse streams events while deflected: a deflection not refreshed for longer than the
-    // stale time while the clutch is held means the device or daemon stalled → hold.
-    const bool streamsWhileDeflected = dynamic_cast<SpaceMouseInput *>(input) != nullptr;
-    w.inputStale = w.clutch && streamsWhileDeflected && !raw.isNeutral()
-                && msBetween(raw.time, now) > m_config.teleop.staleInputMs;
+    // A deflection not refreshed for longer than the stale time while the clutch is held means the
+    // device or daemon stalled → hold until the next sample. (Sources that hold a value on purpose,
+    // keyboard jog and scripts, are refreshed by the input merger.)
+    w.inputStale = w.clutch && !raw.isNeutral() && msBetween(raw.time, now) > m_config.teleop.staleInputMs;
     {
         std::lock_guard lock(m_snapshotMutex);
         w.camera = m_camera;

@@ -7,6 +7,7 @@
 
 class QLabel;
 class QPushButton;
+class QStackedWidget;
 
 namespace sc::ui {
 
@@ -22,6 +23,14 @@ public:
 
     /// Replaces the content of the camera area (the window takes ownership).
     void setCameraWidget(QWidget *widget);
+    /// Adds the status widget below the panel's heading (the window takes ownership).
+    void setStatusWidget(QWidget *widget);
+    /// Adds the controls to the left of the E-stop (the window takes ownership).
+    void setControlsWidget(QWidget *widget);
+    /// The page shown instead of the camera when the technician screen is open.
+    void setTechnicianWidget(QWidget *widget);
+    void showTechnician(bool show);
+    bool technicianShown() const;
 
     /// Shows a one-line message in the status bar (also used for start-up errors).
     void showMessage(const QString &text);
@@ -31,6 +40,8 @@ signals:
 
 private:
     QWidget *m_cameraArea = nullptr;
+    QStackedWidget *m_centre = nullptr;
+    QWidget *m_cameraPage = nullptr;
     QWidget *m_statusPanel = nullptr;
     QWidget *m_controlsPanel = nullptr;
     QPushButton *m_estopButton = nullptr;

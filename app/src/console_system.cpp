@@ -1,0 +1,185 @@
+#include "console_system.h"
+
+#include "sc/drivers/camera_source.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/keyboard_jog_input.h"
+#include "sc/drivers/pico_client.h"
+#include "sc/drivers/pico_simulator.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/recorder.h"
+#include "sc/drivers/scripted_input.h"
+#include "sc/drivers/spacemouse_input.h"
+
+#include <QDateTime>
+#include <QDir>
+#include <QStandardPaths>
+
+namespace sc::app {
+
+QString dataDirectory()
+{
+    const QByteArray env = qgetenv("SURGEON_DATA_DIR");
+    if (!env.isEmpty())
+        return QString::fromLocal8Bit(env);
+    return QStandardPaths::writableLocation(QStandardPaths::AppLocalDataLocation);
+}
+
+ConsoleSystem::ConsoleSystem(const drivers::Config &config, const ConsoleOptions &options, QObject *parent)
+    : QObject(parent), m_config(config), m_options(options)
+{
+}
+
+ConsoleSystem::~ConsoleSystem()
+{
+    shutdown();
+}
+
+bool ConsoleSystem::start(QString *error)
+{
+    auto fail = [&](const QString &why) {
+        if (error)
+            *error = why;
+        return false;
+    };
+    m_log = std::make_unique<drivers::EventLog>();
+    const QString logPath = QDir(dataDirectory()).filePath(
+        QStringLiteral("events-%1.jsonl").arg(QDateTime::currentDateTime().toString(QStringLiteral("yyyyMMdd-HHmmss"))));
+    QString logError;
+    if (!m_log->open(logPath, &logError))
+        return fail(logError);
+    m_log->log(drivers::EventKind::Info, QStringLiteral("console"),
+               QStringLiteral("console started%1").arg(m_options.simulate ? QStringLiteral(" on the simulated robot") : QString()),
+               QJsonObject{{QStringLiteral("config_revision"), m_config.revision},
+                           {QStringLiteral("plc"), m_config.plc.endpoint.toString()},
+                           {QStringLiteral("pico"), m_config.pico.endpoint.toString()}});
+
+    if (m_options.simulate) {
+        // Simulation is a driver: real servers on loopback, the real clients pointed at them.
+        drivers::PlcSimOptions plcOptions;
+        plcOptions.seed = static_cast<std::uint64_t>(QDateTime::currentMSecsSinceEpoch());
+        m_plcSim = std::make_unique<drivers::PlcSimulator>(plcOptions);
+        QString simError;
+        if (!m_plcSim->start(&simError))
+            return fail(QStringLiteral("simulated PLC: ") + simError);
+        m_config.plc.endpoint = drivers::Endpoint{QStringLiteral("127.0.0.1"), m_plcSim->port()};
+        drivers::PicoSimulatorOptions picoOptions;
+        picoOptions.token = m_config.pico.token;
+        m_picoSim = std::make_unique<drivers::PicoSimulator>(picoOptions);
+        if (!m_picoSim->start(&simError))
+            return fail(QStringLiteral("simulated Pico: ") + simError);
+        m_config.pico.endpoint = drivers::Endpoint{QStringLiteral("127.0.0.1"), m_picoSim->port()};
+        m_log->log(drivers::EventKind::Info, QStringLiteral("console"),
+                   QStringLiteral("simulators on %1 (PLC) and %2 (Pico)")
+                       .arg(m_config.plc.endpoint.toString(), m_config.pico.endpoint.toString()));
+    }
+
+    m_plc = std::make_unique<drivers::PlcClient>(m_config.plc, m_config.robot);
+    if (const drivers::PlcError e = m_plc->start(); !e.ok())
+        return fail(QStringLiteral("PLC client: ") + e.describe());
+    m_pico = std::make_unique<drivers::PicoClient>(m_config.pico);
+    if (m_config.robot.activeTool == core::ToolKind::Instrument) {
+        QString picoError;
+        if (!m_pico->start(&picoError))
+            return fail(QStringLiteral("Pico client: ") + picoError);
+    }
+
+    m_camera = std::make_unique<drivers::CameraSource>(m_config.camera);
+    if (!m_camera->start())
+        m_log->log(drivers::EventKind::Link, QStringLiteral("camera"), QStringLiteral("camera not started: ") + m_camera->errorString());
+    m_recorder = std::make_unique<drivers::Recorder>(m_config.recording);
+    m_recorder->attach(m_camera.get());
+
+    m_spaceMouse = std::make_unique<drivers::SpaceMouseInput>(m_config.input.fullScale);
+    m_spaceMouse->start();
+    m_keyboard = std::make_unique<drivers::KeyboardJogInput>();
+    m_keyboard->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
+    m_script = std::make_unique<drivers::ScriptedInput>();
+    m_input = std::make_unique<MergedInput>();
+    m_input->add(m_spaceMouse.get(), false);
+    m_input->add(m_keyboard.get(), true);
+    m_input->add(m_script.get(), true);
+
+    createLoop();
+    m_started = true;
+    return true;
+}
+
+void ConsoleSystem::createLoop()
+{
+    if (m_loop)
+        m_loop->stop();
+    m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
+    m_loop->setInput(m_input.get());
+    m_loop->start();
+    emit loopRecreated();
+}
+
+bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
+{
+    if (tool == m_config.robot.activeTool)
+        return true;
+    drivers::Config next = m_config;
+    next.robot.activeTool = tool;
+    return applyConfig(next, error);
+}
+
+bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
+{
+    const auto state = m_loop ? m_loop->latest().state : core::SystemState::Disconnected;
+    if (state != core::SystemState::Disconnected && state != core::SystemState::Connected
+        && state != core::SystemState::Fault) {
+        if (error)
+            *error = QStringLiteral("disable the drives first");
+        return false;
+    }
+    const drivers::Endpoint plcEndpoint = m_config.plc.endpoint;
+    const drivers::Endpoint picoEndpoint = m_config.pico.endpoint;
+    m_config = config;
+    if (m_options.simulate) { // keep talking to the in-process simulators
+        m_config.plc.endpoint = plcEndpoint;
+        m_config.pico.endpoint = picoEndpoint;
+    }
+    if (m_config.robot.activeTool == core::ToolKind::Instrument && m_pico->linkState() == drivers::PicoLinkState::Disconnected)
+        m_pico->start();
+    if (m_config.robot.activeTool == core::ToolKind::Endoscope)
+        m_pico->shutdown();
+    m_log->log(drivers::EventKind::Config, QStringLiteral("console"),
+               QStringLiteral("configuration applied (revision %1, tool %2)")
+                   .arg(m_config.revision)
+                   .arg(m_config.robot.activeTool == core::ToolKind::Endoscope ? QStringLiteral("endoscope") : QStringLiteral("instrument")));
+    createLoop();
+    return true;
+}
+
+void ConsoleSystem::shutdown()
+{
+    if (!m_started)
+        return;
+    m_started = false;
+    if (m_loop)
+        m_loop->stop();
+    if (m_script)
+        m_script->stop();
+    if (m_spaceMouse)
+        m_spaceMouse->stop();
+    if (m_recorder && m_recorder->isRecording())
+        m_recorder->stop();
+    if (m_camera)
+        m_camera->stop();
+    if (m_plc) {
+        m_plc->disable();
+        m_plc->stop();
+    }
+    if (m_pico)
+        m_pico->shutdown();
+    if (m_picoSim)
+        m_picoSim->stop();
+    if (m_plcSim)
+        m_plcSim->stop();
+    if (m_log)
+        m_log->log(drivers::EventKind::Info, QStringLiteral("console"), QStringLiteral("console stopped"));
+}
+
+} // namespace sc::app

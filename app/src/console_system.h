@@ -1,0 +1,91 @@
+#pragma once
+/// \file console_system.h
+/// The wiring of the console: configuration, event log, the PLC and Pico clients (and, with
+/// --simulate, their simulators on loopback), the camera and recorder, the inputs and the loop.
+/// Used by surgeon-console, by the scenario runner and by the offscreen UI tests.
+
+#include "console_options.h"
+#include "merged_input.h"
+
+#include "sc/drivers/config.h"
+
+#include <QObject>
+
+#include <memory>
+
+namespace sc::drivers {
+class PlcSimulator;
+class PicoSimulator;
+class PlcClient;
+class PicoClient;
+class CameraSource;
+class Recorder;
+class SpaceMouseInput;
+class KeyboardJogInput;
+class ScriptedInput;
+class ControlLoop;
+class EventLog;
+} // namespace sc::drivers
+
+namespace sc::app {
+
+class ConsoleSystem final : public QObject {
+    Q_OBJECT
+public:
+    ConsoleSystem(const drivers::Config &config, const ConsoleOptions &options, QObject *parent = nullptr);
+    ~ConsoleSystem() override;
+
+    /// Starts everything. Returns false with a reason when something cannot start (a simulator
+    /// port, the event log); links that are merely unreachable are not errors: they reconnect.
+    bool start(QString *error = nullptr);
+    void shutdown();
+
+    const drivers::Config &config() const { return m_config; }
+    QString configPath() const { return m_options.configPath; }
+    const ConsoleOptions &options() const { return m_options; }
+
+    drivers::EventLog *eventLog() const { return m_log.get(); }
+    drivers::PlcClient *plc() const { return m_plc.get(); }
+    drivers::PicoClient *pico() const { return m_pico.get(); }
+    drivers::CameraSource *camera() const { return m_camera.get(); }
+    drivers::Recorder *recorder() const { return m_recorder.get(); }
+    drivers::KeyboardJogInput *keyboard() const { return m_keyboard.get(); }
+    drivers::SpaceMouseInput *spaceMouse() const { return m_spaceMouse.get(); }
+    drivers::ScriptedInput *script() const { return m_script.get(); }
+    drivers::ControlLoop *loop() const { return m_loop.get(); }
+    drivers::PlcSimulator *plcSimulator() const { return m_plcSim.get(); }
+    drivers::PicoSimulator *picoSimulator() const { return m_picoSim.get(); }
+
+    /// Switches the tool profile (endoscope / instrument): only while the drives are off.
+    bool setTool(core::ToolKind tool, QString *error = nullptr);
+    /// Replaces the configuration after a calibration save (restarts the loop; drives must be off).
+    bool applyConfig(const drivers::Config &config, QString *error = nullptr);
+
+signals:
+    void loopRecreated();
+
+private:
+    void createLoop();
+
+    drivers::Config m_config;
+    ConsoleOptions m_options;
+    std::unique_ptr<drivers::EventLog> m_log;
+    std::unique_ptr<drivers::PlcSimulator> m_plcSim;
+    std::unique_ptr<drivers::PicoSimulator> m_picoSim;
+    std::unique_ptr<drivers::PlcClient> m_plc;
+    std::unique_ptr<drivers::PicoClient> m_pico;
+    std::unique_ptr<drivers::CameraSource> m_camera;
+    std::unique_ptr<drivers::Recorder> m_recorder;
+    std::unique_ptr<drivers::SpaceMouseInput> m_spaceMouse;
+    std::unique_ptr<drivers::KeyboardJogInput> m_keyboard;
+    std::unique_ptr<drivers::ScriptedInput> m_script;
+    std::unique_ptr<MergedInput> m_input;
+    std::unique_ptr<drivers::ControlLoop> m_loop;
+    bool m_started = false;
+};
+
+/// Where the console keeps its files (event log, recordings): $XDG_STATE_HOME-like, or
+/// SURGEON_DATA_DIR when set (tests).
+QString dataDirectory();
+
+} // namespace sc::app

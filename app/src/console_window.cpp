@@ -1,0 +1,169 @@
+#include "console_window.h"
+
+#include "console_system.h"
+
+#include "sc/drivers/camera_source.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/keyboard_jog_input.h"
+#include "sc/drivers/recorder.h"
+#include "sc/ui/camera_view.h"
+#include "sc/ui/controls_panel.h"
+#include "sc/ui/main_window.h"
+#include "sc/ui/status_panel.h"
+
+#include <QApplication>
+#include <QDir>
+#include <QKeyEvent>
+#include <QSlider>
+
+namespace sc::app {
+
+ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(parent), m_system(system)
+{
+    m_window = std::make_unique<ui::MainWindow>();
+    m_camera = new ui::CameraView;
+    m_camera->setSource(system.camera());
+    m_window->setCameraWidget(m_camera);
+    m_status = new ui::StatusPanel(system.config());
+    m_window->setStatusWidget(m_status);
+    m_controls = new ui::ControlsPanel;
+    m_controls->setMotionScale(system.config().teleop.motionScale);
+    m_controls->setTool(system.config().robot.activeTool);
+    m_window->setControlsWidget(m_controls);
+    m_window->showMessage(system.options().simulate
+                              ? tr("Simulated robot — PLC %1, Pico %2").arg(system.config().plc.endpoint.toString(), system.config().pico.endpoint.toString())
+                              : tr("Robot — PLC %1, Pico %2").arg(system.config().plc.endpoint.toString(), system.config().pico.endpoint.toString()));
+
+    connect(m_window.get(), &ui::MainWindow::estopRequested, this,
+            [this] { m_system.loop()->emergencyStop(QStringLiteral("E-stop button")); });
+    connect(m_controls, &ui::ControlsPanel::requestRaised, this,
+            [this](core::Request r) { m_system.loop()->request(r, QStringLiteral("surgeon")); });
+    connect(m_controls, &ui::ControlsPanel::motionScaleChanged, this, [this](double s) {
+        m_system.loop()->setMotionScale(s);
+        m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("surgeon"),
+                                 tr("motion scale %1").arg(s, 0, 'f', 2));
+    });
+    connect(m_controls, &ui::ControlsPanel::toolChanged, this, [this](core::ToolKind tool) {
+        QString error;
+        if (!m_system.setTool(tool, &error)) {
+            m_window->showMessage(tr("Tool profile not changed: %1").arg(error));
+            m_controls->setTool(m_system.config().robot.activeTool);
+        }
+    });
+    connect(m_controls, &ui::ControlsPanel::recordToggled, this, &ConsoleWindow::toggleRecording);
+    connect(m_controls, &ui::ControlsPanel::pauseToggled, this, [this](bool pause) {
+        if (pause)
+            m_system.recorder()->pause();
+        else
+            m_system.recorder()->resume();
+        m_controls->setRecording(m_system.recorder()->isRecording(), pause);
+    });
+    connect(m_controls, &ui::ControlsPanel::snapshotRequested, this, [this] {
+        QString dir = m_system.config().recording.directory;
+        dir.replace(QLatin1Char('~'), QDir::homePath());
+        const QString path = m_system.recorder()->snapshot(dir);
+        m_window->showMessage(path.isEmpty() ? tr("Snapshot failed: %1").arg(m_system.recorder()->errorString())
+                                             : tr("Snapshot saved: %1").arg(path));
+    });
+    connect(m_controls, &ui::ControlsPanel::technicianRequested, this,
+            [this] { m_window->showTechnician(!m_window->technicianShown()); });
+    connect(m_system.recorder(), &drivers::Recorder::stopped, this, [this](const QString &reason) {
+        m_controls->setRecording(false, false);
+        if (!reason.isEmpty())
+            m_window->showMessage(tr("Recording stopped: %1").arg(reason));
+    });
+    connect(&m_system, &ConsoleSystem::loopRecreated, this, &ConsoleWindow::wireLoop);
+    wireLoop();
+    qApp->installEventFilter(this);
+}
+
+ConsoleWindow::~ConsoleWindow()
+{
+    qApp->removeEventFilter(this);
+}
+
+void ConsoleWindow::wireLoop()
+{
+    connect(m_system.loop(), &drivers::ControlLoop::snapshotPublished, this, &ConsoleWindow::onSnapshot,
+            Qt::QueuedConnection);
+    m_status->setConfig(m_system.config());
+}
+
+void ConsoleWindow::toggleRecording(bool start)
+{
+    drivers::Recorder *rec = m_system.recorder();
+    if (start) {
+        QString dir = m_system.config().recording.directory;
+        dir.replace(QLatin1Char('~'), QDir::homePath());
+        if (!rec->start(dir)) {
+            m_window->showMessage(tr("Recording not started: %1").arg(rec->errorString()));
+            return;
+        }
+        m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("surgeon"), tr("recording started in %1").arg(dir));
+    } else {
+        rec->stop();
+        m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("surgeon"), tr("recording stopped"));
+    }
+    m_controls->setRecording(rec->isRecording(), false);
+}
+
+void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &s)
+{
+    m_status->updateSnapshot(s);
+    m_controls->updateSnapshot(s);
+    ui::CameraOverlay o;
+    o.stateText = QString::fromLatin1(core::describe(s.state)).toUpper();
+    o.stateColor = ui::stateColor(s.state);
+    o.insertion_mm = s.insertion * 1e3;
+    o.tip_mm = {s.tip.x() * 1e3, s.tip.y() * 1e3, s.tip.z() * 1e3};
+    o.showKinematics = s.tipValid;
+    drivers::Recorder *rec = m_system.recorder();
+    o.recording = rec->isRecording();
+    o.recordingSeconds = rec->stats().elapsedS;
+    m_camera->setOverlay(o);
+    rec->setTelemetry(drivers::RecordingTelemetry{o.stateText, {s.measuredQ[0], s.measuredQ[1], s.measuredQ[2]},
+                                                  {s.tip.x(), s.tip.y(), s.tip.z()},
+                                                  {s.wristMeasured.roll, s.wristMeasured.pitch, s.wristMeasured.yaw, s.wristMeasured.grip}});
+    drivers::LinkView cam;
+    const auto state = m_system.camera()->state();
+    cam.health = state == drivers::CameraSource::State::Running ? drivers::LinkHealth::Up
+               : state == drivers::CameraSource::State::Opening ? drivers::LinkHealth::Connecting
+               : state == drivers::CameraSource::State::Lost ? drivers::LinkHealth::Lost : drivers::LinkHealth::Down;
+    const auto stats = m_system.camera()->stats();
+    cam.detail = state == drivers::CameraSource::State::Running
+                     ? QStringLiteral("%1 fps").arg(stats.measuredFps, 0, 'f', 1)
+                     : m_system.camera()->stateReason();
+    m_system.loop()->setCameraHealth(cam);
+}
+
+bool ConsoleWindow::eventFilter(QObject *watched, QEvent *event)
+{
+    if (event->type() == QEvent::KeyPress || event->type() == QEvent::KeyRelease) {
+        auto *key = static_cast<QKeyEvent *>(event);
+        // Keyboard jog only while the console window (not a text field) has the focus.
+        QWidget *focus = QApplication::focusWidget();
+        const bool textEntry = focus && (focus->inherits("QLineEdit") || focus->inherits("QAbstractSpinBox"));
+        if (!textEntry && m_window->isActiveWindow() && !m_window->technicianShown()) {
+            if (event->type() == QEvent::KeyPress && !key->isAutoRepeat()) {
+                if (key->key() == Qt::Key_Plus || key->key() == Qt::Key_Minus) {
+                    const double step = key->key() == Qt::Key_Plus ? 0.05 : -0.05;
+                    m_controls->setMotionScale(std::clamp(m_controls->scaleSlider()->value() / 100.0 + step, 0.05, 1.0));
+                    return true;
+                }
+                if (m_system.keyboard()->keyPressed(key->key()))
+                    return true;
+            } else if (event->type() == QEvent::KeyRelease && !key->isAutoRepeat()) {
+                if (m_system.keyboard()->keyReleased(key->key()))
+                    return true;
+            } else if (key->isAutoRepeat() && drivers::KeyboardJogInput::actionForKey(key->key())) {
+                return true;
+            }
+        }
+    }
+    if (event->type() == QEvent::ApplicationDeactivate)
+        m_system.keyboard()->releaseAll(); // a lost focus must never leave a jog key held
+    return QObject::eventFilter(watched, event);
+}
+
+} // namespace sc::app

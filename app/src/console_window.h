@@ -1,0 +1,53 @@
+#pragma once
+/// \file console_window.h
+/// Puts the console's parts on screen: builds the main window around a ConsoleSystem and wires
+/// the widgets' requests to the control loop, the keyboard to the jog input, and snapshots back.
+
+#include <QObject>
+#include <QPointer>
+
+#include <memory>
+
+namespace sc::ui {
+class MainWindow;
+class StatusPanel;
+class ControlsPanel;
+class CameraView;
+} // namespace sc::ui
+
+namespace sc::drivers {
+struct ControlSnapshot;
+}
+
+namespace sc::app {
+
+class ConsoleSystem;
+
+class ConsoleWindow final : public QObject {
+    Q_OBJECT
+public:
+    explicit ConsoleWindow(ConsoleSystem &system, QObject *parent = nullptr);
+    ~ConsoleWindow() override;
+
+    ui::MainWindow *window() const { return m_window.get(); }
+    ui::StatusPanel *status() const { return m_status; }
+    ui::ControlsPanel *controls() const { return m_controls; }
+    ui::CameraView *camera() const { return m_camera; }
+
+protected:
+    bool eventFilter(QObject *watched, QEvent *event) override;
+
+private:
+    void wireLoop();
+    void onSnapshot(const drivers::ControlSnapshot &s);
+    void toggleRecording(bool start);
+
+    ConsoleSystem &m_system;
+    std::unique_ptr<ui::MainWindow> m_window;
+    ui::StatusPanel *m_status = nullptr;
+    ui::ControlsPanel *m_controls = nullptr;
+    ui::CameraView *m_camera = nullptr;
+    QWidget *m_technician = nullptr;
+};
+
+} // namespace sc::app

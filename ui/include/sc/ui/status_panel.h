@@ -1,0 +1,51 @@
+#pragma once
+/// \file status_panel.h
+/// The surgeon screen's status panel: system state in words and colour, each link with its state,
+/// round-trip time and data age, homed axes, joints with travel bars, tip and insertion, wrist and
+/// grip, the current fault in plain words with what clears it, and the nearest limit.
+
+#include "sc/drivers/config.h"
+#include "sc/drivers/control_loop.h"
+
+#include <QWidget>
+
+#include <array>
+
+class QLabel;
+class QProgressBar;
+
+namespace sc::ui {
+
+/// Colour of a system state (the same everywhere: banner, overlay).
+QColor stateColor(core::SystemState state);
+
+class StatusPanel final : public QWidget {
+    Q_OBJECT
+public:
+    explicit StatusPanel(const drivers::Config &config, QWidget *parent = nullptr);
+
+    void setConfig(const drivers::Config &config);
+    /// Cheap: called with every published snapshot (≤ 60 Hz); skipped while hidden.
+    void updateSnapshot(const drivers::ControlSnapshot &s);
+
+    QString stateText() const;
+    QString faultText() const;
+    QString linkText(int link) const; ///< 0 PLC, 1 Pico, 2 3D mouse, 3 camera
+
+private:
+    drivers::Config m_config;
+    QLabel *m_state = nullptr;
+    QLabel *m_fault = nullptr;
+    QLabel *m_hint = nullptr;
+    std::array<QLabel *, 4> m_links{};
+    QLabel *m_homed = nullptr;
+    std::array<QProgressBar *, 3> m_jointBars{};
+    std::array<QLabel *, 3> m_jointValues{};
+    QLabel *m_tip = nullptr;
+    QLabel *m_insertion = nullptr;
+    QLabel *m_wrist = nullptr;
+    QLabel *m_limit = nullptr;
+    QLabel *m_loop = nullptr;
+};
+
+} // namespace sc::ui

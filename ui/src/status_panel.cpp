@@ -1,0 +1,217 @@
+#include "sc/ui/status_panel.h"
+
+#include <QGridLayout>
+#include <QLabel>
+#include <QProgressBar>
+#include <QVBoxLayout>
+
+#include <cmath>
+#include <numbers>
+
+namespace sc::ui {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+QLabel *heading(const QString &text, QWidget *parent)
+{
+    auto *l = new QLabel(text, parent);
+    l->setProperty("role", "heading");
+    return l;
+}
+
+QLabel *value(QWidget *parent, const QString &name)
+{
+    auto *l = new QLabel(parent);
+    l->setProperty("role", "value");
+    l->setObjectName(name);
+    l->setTextFormat(Qt::RichText);
+    return l;
+}
+
+QString healthColor(drivers::LinkHealth h)
+{
+    switch (h) {
+    case drivers::LinkHealth::Up: return QStringLiteral("#66bb6a");
+    case drivers::LinkHealth::Connecting: return QStringLiteral("#ffca28");
+    case drivers::LinkHealth::Lost: return QStringLiteral("#ef5350");
+    case drivers::LinkHealth::Down: return QStringLiteral("#ef5350");
+    case drivers::LinkHealth::Unused: return QStringLiteral("#78909c");
+    }
+    return QStringLiteral("#ffffff");
+}
+
+} // namespace
+
+QColor stateColor(core::SystemState s)
+{
+    switch (s) {
+    case core::SystemState::Disconnected: return QColor(0x78, 0x90, 0x9c);
+    case core::SystemState::Connected: return QColor(0x90, 0xa4, 0xae);
+    case core::SystemState::Enabled: return QColor(0x42, 0xa5, 0xf5);
+    case core::SystemState::Homing: return QColor(0xff, 0xca, 0x28);
+    case core::SystemState::Ready: return QColor(0x66, 0xbb, 0x6a);
+    case core::SystemState::Teleoperation: return QColor(0x26, 0xc6, 0xda);
+    case core::SystemState::Moving: return QColor(0xff, 0xa7, 0x26);
+    case core::SystemState::Fault: return QColor(0xef, 0x53, 0x50);
+    case core::SystemState::EStop: return QColor(0xd5, 0x00, 0x00);
+    }
+    return Qt::white;
+}
+
+StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidget(parent), m_config(config)
+{
+    setObjectName(QStringLiteral("statusView"));
+    auto *layout = new QVBoxLayout(this);
+    layout->setContentsMargins(10, 10, 10, 10);
+    layout->setSpacing(4);
+
+    m_state = new QLabel(this);
+    m_state->setObjectName(QStringLiteral("stateBanner"));
+    m_state->setAlignment(Qt::AlignCenter);
+    m_state->setMinimumHeight(56);
+    layout->addWidget(m_state);
+    m_fault = value(this, QStringLiteral("faultText"));
+    m_fault->setWordWrap(true);
+    m_hint = value(this, QStringLiteral("faultHint"));
+    m_hint->setWordWrap(true);
+    layout->addWidget(m_fault);
+    layout->addWidget(m_hint);
+
+    layout->addWidget(heading(tr("Links"), this));
+    auto *links = new QGridLayout;
+    const char *names[] = {"PLC", "Instrument", "3D mouse", "Camera"};
+    for (int i = 0; i < 4; ++i) {
+        links->addWidget(new QLabel(QString::fromLatin1(names[i]), this), i, 0, Qt::AlignTop);
+        m_links[i] = value(this, QStringLiteral("link%1").arg(i));
+        m_links[i]->setWordWrap(true);
+        m_links[i]->setStyleSheet(QStringLiteral("font-size: 11pt;"));
+        links->addWidget(m_links[i], i, 1);
+    }
+    links->setColumnStretch(1, 1);
+    layout->addLayout(links);
+
+    layout->addWidget(heading(tr("Joints"), this));
+    m_homed = value(this, QStringLiteral("homedAxes"));
+    layout->addWidget(m_homed);
+    auto *joints = new QGridLayout;
+    for (int j = 0; j < 3; ++j) {
+        joints->addWidget(new QLabel(QStringLiteral("q%1").arg(j + 1), this), j, 0);
+        m_jointBars[j] = new QProgressBar(this);
+        m_jointBars[j]->setRange(0, 1000);
+        m_jointBars[j]->setTextVisible(false);
+        m_jointBars[j]->setFixedHeight(14);
+        joints->addWidget(m_jointBars[j], j, 1);
+        m_jointValues[j] = value(this, QStringLiteral("joint%1").arg(j + 1));
+        m_jointValues[j]->setMinimumWidth(130);
+        m_jointValues[j]->setAlignment(Qt::AlignRight | Qt::AlignVCenter);
+        joints->addWidget(m_jointValues[j], j, 2);
+    }
+    joints->setColumnStretch(1, 1);
+    layout->addLayout(joints);
+
+    layout->addWidget(heading(tr("Tool tip"), this));
+    m_tip = value(this, QStringLiteral("tipPosition"));
+    m_insertion = value(this, QStringLiteral("insertionDepth"));
+    layout->addWidget(m_tip);
+    layout->addWidget(m_insertion);
+    layout->addWidget(heading(tr("Wrist"), this));
+    m_wrist = value(this, QStringLiteral("wrist"));
+    m_wrist->setWordWrap(true);
+    layout->addWidget(m_wrist);
+    m_limit = value(this, QStringLiteral("nearLimit"));
+    m_limit->setWordWrap(true);
+    layout->addWidget(m_limit);
+    layout->addStretch(1);
+    m_loop = value(this, QStringLiteral("loopStats"));
+    m_loop->setStyleSheet(QStringLiteral("font-size: 11pt; color: #90a4ae;"));
+    layout->addWidget(m_loop);
+
+    updateSnapshot(drivers::ControlSnapshot{});
+}
+
+void StatusPanel::setConfig(const drivers::Config &config)
+{
+    m_config = config;
+}
+
+void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
+{
+    if (!isVisible() && m_state->text().size() > 0)
+        return;
+    const QColor c = stateColor(s.state);
+    m_state->setText(QString::fromLatin1(core::describe(s.state)).toUpper());
+    m_state->setStyleSheet(QStringLiteral("background: %1; color: #0b1014; font-size: 24pt; font-weight: bold; border-radius: 6px;")
+                               .arg(c.name()));
+    m_fault->setText(s.faultText.isEmpty() ? (s.lastRefusal.isEmpty() ? QString() : tr("Refused: %1").arg(s.lastRefusal.toHtmlEscaped()))
+                                           : QStringLiteral("<span style='color:#ff8a80; font-weight:bold'>%1</span>").arg(s.faultText.toHtmlEscaped()));
+    m_hint->setText(s.clearHint.isEmpty() ? QString() : tr("To clear: %1").arg(s.clearHint.toHtmlEscaped()));
+    m_hint->setVisible(!s.clearHint.isEmpty());
+    m_fault->setVisible(!m_fault->text().isEmpty());
+
+    const drivers::LinkView *views[] = {&s.plc, &s.pico, &s.inputLink, &s.camera};
+    for (int i = 0; i < 4; ++i) {
+        const drivers::LinkView &v = *views[i];
+        QString text = QStringLiteral("<span style='color:%1'>●</span> %2").arg(healthColor(v.health), QString::fromLatin1(drivers::toString(v.health)));
+        if (v.health == drivers::LinkHealth::Up && i < 2)
+            text += QStringLiteral(" · %1 ms · age %2 ms").arg(v.rttMs, 0, 'f', 1).arg(v.ageMs, 0, 'f', 0);
+        if (!v.detail.isEmpty() && (v.health != drivers::LinkHealth::Up || i >= 2))
+            text += QStringLiteral(" · ") + v.detail.toHtmlEscaped();
+        m_links[i]->setText(text);
+        m_links[i]->setToolTip(v.detail);
+    }
+
+    QStringList homed;
+    for (int j = 0; j < 3; ++j)
+        homed << QStringLiteral("q%1 %2").arg(j + 1).arg((s.homedMask >> j) & 1 ? QStringLiteral("<span style='color:#66bb6a'>homed</span>")
+                                                                                : QStringLiteral("<span style='color:#ffca28'>not homed</span>"));
+    m_homed->setText(homed.join(QStringLiteral(" · ")));
+    for (int j = 0; j < 3; ++j) {
+        const core::JointLimits &l = m_config.robot.joints[j];
+        const bool known = (s.homedMask >> j) & 1;
+        const double q = s.measuredQ[j];
+        const double frac = (q - l.travelMin) / (l.travelMax - l.travelMin);
+        m_jointBars[j]->setValue(known ? static_cast<int>(std::clamp(frac, 0.0, 1.0) * 1000) : 0);
+        m_jointBars[j]->setEnabled(known);
+        m_jointValues[j]->setText(!known ? QStringLiteral("—")
+                                  : j == 0 ? QStringLiteral("%1°").arg(q * kRadToDeg, 0, 'f', 2)
+                                           : QStringLiteral("%1 mm").arg(q * 1e3, 0, 'f', 2));
+    }
+    if (s.tipValid) {
+        m_tip->setText(QStringLiteral("X %1  Y %2  Z %3 mm").arg(s.tip.x() * 1e3, 0, 'f', 1).arg(s.tip.y() * 1e3, 0, 'f', 1).arg(s.tip.z() * 1e3, 0, 'f', 1));
+        m_insertion->setText(tr("Insertion %1 mm").arg(s.insertion * 1e3, 0, 'f', 1));
+    } else {
+        m_tip->setText(tr("Tip unknown: home the robot"));
+        m_insertion->setText(QString());
+    }
+    if (s.tool == core::ToolKind::Endoscope) {
+        m_wrist->setText(tr("Endoscope profile: no instrument wrist"));
+    } else {
+        m_wrist->setText(QStringLiteral("roll %1° pitch %2° yaw %3° · grip %4 %")
+                             .arg(s.wristMeasured.roll * kRadToDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.pitch * kRadToDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.yaw * kRadToDeg, 0, 'f', 1)
+                             .arg(s.wristMeasured.grip * 100.0, 0, 'f', 0));
+    }
+    m_limit->setText(s.nearLimitText.isEmpty() ? QString()
+                                               : QStringLiteral("<span style='color:#ffca28'>⚠ %1</span>").arg(s.nearLimitText.toHtmlEscaped()));
+    m_loop->setText(tr("loop %1 µs p50 · %2 µs p99 · scale %3").arg(s.periodP50Us, 0, 'f', 0).arg(s.periodP99Us, 0, 'f', 0).arg(s.motionScale, 0, 'f', 2));
+}
+
+QString StatusPanel::stateText() const
+{
+    return m_state->text();
+}
+
+QString StatusPanel::faultText() const
+{
+    return m_fault->text();
+}
+
+QString StatusPanel::linkText(int link) const
+{
+    return (link >= 0 && link < 4) ? m_links[link]->text() : QString();
+}
+
+} // namespace sc::ui
