@@ -31,8 +31,11 @@ using namespace std::chrono_literals;
 
 constexpr std::array<const char *, 3> kJointNames{"q1", "q2", "q3"};
 constexpr std::array<const char *, 3> kQuantityNames{"position", "velocity", "acceleration"};
-/// Measured acceleration: central difference of ACTUAL_VEL, then a centred moving average over
-/// this many samples (odd).
+/// Measured velocity: central difference of ACTUAL_POS over ±kDifferenceHalfWidth samples; measured
+/// acceleration: the same central difference of that velocity, then a centred moving average over
+/// kAccelerationWindow samples (odd). The ±2-sample baseline (40 ms at 100 Hz) keeps the 1 ms
+/// resolution of PLC_TIME_MS from showing as velocity noise.
+constexpr int kDifferenceHalfWidth = 2;
 constexpr int kAccelerationWindow = 5;
 /// Rest recorded before the first and after the last MOVE of a run [s].
 constexpr double kLeadInS = 0.3;
@@ -161,6 +164,7 @@ struct ExecutedStep {
     double startS = NAN;      ///< aligned start [s, run time base]
     double ackS = NAN;        ///< first image with CMD_ACK = seq [s]
     double measuredS = NAN;   ///< measured duration [s] (NaN: never settled)
+    std::array<double, 3> jointS{NAN, NAN, NAN}; ///< when each moved joint settled [s from start]
 };
 
 struct RunResult {
@@ -308,30 +312,36 @@ Execution Validation::execute(const core::JointPlan &plan)
     return exec;
 }
 
-/// Measured acceleration: central difference of the measured velocity over PLC time, then a
-/// centred moving average of kAccelerationWindow samples (truncated at the ends).
-std::vector<double> differentiate(const std::vector<double> &t, const std::vector<double> &v)
+/// d/dt by central differences between samples k − h and k + h over their own PLC times
+/// (narrower at the ends).
+std::vector<double> centralDifference(const std::vector<double> &t, const std::vector<double> &x,
+                                      std::size_t h = kDifferenceHalfWidth)
 {
     const std::size_t n = t.size();
-    std::vector<double> raw(n, 0.0), out(n, 0.0);
+    std::vector<double> out(n, 0.0);
     for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t a = k == 0 ? 0 : k - 1;
-        const std::size_t b = k + 1 < n ? k + 1 : n - 1;
+        const std::size_t a = k >= h ? k - h : 0;
+        const std::size_t b = k + h < n ? k + h : n - 1;
         const double dt = t[b] - t[a];
-        raw[k] = dt > 0.0 ? (v[b] - v[a]) / dt : 0.0;
+        out[k] = dt > 0.0 ? (x[b] - x[a]) / dt : 0.0;
     }
-    const int h = kAccelerationWindow / 2;
-    for (std::size_t k = 0; k < n; ++k) {
+    return out;
+}
+
+/// Centred moving average over `window` samples (odd), truncated at the ends.
+std::vector<double> movingAverage(const std::vector<double> &x, int window)
+{
+    const auto n = static_cast<std::ptrdiff_t>(x.size());
+    const int h = window / 2;
+    std::vector<double> out(x.size(), 0.0);
+    for (std::ptrdiff_t k = 0; k < n; ++k) {
         double sum = 0.0;
         int count = 0;
-        for (int i = -h; i <= h; ++i) {
-            const auto idx = static_cast<std::ptrdiff_t>(k) + i;
-            if (idx < 0 || idx >= static_cast<std::ptrdiff_t>(n))
-                continue;
-            sum += raw[static_cast<std::size_t>(idx)];
+        for (std::ptrdiff_t i = std::max<std::ptrdiff_t>(0, k - h); i <= std::min<std::ptrdiff_t>(n - 1, k + h); ++i) {
+            sum += x[static_cast<std::size_t>(i)];
             ++count;
         }
-        out[k] = count ? sum / count : 0.0;
+        out[static_cast<std::size_t>(k)] = count ? sum / count : 0.0;
     }
     return out;
 }
@@ -385,16 +395,21 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
             }
         }
         x.startS = best;
-        // Measured end: not busy and every moved joint within its position tolerance of the target.
-        for (std::size_t k = ack; k < s.size(); ++k) {
-            bool settled = (s[k].axisBusy & mv.mask) == 0;
-            for (int j = 0; j < 3 && settled; ++j)
-                if (mv.mask & (1u << j))
-                    settled = std::abs(s[k].actualPosition[j] - x.plan->to[j]) <= vs.positionTolerance[j];
-            if (settled) {
-                x.measuredS = t[k] - x.startS;
-                break;
-            }
+        // Measured end of each moved joint: its axis no longer busy and its measured position within
+        // its position tolerance of the target; the step ends when the last joint does.
+        x.measuredS = 0.0;
+        for (int j = 0; j < 3; ++j) {
+            if (!(mv.mask & (1u << j)))
+                continue;
+            for (std::size_t k = ack; k < s.size(); ++k)
+                if ((s[k].axisBusy & (1u << j)) == 0
+                    && std::abs(s[k].actualPosition[j] - x.plan->to[j]) <= vs.positionTolerance[j]) {
+                    x.jointS[j] = t[k] - x.startS;
+                    break;
+                }
+            x.measuredS = std::max(x.measuredS, x.jointS[j]); // NaN propagates: never settled
+            if (std::isnan(x.jointS[j]))
+                x.measuredS = NAN;
         }
         cursor = std::isfinite(x.measuredS) ? x.startS + x.measuredS : x.startS + mv.duration;
     }
@@ -419,11 +434,12 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
             planned[j][1][k] = p[j].velocity;
             planned[j][2][k] = p[j].acceleration;
             measured[j][0][k] = s[k].actualPosition[j];
-            measured[j][1][k] = s[k].actualVelocity[j];
         }
     }
-    for (int j = 0; j < 3; ++j)
-        measured[j][2] = differentiate(t, measured[j][1]);
+    for (int j = 0; j < 3; ++j) {
+        measured[j][1] = centralDifference(t, measured[j][0]);
+        measured[j][2] = movingAverage(centralDifference(t, measured[j][1]), kAccelerationWindow);
+    }
 
     // --- figures ---
     QJsonArray joints;
@@ -469,6 +485,18 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
                     r.failingJoints << QLatin1String(kJointNames[j]);
             }
         }
+        {
+            // Diagnostic only: the PLC's own ACTUAL_VEL against the plan (not a pass criterion).
+            double sum = 0.0, maxAbs = 0.0;
+            for (std::size_t k = 0; k < n; ++k) {
+                const double d = std::abs(planned[j][1][k] - s[k].actualVelocity[j]);
+                sum += d * d;
+                maxAbs = std::max(maxAbs, d);
+            }
+            jo[QStringLiteral("plc_actual_velocity")] =
+                QJsonObject{{QStringLiteral("rms"), n ? QJsonValue(std::sqrt(sum / n) * scale) : QJsonValue()},
+                            {QStringLiteral("max"), n ? QJsonValue(maxAbs * scale) : QJsonValue()}};
+        }
         joints.append(jo);
     }
 
@@ -487,6 +515,11 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
         so[QStringLiteral("measured_s")] = std::isfinite(x.measuredS) ? QJsonValue(x.measuredS) : QJsonValue();
         so[QStringLiteral("start_s")] = std::isfinite(x.startS) ? QJsonValue(x.startS) : QJsonValue();
         so[QStringLiteral("cmd_ack_s")] = std::isfinite(x.ackS) ? QJsonValue(x.ackS) : QJsonValue();
+        QJsonObject settled;
+        for (int j = 0; j < 3; ++j)
+            if (x.plan->move.mask & (1u << j))
+                settled[QLatin1String(kJointNames[j])] = std::isfinite(x.jointS[j]) ? QJsonValue(x.jointS[j]) : QJsonValue();
+        so[QStringLiteral("joint_settled_s")] = settled;
         so[QStringLiteral("tolerance_s")] = tol;
         so[QStringLiteral("pass")] = pass;
         steps.append(so);
@@ -497,9 +530,14 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
                                    std::isfinite(x.measuredS) ? QString::number(x.measuredS, 'f', 3) : QStringLiteral("never settled"))
                               .arg(plannedS, 0, 'f', 3)
                               .arg(tol, 0, 'f', 3);
-            for (int j = 0; j < 3; ++j)
-                if ((x.plan->move.mask & (1u << j)) && !r.failingJoints.contains(QLatin1String(kJointNames[j])))
+            // Name the joints that were late or never settled (all of the step's when not executed).
+            for (int j = 0; j < 3; ++j) {
+                if (!(x.plan->move.mask & (1u << j)) || r.failingJoints.contains(QLatin1String(kJointNames[j])))
+                    continue;
+                const bool late = !x.sent || !(std::abs(x.jointS[j] - plannedS) <= tol);
+                if (late)
                     r.failingJoints << QLatin1String(kJointNames[j]);
+            }
         }
     }
     // Skipped steps (never reached, after an abort) count as failures too.
@@ -779,7 +817,9 @@ int Validation::run()
                                                         .arg(m_fault->amplitude * displayScale(m_fault->axis))
                                                         .arg(displayUnit(m_fault->axis), QLatin1String(kJointNames[m_fault->axis]));
     summary[QStringLiteral("acceleration_filter")] = QJsonObject{
-        {QStringLiteral("method"), QStringLiteral("central difference of ACTUAL_VEL over PLC_TIME_MS, then a centred moving average")},
+        {QStringLiteral("velocity"), QStringLiteral("central difference of ACTUAL_POS over PLC_TIME_MS, samples k-2 and k+2")},
+        {QStringLiteral("method"), QStringLiteral("central difference of that velocity (k-2, k+2), then a centred moving average")},
+        {QStringLiteral("difference_half_width_samples"), kDifferenceHalfWidth},
         {QStringLiteral("window_samples"), kAccelerationWindow},
         {QStringLiteral("window_s"), kAccelerationWindow / static_cast<double>(std::max(1, m_config.plc.cycleHz))}};
     summary[QStringLiteral("alignment")] = QStringLiteral(
