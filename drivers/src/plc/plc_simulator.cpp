@@ -188,6 +188,7 @@ struct PlcSimulator::Impl {
         }
         applied = holding;
         lastSeq = holding[icd::hr::CmdSeq];
+        cycleUs = opt.cyclePeriodUs == 2000 ? 2000.0 : 1000.0;
         buildImage();
     }
 

@@ -144,8 +144,9 @@ public:
     PlcClient &operator=(const PlcClient &) = delete;
 
     /// Starts the worker (connect, write parameters, cycle). Refuses settings outside their ranges
-    /// (cycleHz 10..1000, responseTimeoutMs 10..100 for dead-PLC detection, watchdogMs 50..1000)
-    /// and parameters outside the ICD ranges.
+    /// (cycleHz 10..1000, responseTimeoutMs 10..1000, watchdogMs 50..1000) and parameters outside
+    /// the ICD ranges. The response timeout used is min(responseTimeoutMs, 100): the ICD's
+    /// dead-PLC detection requires ≤ 100 ms.
     PlcError start();
     /// Stops the worker, closes the connection. Pending commands finish with LinkLost.
     void stop();
