@@ -11,6 +11,9 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
+#include "sc/ui/technician_panel.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_parameters.h"
 
 #include <QApplication>
 #include <QDir>
@@ -35,6 +38,37 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
                               ? tr("Simulated robot — PLC %1, Pico %2").arg(system.config().plc.endpoint.toString(), system.config().pico.endpoint.toString())
                               : tr("Robot — PLC %1, Pico %2").arg(system.config().plc.endpoint.toString(), system.config().pico.endpoint.toString()));
 
+    auto *tech = new ui::TechnicianPanel(system.eventLog());
+    tech->setConfig(system.config(), system.configPath());
+    tech->setAuth(system.config().technician);
+    m_window->setTechnicianWidget(tech);
+    m_technician = tech;
+    connect(tech, &ui::TechnicianPanel::homeRequested, this,
+            [this](quint8 mask) { m_system.loop()->requestHome(mask, QStringLiteral("technician")); });
+    connect(tech, &ui::TechnicianPanel::applyToPlcRequested, this, [this, tech](const drivers::Config &cfg) {
+        const drivers::PlcTicket t = m_system.plc()->writeParameters(
+            drivers::PlcParameters::fromRobot(cfg.robot, cfg.plc.watchdogMs));
+        if (!t.ok()) {
+            tech->showApplyResult(false, t.error.describe());
+            return;
+        }
+        m_pendingApply = t.id;
+    });
+    connect(m_system.plc(), &drivers::PlcClient::parametersFinished, this,
+            [this, tech](quint32 id, const drivers::PlcError &result) {
+                if (id != m_pendingApply)
+                    return;
+                tech->showApplyResult(result.ok(), result.ok() ? tr("written to the PLC and read back identical")
+                                                               : result.describe());
+                m_system.eventLog()->log(drivers::EventKind::Config, QStringLiteral("technician"),
+                                         result.ok() ? tr("parameters applied to the PLC and verified")
+                                                     : tr("parameters not applied: %1").arg(result.describe()));
+            });
+    connect(tech, &ui::TechnicianPanel::configSaved, this, [this](const drivers::Config &cfg) {
+        QString error;
+        if (!m_system.applyConfig(cfg, &error))
+            m_window->showMessage(tr("Saved; takes effect when the drives are off: %1").arg(error));
+    });
     connect(m_window.get(), &ui::MainWindow::estopRequested, this,
             [this] { m_system.loop()->emergencyStop(QStringLiteral("E-stop button")); });
     connect(m_controls, &ui::ControlsPanel::requestRaised, this,
@@ -66,8 +100,12 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
         m_window->showMessage(path.isEmpty() ? tr("Snapshot failed: %1").arg(m_system.recorder()->errorString())
                                              : tr("Snapshot saved: %1").arg(path));
     });
-    connect(m_controls, &ui::ControlsPanel::technicianRequested, this,
-            [this] { m_window->showTechnician(!m_window->technicianShown()); });
+    connect(m_controls, &ui::ControlsPanel::technicianRequested, this, [this] {
+        const bool show = !m_window->technicianShown();
+        m_window->showTechnician(show);
+        if (!show)
+            static_cast<ui::TechnicianPanel *>(m_technician)->leave(); // leaving the screen logs out
+    });
     connect(m_system.recorder(), &drivers::Recorder::stopped, this, [this](const QString &reason) {
         m_controls->setRecording(false, false);
         if (!reason.isEmpty())
@@ -111,6 +149,7 @@ void ConsoleWindow::toggleRecording(bool start)
 void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &s)
 {
     m_status->updateSnapshot(s);
+    static_cast<ui::TechnicianPanel *>(m_technician)->updateSnapshot(s);
     m_controls->updateSnapshot(s);
     ui::CameraOverlay o;
     o.stateText = QString::fromLatin1(core::describe(s.state)).toUpper();

@@ -33,6 +33,7 @@ public:
     ui::StatusPanel *status() const { return m_status; }
     ui::ControlsPanel *controls() const { return m_controls; }
     ui::CameraView *camera() const { return m_camera; }
+    QWidget *technician() const { return m_technician; }
 
 protected:
     bool eventFilter(QObject *watched, QEvent *event) override;
@@ -48,6 +49,7 @@ private:
     ui::ControlsPanel *m_controls = nullptr;
     ui::CameraView *m_camera = nullptr;
     QWidget *m_technician = nullptr;
+    quint32 m_pendingApply = 0;
 };
 
 } // namespace sc::app

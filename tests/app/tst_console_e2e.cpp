@@ -1,0 +1,137 @@
+// The whole console offscreen on the simulated robot, driven as a user drives it:
+// start → links up → enable → home (as technician) → teleoperation with jog input, tip moves
+// → E-stop → reset. Each screen is saved under build/test-artifacts/.
+#include "console_system.h"
+#include "console_window.h"
+
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/keyboard_jog_input.h"
+#include "sc/ui/controls_panel.h"
+#include "sc/ui/main_window.h"
+#include "sc/ui/status_panel.h"
+#include "sc/ui/technician_panel.h"
+
+#include <QApplication>
+#include <QFile>
+#include <QLineEdit>
+#include <QPushButton>
+#include <QTabWidget>
+#include <QTemporaryDir>
+#include <QTest>
+
+using namespace sc;
+
+class TestConsoleE2E : public QObject {
+    Q_OBJECT
+private:
+    void save(QWidget *w, const char *name)
+    {
+        QVERIFY(w->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/%1.png").arg(QLatin1String(name))));
+    }
+
+private slots:
+    void initTestCase()
+    {
+        qApp->setStyleSheet(ui::consoleStyleSheet());
+        QVERIFY(m_dir.isValid());
+        qputenv("SURGEON_DATA_DIR", m_dir.path().toLocal8Bit());
+        qputenv("SPNAV_SOCKET", m_dir.filePath(QStringLiteral("no-spacenavd.sock")).toLocal8Bit());
+    }
+
+    void surgeonSession()
+    {
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.camera.width = 640;
+        config.camera.height = 360;
+        config.recording.directory = m_dir.filePath(QStringLiteral("rec"));
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        auto state = [&] { return console.status()->stateText(); };
+
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 10000);
+        QVERIFY(console.status()->linkText(0).contains(QStringLiteral("up")));
+        save(console.window(), "console_connected");
+
+        QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("ENABLED"), 5000);
+        QVERIFY(!console.controls()->teleopButton()->isEnabled()); // not homed yet
+
+        // Homing is a technician's job: behind the PIN.
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
+        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
+        QVERIFY(tech->isVisible());
+        QVERIFY(!tech->isUnlocked());
+        tech->pinEdit()->setText(QStringLiteral("2468"));
+        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        QVERIFY(tech->isUnlocked());
+        QTRY_VERIFY(tech->homeAllButton()->isEnabled());
+        QTest::mouseClick(tech->homeAllButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 5000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 30000);
+        save(console.window(), "console_technician_homed");
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton); // leave → logged out
+        QVERIFY(!tech->isUnlocked());
+
+        // The home position has the tool almost vertical (ψ ≈ −90°): go to the reference point A
+        // with a planned move first, as a surgical setup would.
+        const core::IkResult a = system.loop()->kinematics().inverse(config.validation.from, core::LimitSet::Soft);
+        QCOMPARE(a.status, core::KinematicsStatus::Ok);
+        drivers::MoveRequest move;
+        move.target = a.q;
+        QString moveError;
+        QVERIFY2(system.loop()->requestMove(move, &moveError), qPrintable(moveError));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("MOVING"), 5000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 60000);
+        QVERIFY((system.loop()->latest().tip - config.validation.from).norm() < 0.0005);
+
+        QTest::mouseClick(console.controls()->teleopButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("TELEOPERATION"), 5000);
+        const drivers::ControlSnapshot before = system.loop()->latest();
+        QVERIFY(before.tipValid);
+        // Deflect +x in the camera frame with the clutch held, for one second.
+        system.keyboard()->setActionHeld(drivers::JogAction::Clutch, true);
+        system.keyboard()->setActionHeld(drivers::JogAction::XPlus, true);
+        QTest::qWait(1000);
+        system.keyboard()->releaseAll();
+        QTest::qWait(300);
+        const drivers::ControlSnapshot after = system.loop()->latest();
+        const Eigen::Vector3d moved = after.tip - before.tip;
+        const Eigen::Vector3d cameraX = core::TeleopMapper(system.loop()->kinematics(), core::TeleopParams{})
+                                            .cameraFrame(before.measuredQ).col(0);
+        QVERIFY2(moved.norm() > 0.005, qPrintable(QString::number(moved.norm())));     // ≥ 5 mm in 1 s at scale 0.2
+        QVERIFY2(moved.norm() < 0.060, qPrintable(QString::number(moved.norm())));     // never above the 50 mm/s limit
+        QVERIFY2(moved.normalized().dot(cameraX) > 0.95, "the tip did not move along the camera x axis");
+        save(console.window(), "console_teleop");
+
+        QTest::mouseClick(console.window()->estopButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("E-STOP"), 2000);
+        QTRY_VERIFY(system.loop()->latest().plcStatus & (1u << 5)); // the PLC reports ESTOP
+        save(console.window(), "console_estop");
+        QTRY_VERIFY(console.controls()->resetButton()->isEnabled());
+        QTest::mouseClick(console.controls()->resetButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
+
+        // The event log recorded the session, one JSON line per event.
+        QFile log(system.eventLog()->path());
+        QVERIFY(log.open(QIODevice::ReadOnly));
+        const QByteArray text = log.readAll();
+        for (const char *needle : {"Connected → Enabled", "Homing → Ready", "Ready → Teleoperation", "E-Stop", "E-stop requested"})
+            QVERIFY2(text.contains(needle), needle);
+        system.shutdown();
+    }
+
+private:
+    QTemporaryDir m_dir;
+};
+
+QTEST_MAIN(TestConsoleE2E)
+#include "tst_console_e2e.moc"
