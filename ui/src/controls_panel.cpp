@@ -79,6 +79,7 @@ ControlsPanel::ControlsPanel(QWidget *parent) : QWidget(parent)
         emit toolChanged(static_cast<core::ToolKind>(m_tool->itemData(index).toInt()));
     });
     updateSnapshot(drivers::ControlSnapshot{});
+    setRecording(false, false);
 }
 
 void ControlsPanel::updateSnapshot(const drivers::ControlSnapshot &s)
