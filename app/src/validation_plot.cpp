@@ -185,11 +185,17 @@ QImage renderValidationPlot(const ValidationSeries &series, QSize size)
     QFont titleFont = font;
     titleFont.setPixelSize(font.pixelSize() * 3 / 2);
     titleFont.setBold(true);
-    const double titleH = QFontMetricsF(titleFont).height() + 12;
+    // First line of the title large and bold, further lines (e.g. A and B) in the body font.
+    const QStringList lines = series.title.split(QLatin1Char('\n'));
+    const double headH = QFontMetricsF(titleFont).height() + 8;
+    const double lineH = QFontMetricsF(font).height() + 2;
+    const double titleH = headH + lineH * (lines.size() - 1) + 6;
     p.save();
     p.setFont(titleFont);
-    p.drawText(QRectF(0, 4, size.width(), titleH), Qt::AlignCenter, series.title);
+    p.drawText(QRectF(0, 4, size.width(), headH), Qt::AlignCenter, lines.value(0));
     p.restore();
+    for (int i = 1; i < lines.size(); ++i)
+        p.drawText(QRectF(0, 4 + headH + (i - 1) * lineH, size.width(), lineH), Qt::AlignCenter, lines[i]);
 
     const double cellW = size.width() / 3.0;
     const double cellH = (size.height() - titleH) / 3.0;

@@ -15,7 +15,7 @@ namespace sc::app {
 
 /// One run's curves in display units: q1 in deg, deg/s, deg/s²; q2 and q3 in mm, mm/s, mm/s².
 struct ValidationSeries {
-    QString title;                 ///< drawn on top of the figure
+    QString title;                 ///< drawn on top; first line large, further lines ('\n') smaller
     std::vector<double> time;      ///< [s], shared by every curve
     /// [joint 0..2][quantity 0 position, 1 velocity, 2 acceleration], each time.size() long.
     std::array<std::array<std::vector<double>, 3>, 3> planned;

@@ -594,8 +594,10 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
 
     // --- CSV and plot ---
     ValidationSeries series;
-    series.title = QStringLiteral("%1 run, A %2 → B %3 — planned (solid) vs measured (dotted) — %4")
-                       .arg(name, mm(m_from), mm(m_to), r.pass ? QStringLiteral("PASS") : QStringLiteral("FAIL"));
+    series.title = QStringLiteral("Validation, %1 run: planned (solid) vs measured (dotted) — %2\nA %3 → B %4, "
+                                  "trapezoidal profile, PLC images at %5 Hz")
+                       .arg(name, r.pass ? QStringLiteral("PASS") : QStringLiteral("FAIL"), mm(m_from), mm(m_to))
+                       .arg(std::isfinite(rate) ? QString::number(rate, 'f', 0) : QStringLiteral("?"));
     series.time = t;
     for (int j = 0; j < 3; ++j)
         for (int q = 0; q < 3; ++q) {
