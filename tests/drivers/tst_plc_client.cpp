@@ -116,7 +116,7 @@ void TstPlcClient::connectsWritesAndVerifiesParameters()
     QVERIFY(s.brakes);
     QVERIFY(!s.enabled);
     QVERIFY(!s.homed);
-    QVERIFY2(s.plcCycleUs >= 500, qPrintable(QString::number(s.plcCycleUs)));
+    QVERIFY2(s.plcCycleUs >= 200, qPrintable(QString::number(s.plcCycleUs)));
     QVERIFY(!linkSpy.isEmpty());
     // The PLC holds exactly the robot's limits in µrad / µm.
     const auto h = rig.sim->holdingRegisters();

@@ -127,7 +127,7 @@ void TstPlcSimulator::imageAtStart()
     QCOMPARE(a[icd::ir::IcdVersion], 1);
     QVERIFY(a[icd::ir::Status] & icd::status::Brakes);
     QVERIFY(!(a[icd::ir::Status] & (icd::status::Enabled | icd::status::Homed | icd::status::InPosition)));
-    QVERIFY2(a[icd::ir::PlcCycleUs] >= 500 && a[icd::ir::PlcCycleUs] < 30000, qPrintable(QString::number(a[icd::ir::PlcCycleUs])));
+    QVERIFY2(a[icd::ir::PlcCycleUs] >= 200 && a[icd::ir::PlcCycleUs] < 30000, qPrintable(QString::number(a[icd::ir::PlcCycleUs])));
     std::this_thread::sleep_for(50ms);
     const auto b = raw.image();
     const std::uint32_t dt = icd::getU32(&b[icd::ir::PlcTimeMs]) - icd::getU32(&a[icd::ir::PlcTimeMs]);

@@ -948,7 +948,8 @@ struct PlcSimulator::Impl {
             if (now - deadline > 50 * period)
                 deadline = now; // fell far behind (machine suspended): do not burst
             const double dt = std::min(std::chrono::duration<double>(now - prev).count(), 0.02);
-            cycleUs = std::chrono::duration<double, std::micro>(now - prev).count();
+            // Measured period, smoothed over ~20 cycles (a late wake-up is followed by a short one).
+            cycleUs += 0.05 * (std::chrono::duration<double, std::micro>(now - prev).count() - cycleUs);
             prev = now;
             std::lock_guard lock(mutex);
             simT = std::chrono::duration<double>(now - t0).count();
