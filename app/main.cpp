@@ -3,11 +3,14 @@
 #include "console_system.h"
 #include "console_window.h"
 #include "startup.h"
+#include "validation_run.h"
 
 #include "sc/ui/main_window.h"
 
 #include <QApplication>
+#include <QGuiApplication>
 #include <QIcon>
+#include <QTextStream>
 
 #include <csignal>
 #include <cstdio>
@@ -35,6 +38,20 @@ int main(int argc, char *argv[])
         return 2;
     }
     const sc::drivers::Config &config = std::get<sc::drivers::Config>(resolved);
+
+    if (!parsed.options->validateDir.isEmpty()) {
+        // Headless: no display needed; plots are rendered offscreen.
+        if (qEnvironmentVariableIsEmpty("DISPLAY") && qEnvironmentVariableIsEmpty("WAYLAND_DISPLAY")
+            && qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM"))
+            qputenv("QT_QPA_PLATFORM", "offscreen");
+        QGuiApplication app(argc, argv);
+        QTextStream out(stdout), err(stderr);
+        return sc::app::runValidation(*parsed.options, config, out, err);
+    }
+    if (!parsed.options->scenario.isEmpty()) {
+        std::fprintf(stderr, "surgeon-console: --scenario is not available in this version\n");
+        return 2;
+    }
 
     QApplication app(argc, argv);
     QApplication::setApplicationName(QStringLiteral("surgeon-console"));
