@@ -12,6 +12,11 @@
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/input_settings_panel.h"
+#include "sc/ui/jog_pad.h"
+#include "sc/drivers/spacemouse_input.h"
+
+#include <QTabWidget>
 #include "sc/drivers/plc_client.h"
 #include "sc/drivers/plc_parameters.h"
 
@@ -43,6 +48,33 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     tech->setAuth(system.config().technician);
     m_window->setTechnicianWidget(tech);
     m_technician = tech;
+    // 3D-mouse settings and the on-screen jog pad live beside the technician pages.
+    auto *inputPanel = new ui::InputSettingsPanel;
+    inputPanel->setSettings(system.config().input);
+    inputPanel->setSource(system.spaceMouse());
+    tech->tabs()->addTab(inputPanel, tr("3D &mouse"));
+    auto *jog = new ui::JogPad;
+    jog->setInput(system.keyboard());
+    tech->tabs()->addTab(jog, tr("&Jog"));
+    connect(inputPanel, &ui::InputSettingsPanel::applyRequested, this, [this](const drivers::InputSettings &in) {
+        drivers::Config next = m_system.config();
+        next.input = in;
+        next.revision += 1;
+        if (!m_system.configPath().isEmpty()) {
+            if (auto err = drivers::ConfigStore::save(m_system.configPath(), next)) {
+                m_window->showMessage(tr("3D-mouse settings not saved: %1").arg(err->message()));
+                return;
+            }
+        }
+        QString error;
+        if (!m_system.applyConfig(next, &error)) {
+            m_window->showMessage(tr("3D-mouse settings not applied: %1").arg(error));
+            return;
+        }
+        m_system.spaceMouse()->setFullScale(in.fullScale);
+        m_window->showMessage(m_system.configPath().isEmpty() ? tr("3D-mouse settings applied (built-in configuration: not saved to a file)")
+                                                              : tr("3D-mouse settings saved and applied"));
+    });
     connect(tech, &ui::TechnicianPanel::homeRequested, this,
             [this](quint8 mask) { m_system.loop()->requestHome(mask, QStringLiteral("technician")); });
     connect(tech, &ui::TechnicianPanel::applyToPlcRequested, this, [this, tech](const drivers::Config &cfg) {
