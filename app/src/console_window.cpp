@@ -126,9 +126,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
         m_controls->setRecording(m_system.recorder()->isRecording(), pause);
     });
     connect(m_controls, &ui::ControlsPanel::snapshotRequested, this, [this] {
-        QString dir = m_system.config().recording.directory;
-        dir.replace(QLatin1Char('~'), QDir::homePath());
-        const QString path = m_system.recorder()->snapshot(dir);
+        const QString path = m_system.recorder()->snapshot(); // recording.directory, leading ~ expanded
         m_window->showMessage(path.isEmpty() ? tr("Snapshot failed: %1").arg(m_system.recorder()->errorString())
                                              : tr("Snapshot saved: %1").arg(path));
     });
@@ -164,9 +162,8 @@ void ConsoleWindow::toggleRecording(bool start)
 {
     drivers::Recorder *rec = m_system.recorder();
     if (start) {
-        QString dir = m_system.config().recording.directory;
-        dir.replace(QLatin1Char('~'), QDir::homePath());
-        if (!rec->start(dir)) {
+        const QString dir = m_system.config().recording.directory;
+        if (!rec->start()) { // recording.directory, leading ~ expanded by the recorder
             m_window->showMessage(tr("Recording not started: %1").arg(rec->errorString()));
             return;
         }

@@ -57,7 +57,7 @@ struct InputSettings {
     double deadBand = 0.05;                   ///< normalised, 0..0.5
     std::array<int, 6> axisMap{0, 1, 2, 3, 4, 5}; ///< output axis i takes device axis axisMap[i]
     std::array<bool, 6> axisInvert{};         ///< invert output axis i
-    bool dominantAxis = false;                ///< keep only the largest translation axis
+    bool dominantAxis = false;                ///< keep only the largest translation and the largest rotation
     int clutchButton = 0;                     ///< -1: none
     int gripButton = 1;                       ///< -1: none
     int estopButton = -1;                     ///< -1: none
