@@ -24,8 +24,10 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     const QCommandLineOption mode(QStringLiteral("mode"), QStringLiteral("Validation runs: sequential, simultaneous or both (default)."), QStringLiteral("MODE"), QStringLiteral("both"));
     const QCommandLineOption from(QStringLiteral("from"), QStringLiteral("Validation start tip position in mm."), QStringLiteral("X,Y,Z"));
     const QCommandLineOption to(QStringLiteral("to"), QStringLiteral("Validation goal tip position in mm."), QStringLiteral("X,Y,Z"));
+    const QCommandLineOption scurve(QStringLiteral("scurve"),
+        QStringLiteral("With --validate: also run the simultaneous plan with the jerk-limited S-curve (PROFILE 1)."));
     const QCommandLineOption headless(QStringLiteral("headless"), QStringLiteral("With --scenario: run without a window."));
-    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, headless});
+    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless});
 
     ParseOutcome out;
     if (!p.parse(arguments)) {
@@ -78,8 +80,9 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         return fail(QStringLiteral("--mode '%1': expected sequential, simultaneous or both").arg(o.validateMode));
     o.validateFrom = p.value(from);
     o.validateTo = p.value(to);
-    if ((p.isSet(from) || p.isSet(to) || p.isSet(mode)) && o.validateDir.isEmpty())
-        return fail(QStringLiteral("--mode, --from and --to need --validate OUTDIR"));
+    o.validateSCurve = p.isSet(scurve);
+    if ((p.isSet(from) || p.isSet(to) || p.isSet(mode) || o.validateSCurve) && o.validateDir.isEmpty())
+        return fail(QStringLiteral("--mode, --from, --to and --scurve need --validate OUTDIR"));
     if (!o.scenario.isEmpty() && !o.validateDir.isEmpty())
         return fail(QStringLiteral("--scenario and --validate cannot be combined"));
     o.headless = p.isSet(headless);

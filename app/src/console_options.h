@@ -21,6 +21,7 @@ struct ConsoleOptions {
     QString validateDir;                  ///< --validate OUTDIR
     QString validateMode = QStringLiteral("both");
     QString validateFrom, validateTo;     ///< "X,Y,Z" in mm, as given
+    bool validateSCurve = false;          ///< --scurve: third run, simultaneous with PROFILE 1
     bool headless = false;
 };
 

@@ -153,6 +153,51 @@ bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
     return true;
 }
 
+bool ConsoleSystem::suspendPlc(QString *error)
+{
+    if (m_plcSuspended)
+        return true;
+    if (!m_started) {
+        if (error)
+            *error = QStringLiteral("the console is not running");
+        return false;
+    }
+    const auto state = m_loop ? m_loop->latest().state : core::SystemState::Disconnected;
+    if (state != core::SystemState::Disconnected && state != core::SystemState::Connected
+        && state != core::SystemState::Fault) {
+        if (error)
+            *error = QStringLiteral("disable the drives first (state %1)").arg(QString::fromLatin1(core::describe(state)));
+        return false;
+    }
+    if (m_loop)
+        m_loop->stop();
+    if (m_plc)
+        m_plc->stop();
+    m_plcSuspended = true;
+    m_log->log(drivers::EventKind::Link, QStringLiteral("console"),
+               QStringLiteral("PLC link suspended: %1 handed to another master").arg(m_config.plc.endpoint.toString()));
+    return true;
+}
+
+bool ConsoleSystem::resumePlc(QString *error)
+{
+    if (!m_plcSuspended)
+        return true;
+    if (!m_started) { // shut down meanwhile: nothing to restart
+        m_plcSuspended = false;
+        return true;
+    }
+    if (const drivers::PlcError e = m_plc->start(); !e.ok()) {
+        if (error)
+            *error = QStringLiteral("PLC client: ") + e.describe();
+        return false;
+    }
+    m_plcSuspended = false;
+    m_log->log(drivers::EventKind::Link, QStringLiteral("console"), QStringLiteral("PLC link resumed"));
+    createLoop();
+    return true;
+}
+
 void ConsoleSystem::shutdown()
 {
     if (!m_started)

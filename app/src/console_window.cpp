@@ -1,6 +1,7 @@
 #include "console_window.h"
 
 #include "console_system.h"
+#include "validation_run.h"
 
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/control_loop.h"
@@ -14,6 +15,7 @@
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/input_settings_panel.h"
 #include "sc/ui/jog_pad.h"
+#include "sc/ui/validation_page.h"
 #include "sc/drivers/spacemouse_input.h"
 
 #include <QTabWidget>
@@ -56,6 +58,28 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     auto *jog = new ui::JogPad;
     jog->setInput(system.keyboard());
     tech->tabs()->addTab(jog, tr("&Jog"));
+    // The functional validation: run as a subprocess against the console's PLC endpoint while the
+    // console's own PLC client (the single Modbus master) is suspended.
+    m_validation = new ui::ValidationPage;
+    tech->tabs()->addTab(m_validation, tr("&Validation"));
+    m_validationLauncher = new ValidationLauncher(system, this);
+    connect(m_validation, &ui::ValidationPage::runRequested, this, [this](const QString &mode, bool scurve) {
+        QString error;
+        if (!m_validationLauncher->start(mode, scurve, &error))
+            m_validation->showRefused(error);
+    });
+    connect(m_validation, &ui::ValidationPage::abortRequested, m_validationLauncher, &ValidationLauncher::abort);
+    connect(m_validationLauncher, &ValidationLauncher::started, m_validation,
+            [this](const QString &dir, const QStringList &) {
+                m_validation->showStarted(dir);
+                m_window->showMessage(tr("Validation running — PLC link handed to it; results in %1").arg(dir));
+            });
+    connect(m_validationLauncher, &ValidationLauncher::outputLine, m_validation, &ui::ValidationPage::appendLog);
+    connect(m_validationLauncher, &ValidationLauncher::finished, m_validation,
+            [this](int code, const QString &message, const QString &dir) {
+                m_validation->showFinished(code, message, dir);
+                m_window->showMessage(tr("Validation finished: %1").arg(message));
+            });
     connect(inputPanel, &ui::InputSettingsPanel::applyRequested, this, [this](const drivers::InputSettings &in) {
         drivers::Config next = m_system.config();
         next.input = in;

@@ -13,6 +13,7 @@ class MainWindow;
 class StatusPanel;
 class ControlsPanel;
 class CameraView;
+class ValidationPage;
 } // namespace sc::ui
 
 namespace sc::drivers {
@@ -22,6 +23,7 @@ struct ControlSnapshot;
 namespace sc::app {
 
 class ConsoleSystem;
+class ValidationLauncher;
 
 class ConsoleWindow final : public QObject {
     Q_OBJECT
@@ -34,6 +36,9 @@ public:
     ui::ControlsPanel *controls() const { return m_controls; }
     ui::CameraView *camera() const { return m_camera; }
     QWidget *technician() const { return m_technician; }
+    /// The technician's Validation tab and the launcher that runs it (docs/validation.md).
+    ui::ValidationPage *validationPage() const { return m_validation; }
+    ValidationLauncher *validationLauncher() const { return m_validationLauncher; }
 
 protected:
     bool eventFilter(QObject *watched, QEvent *event) override;
@@ -49,6 +54,8 @@ private:
     ui::ControlsPanel *m_controls = nullptr;
     ui::CameraView *m_camera = nullptr;
     QWidget *m_technician = nullptr;
+    ui::ValidationPage *m_validation = nullptr;
+    ValidationLauncher *m_validationLauncher = nullptr;
     quint32 m_pendingApply = 0;
 };
 

@@ -2,13 +2,19 @@
 
 #include "validation_plot.h"
 
+#include "console_system.h"
+
 #include "sc/core/joint_plan.h"
 #include "sc/core/kinematics.h"
 #include "sc/drivers/plc_client.h"
+#include "sc/drivers/event_log.h"
 #include "sc/drivers/plc_simulator.h"
 
+#include <QCoreApplication>
+#include <QDateTime>
 #include <QDir>
 #include <QFile>
+#include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -183,6 +189,12 @@ struct Execution {
     QStringList abortJoints;  ///< the joints the PLC named (AXIS_FAULT)
 };
 
+QString profileName(core::ProfileKind kind)
+{
+    return kind == core::ProfileKind::SCurve ? QStringLiteral("jerk-limited S-curve (PROFILE 1)")
+                                             : QStringLiteral("trapezoidal (PROFILE 0)");
+}
+
 double elapsedS(std::uint32_t t, std::uint32_t t0)
 {
     return static_cast<std::int32_t>(t - t0) / 1000.0;
@@ -208,8 +220,8 @@ private:
     bool waitCommand(const drivers::PlcTicket &ticket, const char *what, QString *error);
     bool waitIdle(std::uint16_t seq, std::uint8_t mask, std::chrono::milliseconds timeout, QString *error,
                   QStringList *faultJoints = nullptr);
-    Execution execute(const core::JointPlan &plan);
-    RunResult analyse(const QString &name, const core::JointPlan &plan, Execution &exec);
+    Execution execute(const core::JointPlan &plan, core::ProfileKind kind);
+    RunResult analyse(const QString &name, const core::JointPlan &plan, core::ProfileKind kind, Execution &exec);
     bool writeOutputs(const RunResult &result, const ValidationSeries &series, const std::vector<double> &t,
                       const std::array<std::array<std::vector<double>, 3>, 3> &planned,
                       const std::array<std::array<std::vector<double>, 3>, 3> &measured,
@@ -274,7 +286,7 @@ bool Validation::waitIdle(std::uint16_t seq, std::uint8_t mask, std::chrono::mil
     return true;
 }
 
-Execution Validation::execute(const core::JointPlan &plan)
+Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kind)
 {
     Execution exec;
     m_recorder.arm();
@@ -288,7 +300,7 @@ Execution Validation::execute(const core::JointPlan &plan)
         }
         const bool sync = std::popcount(step.move.mask) > 1;
         const drivers::PlcTicket ticket =
-            m_client->move(step.to, core::ProfileKind::Trapezoidal, sync, step.move.mask);
+            m_client->move(step.to, kind, sync, step.move.mask);
         QString error;
         if (!waitCommand(ticket, "MOVE", &error)) {
             exec.abortReason = QStringLiteral("step %1 (%2): %3").arg(exec.steps.size() + 1).arg(maskJoints(step.move.mask), error);
@@ -346,7 +358,8 @@ std::vector<double> movingAverage(const std::vector<double> &x, int window)
     return out;
 }
 
-RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, Execution &exec)
+RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, core::ProfileKind kind,
+                              Execution &exec)
 {
     RunResult r;
     r.name = name;
@@ -583,6 +596,7 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
         rate = (n - 1) / t.back();
     o[QStringLiteral("sample_rate_hz")] = std::isfinite(rate) ? QJsonValue(rate) : QJsonValue();
     o[QStringLiteral("planned_duration_s")] = plan.duration;
+    o[QStringLiteral("profile")] = profileName(kind);
     o[QStringLiteral("joints")] = joints;
     o[QStringLiteral("steps")] = steps;
     o[QStringLiteral("tip")] = tip;
@@ -595,8 +609,8 @@ RunResult Validation::analyse(const QString &name, const core::JointPlan &plan, 
     // --- CSV and plot ---
     ValidationSeries series;
     series.title = QStringLiteral("Validation, %1 run: planned (solid) vs measured (dotted) — %2\nA %3 → B %4, "
-                                  "trapezoidal profile, PLC images at %5 Hz")
-                       .arg(name, r.pass ? QStringLiteral("PASS") : QStringLiteral("FAIL"), mm(m_from), mm(m_to))
+                                  "%5, PLC images at %6 Hz")
+                       .arg(name, r.pass ? QStringLiteral("PASS") : QStringLiteral("FAIL"), mm(m_from), mm(m_to), profileName(kind))
                        .arg(std::isfinite(rate) ? QString::number(rate, 'f', 0) : QStringLiteral("?"));
     series.time = t;
     for (int j = 0; j < 3; ++j)
@@ -684,21 +698,29 @@ int Validation::run()
     m_qFrom = *qFrom;
     m_qTo = *qTo;
 
-    std::vector<std::pair<QString, core::PlanMode>> modes;
+    struct RunSpec {
+        QString name;
+        core::PlanMode mode;
+        core::ProfileKind kind;
+    };
+    std::vector<RunSpec> modes;
     const QString mode = m_options.validateMode.toLower();
     if (mode == QLatin1String("sequential") || mode == QLatin1String("both"))
-        modes.emplace_back(QStringLiteral("sequential"), core::PlanMode::Sequential);
+        modes.push_back({QStringLiteral("sequential"), core::PlanMode::Sequential, core::ProfileKind::Trapezoidal});
     if (mode == QLatin1String("simultaneous") || mode == QLatin1String("both"))
-        modes.emplace_back(QStringLiteral("simultaneous"), core::PlanMode::Simultaneous);
+        modes.push_back({QStringLiteral("simultaneous"), core::PlanMode::Simultaneous, core::ProfileKind::Trapezoidal});
     if (modes.empty())
         return fail(QStringLiteral("--mode '%1': expected sequential, simultaneous or both").arg(m_options.validateMode));
+    // The optional third run: the simultaneous plan with the jerk-limited S-curve.
+    if (m_options.validateSCurve)
+        modes.push_back({QStringLiteral("scurve"), core::PlanMode::Simultaneous, core::ProfileKind::SCurve});
 
     std::vector<core::JointPlan> plans(modes.size());
     for (std::size_t i = 0; i < modes.size(); ++i) {
-        const core::PlanStatus st = core::makeJointPlan(m_qFrom, m_qTo, core::axisLimits(m_config.robot), modes[i].second,
-                                                        core::ProfileKind::Trapezoidal, plans[i]);
+        const core::PlanStatus st = core::makeJointPlan(m_qFrom, m_qTo, core::axisLimits(m_config.robot), modes[i].mode,
+                                                        modes[i].kind, plans[i]);
         if (st != core::PlanStatus::Ok)
-            return fail(QStringLiteral("cannot plan the %1 run: %2").arg(modes[i].first, QString::fromUtf8(core::describe(st))));
+            return fail(QStringLiteral("cannot plan the %1 run: %2").arg(modes[i].name, QString::fromUtf8(core::describe(st))));
     }
 
     if (m_options.validateDir.isEmpty())
@@ -779,15 +801,15 @@ int Validation::run()
         if (i > 0) {
             m_out << "validation: back to A" << Qt::endl;
             if (!goToA()) {
-                failures << QStringLiteral("%1: not run, going back to A failed: %2").arg(modes[i].first, error);
+                failures << QStringLiteral("%1: not run, going back to A failed: %2").arg(modes[i].name, error);
                 allPass = false;
                 break;
             }
         }
-        m_out << "validation: " << modes[i].first << " run, planned " << QString::number(plans[i].duration, 'f', 3) << " s"
-              << Qt::endl;
-        Execution exec = execute(plans[i]);
-        const RunResult r = analyse(modes[i].first, plans[i], exec);
+        m_out << "validation: " << modes[i].name << " run (" << profileName(modes[i].kind) << "), planned "
+              << QString::number(plans[i].duration, 'f', 3) << " s" << Qt::endl;
+        Execution exec = execute(plans[i], modes[i].kind);
+        const RunResult r = analyse(modes[i].name, plans[i], modes[i].kind, exec);
         runs.append(r.json);
         allPass = allPass && r.pass;
         for (const QString &f : r.failures)
@@ -812,7 +834,9 @@ int Validation::run()
     summary[QStringLiteral("from_joints")] = QJsonArray{m_qFrom[0] * displayScale(0), m_qFrom[1] * 1000.0, m_qFrom[2] * 1000.0};
     summary[QStringLiteral("to_joints")] = QJsonArray{m_qTo[0] * displayScale(0), m_qTo[1] * 1000.0, m_qTo[2] * 1000.0};
     summary[QStringLiteral("joint_units")] = QJsonArray{QStringLiteral("deg"), QStringLiteral("mm"), QStringLiteral("mm")};
-    summary[QStringLiteral("profile")] = QStringLiteral("trapezoidal (PROFILE 0)");
+    summary[QStringLiteral("profile")] = m_options.validateSCurve
+        ? QStringLiteral("trapezoidal (PROFILE 0); the scurve run: jerk-limited S-curve (PROFILE 1)")
+        : QStringLiteral("trapezoidal (PROFILE 0)");
     summary[QStringLiteral("plc_read_hz")] = m_config.plc.cycleHz;
     if (m_fault)
         summary[QStringLiteral("injected_fault")] = QStringLiteral("following-error disturbance %1 %2 on %3")
@@ -893,6 +917,156 @@ int runValidation(const ConsoleOptions &options, const drivers::Config &config, 
 {
     Validation v(options, config, out, err, overrides);
     return v.run();
+}
+
+ValidationLauncher::ValidationLauncher(ConsoleSystem &system, QObject *parent) : QObject(parent), m_system(system)
+{
+    const QFileInfo self(QCoreApplication::applicationFilePath());
+    m_program = self.fileName() == QLatin1String("surgeon-console")
+        ? self.absoluteFilePath()
+        : QDir(self.absolutePath()).filePath(QStringLiteral("surgeon-console"));
+}
+
+ValidationLauncher::~ValidationLauncher()
+{
+    if (m_process) {
+        m_process->disconnect(this);
+        m_process->kill();
+        m_process->waitForFinished(3000);
+        delete m_process;
+        m_process = nullptr;
+        m_system.resumePlc();
+    }
+}
+
+bool ValidationLauncher::start(const QString &mode, bool scurve, QString *error)
+{
+    auto refuse = [&](const QString &why) {
+        if (error)
+            *error = why;
+        return false;
+    };
+    if (m_process)
+        return refuse(QStringLiteral("a validation is already running"));
+    if (mode != QLatin1String("sequential") && mode != QLatin1String("simultaneous") && mode != QLatin1String("both"))
+        return refuse(QStringLiteral("mode '%1': expected sequential, simultaneous or both").arg(mode));
+    const QFileInfo program(m_program);
+    if (!program.isFile() || !program.isExecutable())
+        return refuse(QStringLiteral("%1 is not an executable").arg(m_program));
+    const QString dir = QDir(dataDirectory()).filePath(
+        QStringLiteral("validation/validation-%1").arg(QDateTime::currentDateTime().toString(QStringLiteral("yyyyMMdd-HHmmss"))));
+    if (!QDir().mkpath(dir))
+        return refuse(QStringLiteral("cannot create %1").arg(dir));
+
+    // The endpoint the console talks to: with --simulate its own simulator on loopback.
+    const drivers::Endpoint plc = m_system.config().plc.endpoint;
+    QStringList args{QStringLiteral("--validate"), dir, QStringLiteral("--mode"), mode};
+    if (scurve)
+        args << QStringLiteral("--scurve");
+    args << QStringLiteral("--plc") << plc.toString();
+    if (!m_system.configPath().isEmpty())
+        args << QStringLiteral("--config") << m_system.configPath();
+
+    QString why;
+    if (!m_system.suspendPlc(&why))
+        return refuse(why);
+
+    m_dir = dir;
+    m_arguments = args;
+    m_outBuffer.clear();
+    m_errBuffer.clear();
+    m_lastError.clear();
+    m_aborted = false;
+    m_process = new QProcess(this);
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
+    env.remove(QStringLiteral("SURGEON_SIM_FAULT")); // only meaningful with an own simulator
+    m_process->setProcessEnvironment(env);
+    connect(m_process, &QProcess::readyReadStandardOutput, this, [this] { drain(false, false); });
+    connect(m_process, &QProcess::readyReadStandardError, this, [this] { drain(true, false); });
+    connect(m_process, &QProcess::finished, this, &ValidationLauncher::onFinished);
+    connect(m_process, &QProcess::errorOccurred, this, [this](QProcess::ProcessError e) {
+        if (e == QProcess::FailedToStart) {
+            m_lastError = QStringLiteral("%1 did not start: %2").arg(m_program, m_process->errorString());
+            onFinished(2, QProcess::CrashExit);
+        }
+    });
+    m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                             QStringLiteral("validation started (%1%2) into %3")
+                                 .arg(mode, scurve ? QStringLiteral(" + S-curve") : QString(), dir),
+                             QJsonObject{{QStringLiteral("arguments"), QJsonArray::fromStringList(args)}});
+    emit started(dir, args);
+    m_process->start(m_program, args);
+    return true;
+}
+
+void ValidationLauncher::abort()
+{
+    if (!m_process)
+        return;
+    m_aborted = true;
+    m_process->kill();
+}
+
+void ValidationLauncher::drain(bool error, bool flush)
+{
+    if (!m_process)
+        return;
+    QByteArray &buffer = error ? m_errBuffer : m_outBuffer;
+    buffer += error ? m_process->readAllStandardError() : m_process->readAllStandardOutput();
+    qsizetype nl;
+    while ((nl = buffer.indexOf('\n')) >= 0) {
+        const QString line = QString::fromLocal8Bit(buffer.left(nl)).trimmed();
+        buffer.remove(0, nl + 1);
+        if (line.isEmpty())
+            continue;
+        if (error)
+            m_lastError = line;
+        emit outputLine(line, error);
+    }
+    if (flush && !buffer.trimmed().isEmpty()) {
+        const QString line = QString::fromLocal8Bit(buffer).trimmed();
+        if (error)
+            m_lastError = line;
+        emit outputLine(line, error);
+        buffer.clear();
+    }
+}
+
+void ValidationLauncher::onFinished(int code, QProcess::ExitStatus status)
+{
+    if (!m_process)
+        return;
+    drain(false, true);
+    drain(true, true);
+    QProcess *process = m_process;
+    m_process = nullptr;
+    process->disconnect(this);
+    process->deleteLater();
+
+    int result = code;
+    QString message;
+    if (m_aborted) {
+        result = 2;
+        message = QStringLiteral("aborted by the technician");
+    } else if (status == QProcess::CrashExit) {
+        result = 2;
+        message = m_lastError.isEmpty() ? QStringLiteral("the validation process crashed") : m_lastError;
+    } else if (code == 0) {
+        message = QStringLiteral("PASS: every figure within tolerance");
+    } else if (code == 1) {
+        message = QStringLiteral("FAIL: at least one figure outside its tolerance");
+    } else {
+        result = 2;
+        message = m_lastError.isEmpty() ? QStringLiteral("error (exit code %1)").arg(code) : m_lastError;
+    }
+    QString why;
+    if (!m_system.resumePlc(&why))
+        message += QStringLiteral("; the PLC link did not restart: %1").arg(why);
+    m_system.eventLog()->log(drivers::EventKind::Info, QStringLiteral("technician"),
+                             QStringLiteral("validation finished (exit %1): %2").arg(result).arg(message),
+                             QJsonObject{{QStringLiteral("directory"), m_dir}, {QStringLiteral("exit_code"), result}});
+    emit finished(result, message, m_dir);
 }
 
 } // namespace sc::app

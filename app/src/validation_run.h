@@ -10,9 +10,14 @@
 
 #include "sc/drivers/config.h"
 
+#include <QByteArray>
+#include <QObject>
+#include <QProcess>
 #include <QString>
+#include <QStringList>
 #include <QTextStream>
 
+#include <memory>
 #include <optional>
 
 namespace sc::app {
@@ -46,5 +51,64 @@ struct ValidationOverrides {
 /// \note Needs a QGuiApplication (offscreen is fine) for the plot text. Call from the main thread.
 int runValidation(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out,
                   QTextStream &err, const ValidationOverrides &overrides = {});
+
+class ConsoleSystem;
+
+/// Runs the validation from the running console (the technician's Validation screen). The
+/// console's PlcClient is the PLC's single Modbus master, so the run cannot share the link: with
+/// the drives off it suspends the console's PLC client and loop (ConsoleSystem::suspendPlc()),
+/// runs `surgeon-console --validate DIR --mode M [--scurve] --plc HOST:PORT [--config FILE]` as a
+/// subprocess against the console's PLC endpoint (the in-process simulator's port with
+/// --simulate: the subprocess never starts a simulator of its own), streams its output lines, and
+/// when it exits resumes the PLC client and the loop. DIR is
+/// `<dataDirectory()>/validation/validation-yyyyMMdd-HHmmss`.
+class ValidationLauncher final : public QObject {
+    Q_OBJECT
+public:
+    explicit ValidationLauncher(ConsoleSystem &system, QObject *parent = nullptr);
+    /// Kills a run still going and resumes the PLC link.
+    ~ValidationLauncher() override;
+
+    /// The surgeon-console executable run as the subprocess. Default: this program when it is
+    /// surgeon-console, else surgeon-console beside it.
+    void setProgram(const QString &path) { m_program = path; }
+    QString program() const { return m_program; }
+
+    bool isRunning() const { return m_process != nullptr; }
+    /// The output directory of the current or last run (empty before the first).
+    QString outputDirectory() const { return m_dir; }
+    /// The subprocess arguments of the current or last run.
+    QStringList arguments() const { return m_arguments; }
+
+    /// Starts a run of `mode` (sequential, simultaneous or both), with the S-curve run when
+    /// `scurve`. False with the reason (and nothing changed) when refused: already running, bad
+    /// mode, drives on, output directory not creatable, program missing or not started.
+    bool start(const QString &mode, bool scurve, QString *error = nullptr);
+    /// Kills the running subprocess (the PLC's watchdog stops the axes when its master goes
+    /// silent); finished() follows with exit code 2.
+    void abort();
+
+signals:
+    /// A run started: its output directory and the subprocess arguments.
+    void started(const QString &directory, const QStringList &arguments);
+    /// One line of the subprocess output (`error`: from stderr).
+    void outputLine(const QString &line, bool error);
+    /// The run ended and the PLC link is back: exit code 0 pass, 1 fail, 2 error; `message`
+    /// a one-line account (the last error line for 2).
+    void finished(int exitCode, const QString &message, const QString &directory);
+
+private:
+    void drain(bool error, bool flush);
+    void onFinished(int code, QProcess::ExitStatus status);
+
+    ConsoleSystem &m_system;
+    QString m_program;
+    QString m_dir;
+    QStringList m_arguments;
+    QProcess *m_process = nullptr;
+    QByteArray m_outBuffer, m_errBuffer;
+    QString m_lastError;
+    bool m_aborted = false;
+};
 
 } // namespace sc::app

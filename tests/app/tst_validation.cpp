@@ -1,15 +1,17 @@
-// The paper's functional validation run on the simulated robot, in-process through runValidation()
-// (the real PLC client against the real simulated Modbus server on loopback).
-#include "console_options.h"
+// The paper's functional validation run on the simulated robot through the real executable:
+// `surgeon-console --simulate --validate DIR --mode ...` as a subprocess (its own in-process
+// simulated PLC, the real PLC client and libmodbus on loopback), checked by its exit code, its
+// stdout/stderr and the files it writes.
 #include "validation_run.h"
 
-#include <QGuiApplication>
-#include <QImage>
 #include <QDir>
 #include <QFile>
+#include <QGuiApplication>
+#include <QImage>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
+#include <QProcess>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -21,22 +23,48 @@ struct Outcome {
     QString out, err;
 };
 
-Outcome runIn(const QString &dir, const QString &mode, const app::ValidationOverrides &overrides = {},
-              const QString &from = {}, const QString &to = {})
+/// Runs surgeon-console with `args`; `fault` sets SURGEON_SIM_FAULT. Data directory: a temporary one.
+Outcome runConsole(const QStringList &args, const QString &fault = {}, int timeoutMs = 120000)
 {
-    app::ConsoleOptions options;
-    options.simulate = true;
-    options.validateDir = dir;
-    options.validateMode = mode;
-    options.validateFrom = from;
-    options.validateTo = to;
-    const drivers::Config config = drivers::ConfigStore::defaults();
+    static QTemporaryDir dataDir;
+    QProcess p;
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
+    env.insert(QStringLiteral("SURGEON_DATA_DIR"), dataDir.path());
+    env.remove(QStringLiteral("SURGEON_SIM_FAULT"));
+    if (!fault.isEmpty())
+        env.insert(QStringLiteral("SURGEON_SIM_FAULT"), fault);
+    p.setProcessEnvironment(env);
+    p.start(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"), args);
     Outcome o;
-    QTextStream out(&o.out), err(&o.err);
-    o.code = app::runValidation(options, config, out, err, overrides);
-    out.flush();
-    err.flush();
+    if (!p.waitForStarted(10000)) {
+        o.err = QStringLiteral("surgeon-console did not start: ") + p.errorString();
+        return o;
+    }
+    if (!p.waitForFinished(timeoutMs)) {
+        p.kill();
+        p.waitForFinished(3000);
+        o.err = QStringLiteral("surgeon-console did not finish within %1 s").arg(timeoutMs / 1000);
+    } else if (p.exitStatus() == QProcess::NormalExit) {
+        o.code = p.exitCode();
+    }
+    o.out += QString::fromLocal8Bit(p.readAllStandardOutput());
+    o.err += QString::fromLocal8Bit(p.readAllStandardError());
     return o;
+}
+
+Outcome validate(const QString &dir, const QString &mode, const QStringList &extra = {}, const QString &fault = {})
+{
+    return runConsole(QStringList{QStringLiteral("--simulate"), QStringLiteral("--validate"), dir, QStringLiteral("--mode"), mode} + extra,
+                      fault);
+}
+
+/// An artifacts folder for a run, emptied.
+QString artifactDir(const QString &name)
+{
+    const QString path = QStringLiteral(SURGEON_TEST_ARTIFACTS "/validation-") + name;
+    QDir(path).removeRecursively();
+    return path;
 }
 
 QJsonObject readSummary(const QString &dir)
@@ -59,72 +87,111 @@ int csvRows(const QString &path, QString *header)
             ++rows;
     return rows;
 }
+
+/// Every figure, step and the tip of a run pass, the CSV has one row per 100 Hz image and the
+/// PNG is the 1800 × 1200 grid.
+void checkPassingRun(const QDir &dir, const QJsonObject &run, const QString &name, int stepCount)
+{
+    QCOMPARE(run.value(QStringLiteral("name")).toString(), name);
+    QVERIFY2(run.value(QStringLiteral("pass")).toBool(),
+             qPrintable(QJsonDocument(run.value(QStringLiteral("failures")).toArray()).toJson()));
+    QCOMPARE(run.value(QStringLiteral("steps")).toArray().size(), stepCount);
+    QVERIFY(run.value(QStringLiteral("tip")).toObject().value(QStringLiteral("distance_mm")).toDouble() < 0.05);
+    for (const QJsonValue &j : run.value(QStringLiteral("joints")).toArray())
+        for (const char *q : {"position", "velocity", "acceleration"}) {
+            const QJsonObject f = j.toObject().value(QLatin1String(q)).toObject();
+            QVERIFY2(f.value(QStringLiteral("pass")).toBool(), q);
+            QVERIFY(f.value(f.value(QStringLiteral("criterion")).toString()).toDouble()
+                    <= f.value(QStringLiteral("tolerance")).toDouble());
+        }
+    for (const QJsonValue &s : run.value(QStringLiteral("steps")).toArray()) {
+        const QJsonObject step = s.toObject();
+        QVERIFY(step.value(QStringLiteral("pass")).toBool());
+        if (step.value(QStringLiteral("planned_s")).toDouble() > 0.0)
+            QVERIFY(std::abs(step.value(QStringLiteral("measured_s")).toDouble() - step.value(QStringLiteral("planned_s")).toDouble())
+                    <= step.value(QStringLiteral("tolerance_s")).toDouble());
+    }
+    QString header;
+    const int rows = csvRows(dir.filePath(name + QStringLiteral(".csv")), &header);
+    const double recorded = run.value(QStringLiteral("recorded_s")).toDouble();
+    QVERIFY(recorded > run.value(QStringLiteral("planned_duration_s")).toDouble());
+    QVERIFY2(rows > recorded * 100 * 0.9 && rows < recorded * 100 * 1.1 + 2,
+             qPrintable(QStringLiteral("%1 rows over %2 s").arg(rows).arg(recorded)));
+    QVERIFY(header.startsWith(QStringLiteral("t_s,q1_planned_pos_deg,q1_measured_pos_deg,")));
+    QVERIFY(header.endsWith(QStringLiteral("tip_x_mm,tip_y_mm,tip_z_mm")));
+    QCOMPARE(header.split(QLatin1Char(',')).size(), 1 + 18 + 3);
+    const QImage png(dir.filePath(name + QStringLiteral(".png")));
+    QCOMPARE(png.size(), QSize(1800, 1200));
+}
 } // namespace
 
 class TestValidation : public QObject {
     Q_OBJECT
 private slots:
-    void passesOnTheSimulatedRobot_data()
+    void initTestCase()
     {
-        QTest::addColumn<QString>("mode");
-        QTest::addColumn<int>("stepCount");
-        QTest::newRow("sequential") << QStringLiteral("sequential") << 3;
-        QTest::newRow("simultaneous") << QStringLiteral("simultaneous") << 2;
+        QVERIFY2(QFile::exists(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console")), "build surgeon-console first");
     }
-    void passesOnTheSimulatedRobot()
-    {
-        QFETCH(QString, mode);
-        QFETCH(int, stepCount);
-        // Kept in the test artifacts for inspection (plots, CSV, summary).
-        const QDir dir(QStringLiteral(SURGEON_TEST_ARTIFACTS "/validation-") + mode);
-        QDir(dir.path()).removeRecursively();
-        const Outcome o = runIn(dir.path(), mode);
-        QVERIFY2(o.code == 0, qPrintable(o.err + o.out));
 
+    void sequentialPasses()
+    {
+        const QDir dir(artifactDir(QStringLiteral("sequential")));
+        const Outcome o = validate(dir.path(), QStringLiteral("sequential"));
+        QVERIFY2(o.code == 0, qPrintable(o.err + o.out));
+        QVERIFY(o.out.contains(QStringLiteral("(simulated)")));
+        QVERIFY(o.out.contains(QStringLiteral("every figure within tolerance")));
         const QJsonObject summary = readSummary(dir.path());
         QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), true);
         const QJsonArray runs = summary.value(QStringLiteral("runs")).toArray();
         QCOMPARE(runs.size(), 1);
-        const QJsonObject run = runs.at(0).toObject();
-        QCOMPARE(run.value(QStringLiteral("name")).toString(), mode);
-        QCOMPARE(run.value(QStringLiteral("steps")).toArray().size(), stepCount);
-        QVERIFY(run.value(QStringLiteral("tip")).toObject().value(QStringLiteral("distance_mm")).toDouble() < 0.05);
-        for (const QJsonValue &j : run.value(QStringLiteral("joints")).toArray())
-            for (const char *q : {"position", "velocity", "acceleration"})
-                QVERIFY2(j.toObject().value(QLatin1String(q)).toObject().value(QStringLiteral("pass")).toBool(), q);
-        for (const QJsonValue &s : run.value(QStringLiteral("steps")).toArray()) {
-            const QJsonObject step = s.toObject();
-            QVERIFY(step.value(QStringLiteral("pass")).toBool());
-            if (step.value(QStringLiteral("planned_s")).toDouble() > 0.0)
-                QVERIFY(std::abs(step.value(QStringLiteral("measured_s")).toDouble()
-                                 - step.value(QStringLiteral("planned_s")).toDouble())
-                        <= step.value(QStringLiteral("tolerance_s")).toDouble());
-        }
+        checkPassingRun(dir, runs.at(0).toObject(), QStringLiteral("sequential"), 3);
+        if (QTest::currentTestFailed())
+            return;
+        QCOMPARE(runs.at(0).toObject().value(QStringLiteral("profile")).toString(), QStringLiteral("trapezoidal (PROFILE 0)"));
+        QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("scurve.csv"))));
+    }
 
-        // One row per PLC image at the 100 Hz read rate, over the recorded time.
-        QString header;
-        const int rows = csvRows(dir.filePath(mode + QStringLiteral(".csv")), &header);
-        const double recorded = run.value(QStringLiteral("recorded_s")).toDouble();
-        QVERIFY(recorded > run.value(QStringLiteral("planned_duration_s")).toDouble());
-        QVERIFY2(rows > recorded * 100 * 0.9 && rows < recorded * 100 * 1.1 + 2,
-                 qPrintable(QStringLiteral("%1 rows over %2 s").arg(rows).arg(recorded)));
-        QVERIFY(header.startsWith(QStringLiteral("t_s,q1_planned_pos_deg,q1_measured_pos_deg,")));
-        QVERIFY(header.endsWith(QStringLiteral("tip_x_mm,tip_y_mm,tip_z_mm")));
-        QCOMPARE(header.split(QLatin1Char(',')).size(), 1 + 18 + 3);
-
-        const QImage png(dir.filePath(mode + QStringLiteral(".png")));
-        QCOMPARE(png.size(), QSize(1800, 1200));
+    void simultaneousAndSCurvePass()
+    {
+        const QDir dir(artifactDir(QStringLiteral("simultaneous-scurve")));
+        const Outcome o = validate(dir.path(), QStringLiteral("simultaneous"), {QStringLiteral("--scurve")});
+        QVERIFY2(o.code == 0, qPrintable(o.err + o.out));
+        QVERIFY(o.out.contains(QStringLiteral("scurve run (jerk-limited S-curve (PROFILE 1))")));
+        const QJsonObject summary = readSummary(dir.path());
+        QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), true);
+        const QJsonArray runs = summary.value(QStringLiteral("runs")).toArray();
+        QCOMPARE(runs.size(), 2);
+        const QJsonObject trap = runs.at(0).toObject(), scurve = runs.at(1).toObject();
+        checkPassingRun(dir, trap, QStringLiteral("simultaneous"), 2);
+        if (QTest::currentTestFailed())
+            return;
+        checkPassingRun(dir, scurve, QStringLiteral("scurve"), 2);
+        if (QTest::currentTestFailed())
+            return;
+        QCOMPARE(scurve.value(QStringLiteral("profile")).toString(), QStringLiteral("jerk-limited S-curve (PROFILE 1)"));
+        // The jerk limit makes every step longer than its trapezoid.
+        const QJsonArray ts = trap.value(QStringLiteral("steps")).toArray(), ss = scurve.value(QStringLiteral("steps")).toArray();
+        for (int i = 0; i < 2; ++i)
+            QVERIFY(ss.at(i).toObject().value(QStringLiteral("planned_s")).toDouble()
+                    > ts.at(i).toObject().value(QStringLiteral("planned_s")).toDouble());
+        // The S-curve's acceleration is continuous: the filtered measurement follows it better
+        // than the trapezoid's steps (q2, the joint with the largest acceleration figure).
+        auto accRms = [](const QJsonObject &run, int joint) {
+            return run.value(QStringLiteral("joints")).toArray().at(joint).toObject()
+                .value(QStringLiteral("acceleration")).toObject().value(QStringLiteral("rms")).toDouble();
+        };
+        QVERIFY2(accRms(scurve, 1) < accRms(trap, 1),
+                 qPrintable(QStringLiteral("q2 acceleration RMS S-curve %1, trapezoid %2").arg(accRms(scurve, 1)).arg(accRms(trap, 1))));
     }
 
     void followingErrorDisturbanceFails()
     {
-        const QDir dir(QStringLiteral(SURGEON_TEST_ARTIFACTS "/validation-following-error"));
-        QDir(dir.path()).removeRecursively();
-        app::ValidationOverrides overrides;
-        overrides.simulatedFault = app::SimulatedFault{1, 0.001}; // 1 mm on q2, below its FERROR 2 mm
-        const Outcome o = runIn(dir.path(), QStringLiteral("simultaneous"), overrides);
-        QCOMPARE(o.code, 1);
-        QVERIFY2(o.err.contains(QStringLiteral("q2 position")), qPrintable(o.err));
+        const QDir dir(artifactDir(QStringLiteral("following-error")));
+        // 1 mm on q2, below its FERROR of 2 mm: the run completes and fails on q2 only.
+        const Outcome o = validate(dir.path(), QStringLiteral("simultaneous"), {}, QStringLiteral("following-error:q2:1.0"));
+        QVERIFY2(o.code == 1, qPrintable(o.err + o.out));
+        QVERIFY2(o.err.contains(QStringLiteral("validation: FAIL simultaneous: q2 position")), qPrintable(o.err));
+        QVERIFY(o.out.contains(QStringLiteral("injected a following-error disturbance")));
         const QJsonObject summary = readSummary(dir.path());
         QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), false);
         const QJsonArray joints = summary.value(QStringLiteral("failing_joints")).toArray();
@@ -134,6 +201,54 @@ private slots:
                                    .value(QStringLiteral("joints")).toArray().at(1).toObject();
         QCOMPARE(q2.value(QStringLiteral("position")).toObject().value(QStringLiteral("pass")).toBool(), false);
         QVERIFY(q2.value(QStringLiteral("position")).toObject().value(QStringLiteral("max")).toDouble() > 0.9);
+        QVERIFY(summary.value(QStringLiteral("injected_fault")).toString().contains(QStringLiteral("q2")));
+    }
+
+    void badArguments_data()
+    {
+        QTest::addColumn<QStringList>("args");
+        QTest::addColumn<QString>("fault");
+        QTest::addColumn<QString>("message");
+        const QString dir = QStringLiteral("DIR");
+        auto v = [&](QStringList extra) { return QStringList{QStringLiteral("--simulate"), QStringLiteral("--validate"), dir} + extra; };
+        QTest::newRow("malformed") << v({QStringLiteral("--from"), QStringLiteral("1,2")}) << QString() << QStringLiteral("--from '1,2' is not X,Y,Z");
+        QTest::newRow("not a number") << v({QStringLiteral("--to"), QStringLiteral("1,x,3")}) << QString() << QStringLiteral("--to '1,x,3': component 2");
+        QTest::newRow("at the RCM") << v({QStringLiteral("--from"), QStringLiteral("0,0,0")}) << QString() << QStringLiteral("cannot be reached");
+        // 400 mm from the RCM: q3 = 300 − 450 + 400 = 250 mm fits, ψ > 0 does not (tip above the RCM).
+        QTest::newRow("unreachable") << v({QStringLiteral("--to"), QStringLiteral("0,-200,100")}) << QString() << QStringLiteral("B (--to)");
+        // Insertion 760 mm → q3 = 610 mm, outside the 0..300 mm travel.
+        QTest::newRow("outside travel") << v({QStringLiteral("--from"), QStringLiteral("600,300,300")}) << QString() << QStringLiteral("q3");
+        QTest::newRow("bad mode") << v({QStringLiteral("--mode"), QStringLiteral("diagonal")}) << QString() << QStringLiteral("--mode 'diagonal'");
+        QTest::newRow("scurve alone") << QStringList{QStringLiteral("--simulate"), QStringLiteral("--scurve")} << QString()
+                                      << QStringLiteral("need --validate OUTDIR");
+        QTest::newRow("bad fault") << v({}) << QStringLiteral("following-error:q4:1") << QStringLiteral("SURGEON_SIM_FAULT");
+    }
+    void badArguments()
+    {
+        QFETCH(QStringList, args);
+        QFETCH(QString, fault);
+        QFETCH(QString, message);
+        QTemporaryDir dir;
+        args.replaceInStrings(QStringLiteral("DIR"), dir.filePath(QStringLiteral("out")));
+        const Outcome o = runConsole(args, fault, 30000);
+        QCOMPARE(o.code, 2);
+        QVERIFY2(o.err.contains(message), qPrintable(o.err));
+        QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("out/summary.json"))));
+    }
+
+    void faultWithoutSimulatorRefused()
+    {
+        QTemporaryDir dir;
+        app::ConsoleOptions options;
+        options.validateDir = dir.path();
+        options.plc = drivers::Endpoint{QStringLiteral("127.0.0.1"), 1};
+        app::ValidationOverrides overrides;
+        overrides.simulatedFault = app::SimulatedFault{1, 0.001};
+        QString out, err;
+        QTextStream os(&out), es(&err);
+        QCOMPARE(app::runValidation(options, drivers::ConfigStore::defaults(), os, es, overrides), 2);
+        es.flush();
+        QVERIFY2(err.contains(QStringLiteral("needs --simulate")), qPrintable(err));
     }
 
     void faultSpec()
@@ -146,31 +261,6 @@ private slots:
         QVERIFY(!app::parseSimulatedFault(QStringLiteral("following-error:q4:1"), &error));
         QVERIFY(error.contains(QStringLiteral("unknown axis")));
         QVERIFY(!app::parseSimulatedFault(QStringLiteral("drive:q1"), &error));
-    }
-
-    void badPoints_data()
-    {
-        QTest::addColumn<QString>("from");
-        QTest::addColumn<QString>("to");
-        QTest::addColumn<QString>("message");
-        QTest::newRow("malformed") << QStringLiteral("1,2") << QString() << QStringLiteral("--from '1,2' is not X,Y,Z");
-        QTest::newRow("not a number") << QString() << QStringLiteral("1,x,3") << QStringLiteral("--to '1,x,3': component 2");
-        QTest::newRow("at the RCM") << QStringLiteral("0,0,0") << QString() << QStringLiteral("cannot be reached");
-        // 400 mm from the RCM: q3 = 300 − 450 + 400 = 250 mm fits, ψ > 0 does not (tip above the RCM).
-        QTest::newRow("unreachable") << QString() << QStringLiteral("0,-200,100") << QStringLiteral("B (--to)");
-        // Insertion 760 mm → q3 = 610 mm, outside the 0..300 mm travel.
-        QTest::newRow("outside travel") << QStringLiteral("600,300,300") << QString() << QStringLiteral("q3");
-    }
-    void badPoints()
-    {
-        QFETCH(QString, from);
-        QFETCH(QString, to);
-        QFETCH(QString, message);
-        QTemporaryDir dir;
-        const Outcome o = runIn(dir.path(), QStringLiteral("both"), {}, from, to);
-        QCOMPARE(o.code, 2);
-        QVERIFY2(o.err.contains(message), qPrintable(o.err));
-        QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("summary.json"))));
     }
 };
 

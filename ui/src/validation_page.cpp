@@ -1,0 +1,339 @@
+#include "sc/ui/validation_page.h"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDir>
+#include <QFile>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QLabel>
+#include <QPainter>
+#include <QPlainTextEdit>
+#include <QPushButton>
+#include <QSplitter>
+#include <QTableWidget>
+#include <QVBoxLayout>
+
+namespace sc::ui {
+
+namespace {
+
+const QColor kPass(0x2e, 0x7d, 0x32);
+const QColor kFail(0xc6, 0x28, 0x28);
+
+QString number(double v)
+{
+    return QString::number(v, 'g', 4);
+}
+
+/// The unit of a figure of a joint whose position unit is `unit` (deg or mm).
+QString figureUnit(const QString &unit, int quantity)
+{
+    return unit + (quantity == 1 ? QStringLiteral("/s") : quantity == 2 ? QStringLiteral("/s²") : QString());
+}
+
+} // namespace
+
+ValidationPlotView::ValidationPlotView(QWidget *parent) : QWidget(parent)
+{
+    setObjectName(QStringLiteral("validationPlot"));
+    setMinimumSize(300, 200);
+    setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Expanding);
+}
+
+void ValidationPlotView::setImage(const QImage &image, const QString &emptyText)
+{
+    m_image = image;
+    m_emptyText = emptyText;
+    update();
+}
+
+void ValidationPlotView::paintEvent(QPaintEvent *)
+{
+    QPainter p(this);
+    p.fillRect(rect(), QColor(0x1e, 0x1e, 0x1e));
+    if (m_image.isNull()) {
+        p.setPen(QColor(0xb0, 0xb0, 0xb0));
+        p.drawText(rect(), Qt::AlignCenter | Qt::TextWordWrap, m_emptyText);
+        return;
+    }
+    const QSize scaled = m_image.size().scaled(size(), Qt::KeepAspectRatio);
+    const QRect target(QPoint((width() - scaled.width()) / 2, (height() - scaled.height()) / 2), scaled);
+    p.setRenderHint(QPainter::SmoothPixmapTransform);
+    p.drawImage(target, m_image);
+}
+
+ValidationPage::ValidationPage(QWidget *parent) : QWidget(parent)
+{
+    setObjectName(QStringLiteral("validationPage"));
+    auto *root = new QVBoxLayout(this);
+
+    auto *controls = new QHBoxLayout;
+    controls->addWidget(new QLabel(tr("Runs:"), this));
+    m_mode = new QComboBox(this);
+    m_mode->setObjectName(QStringLiteral("validationMode"));
+    m_mode->addItem(tr("Sequential (q1, q2, q3)"), QStringLiteral("sequential"));
+    m_mode->addItem(tr("Simultaneous (q1+q2, q3)"), QStringLiteral("simultaneous"));
+    m_mode->addItem(tr("Both"), QStringLiteral("both"));
+    m_mode->setCurrentIndex(2);
+    controls->addWidget(m_mode);
+    m_scurve = new QCheckBox(tr("S-curve run (PROFILE 1)"), this);
+    m_scurve->setObjectName(QStringLiteral("validationSCurve"));
+    m_scurve->setToolTip(tr("Also run the simultaneous plan with the jerk-limited S-curve"));
+    controls->addWidget(m_scurve);
+    m_run = new QPushButton(tr("&Run validation"), this);
+    m_run->setObjectName(QStringLiteral("validationRun"));
+    m_run->setToolTip(tr("Drives must be off. The robot homes, goes to A and moves to B: keep the workspace clear."));
+    controls->addWidget(m_run);
+    m_abort = new QPushButton(tr("&Abort"), this);
+    m_abort->setObjectName(QStringLiteral("validationAbort"));
+    m_abort->setEnabled(false);
+    controls->addWidget(m_abort);
+    controls->addStretch(1);
+    root->addLayout(controls);
+
+    m_status = new QLabel(tr("Not run yet. Runs the paper's A → B validation on the robot and compares planned with measured motion."), this);
+    m_status->setObjectName(QStringLiteral("validationStatus"));
+    m_status->setWordWrap(true);
+    root->addWidget(m_status);
+    m_directory = new QLabel(this);
+    m_directory->setObjectName(QStringLiteral("validationDirectory"));
+    m_directory->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    root->addWidget(m_directory);
+
+    auto *split = new QSplitter(Qt::Horizontal, this);
+    auto *left = new QSplitter(Qt::Vertical, split);
+    m_log = new QPlainTextEdit(left);
+    m_log->setObjectName(QStringLiteral("validationLog"));
+    m_log->setReadOnly(true);
+    m_log->setMaximumBlockCount(5000);
+    m_log->setPlaceholderText(tr("Progress of the run"));
+    m_table = new QTableWidget(0, 6, left);
+    m_table->setObjectName(QStringLiteral("validationResults"));
+    m_table->setHorizontalHeaderLabels({tr("Run"), tr("Item"), tr("Figure"), tr("Value"), tr("Tolerance"), tr("Result")});
+    m_table->setEditTriggers(QAbstractItemView::NoEditTriggers);
+    m_table->setSelectionBehavior(QAbstractItemView::SelectRows);
+    m_table->verticalHeader()->setVisible(false);
+    m_table->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+    m_table->horizontalHeader()->setStretchLastSection(true);
+    left->addWidget(m_log);
+    left->addWidget(m_table);
+    left->setStretchFactor(0, 1);
+    left->setStretchFactor(1, 2);
+
+    auto *right = new QWidget(split);
+    auto *rightLayout = new QVBoxLayout(right);
+    rightLayout->setContentsMargins(0, 0, 0, 0);
+    auto *selectorRow = new QHBoxLayout;
+    selectorRow->addWidget(new QLabel(tr("Plot:"), right));
+    m_plotSelector = new QComboBox(right);
+    m_plotSelector->setObjectName(QStringLiteral("validationPlotRun"));
+    m_plotSelector->setEnabled(false);
+    selectorRow->addWidget(m_plotSelector, 1);
+    rightLayout->addLayout(selectorRow);
+    m_plot = new ValidationPlotView(right);
+    m_plot->setImage({}, tr("Planned (solid) and measured (dotted) position, velocity and acceleration of every joint appear here after a run."));
+    rightLayout->addWidget(m_plot, 1);
+    split->addWidget(left);
+    split->addWidget(right);
+    split->setStretchFactor(0, 2);
+    split->setStretchFactor(1, 3);
+    root->addWidget(split, 1);
+
+    connect(m_run, &QPushButton::clicked, this, [this] {
+        if (m_running)
+            return;
+        emit runRequested(m_mode->currentData().toString(), m_scurve->isChecked());
+    });
+    connect(m_abort, &QPushButton::clicked, this, [this] {
+        if (m_running)
+            emit abortRequested();
+    });
+    connect(m_plotSelector, &QComboBox::currentIndexChanged, this, &ValidationPage::selectRun);
+}
+
+ValidationPage::~ValidationPage() = default;
+
+void ValidationPage::setRunning(bool running)
+{
+    m_running = running;
+    m_run->setEnabled(!running);
+    m_mode->setEnabled(!running);
+    m_scurve->setEnabled(!running);
+    m_abort->setEnabled(running);
+}
+
+void ValidationPage::clearResults()
+{
+    m_table->setRowCount(0);
+    m_runNames.clear();
+    m_plots.clear();
+    m_resultDirectory.clear();
+    const QSignalBlocker block(m_plotSelector);
+    m_plotSelector->clear();
+    m_plotSelector->setEnabled(false);
+    m_plot->setImage({}, tr("No plot"));
+}
+
+void ValidationPage::showStarted(const QString &directory)
+{
+    clearResults();
+    m_log->clear();
+    setRunning(true);
+    m_status->setStyleSheet({});
+    m_status->setText(tr("Running… the robot homes, goes to A and moves to B. Keep the workspace clear."));
+    m_directory->setText(tr("Output folder: %1").arg(QDir::toNativeSeparators(directory)));
+    m_plot->setImage({}, tr("Running…"));
+}
+
+void ValidationPage::appendLog(const QString &line, bool error)
+{
+    if (error)
+        m_log->appendHtml(QStringLiteral("<span style=\"color:#ef5350\">%1</span>").arg(line.toHtmlEscaped()));
+    else
+        m_log->appendPlainText(line);
+}
+
+void ValidationPage::showRefused(const QString &reason)
+{
+    m_status->setStyleSheet(QStringLiteral("color: #ef5350;"));
+    m_status->setText(tr("Validation not started: %1").arg(reason));
+}
+
+void ValidationPage::showFinished(int exitCode, const QString &message, const QString &directory)
+{
+    setRunning(false);
+    m_directory->setText(tr("Output folder: %1").arg(QDir::toNativeSeparators(directory)));
+    QString loadError;
+    const bool loaded = QFile::exists(QDir(directory).filePath(QStringLiteral("summary.json")))
+        && loadResults(directory, &loadError);
+    QString text;
+    switch (exitCode) {
+    case 0: text = tr("PASS — %1").arg(message); break;
+    case 1: text = tr("FAIL — %1").arg(message); break;
+    default: text = tr("ERROR — %1").arg(message); break;
+    }
+    if (!loaded && exitCode != 2)
+        text += tr(" (results not readable: %1)").arg(loadError.isEmpty() ? tr("no summary.json") : loadError);
+    m_status->setStyleSheet(exitCode == 0 ? QStringLiteral("color: #66bb6a; font-weight: bold;")
+                                          : QStringLiteral("color: #ef5350; font-weight: bold;"));
+    m_status->setText(text);
+}
+
+bool ValidationPage::loadResults(const QString &directory, QString *error)
+{
+    clearResults();
+    auto fail = [&](const QString &why) {
+        if (error)
+            *error = why;
+        return false;
+    };
+    const QDir dir(directory);
+    QFile file(dir.filePath(QStringLiteral("summary.json")));
+    if (!file.open(QIODevice::ReadOnly))
+        return fail(tr("cannot read %1: %2").arg(file.fileName(), file.errorString()));
+    QJsonParseError parseError{};
+    const QJsonDocument doc = QJsonDocument::fromJson(file.readAll(), &parseError);
+    if (doc.isNull() || !doc.isObject())
+        return fail(tr("%1 is not JSON: %2").arg(file.fileName(), parseError.errorString()));
+    const QJsonObject summary = doc.object();
+    if (!summary.value(QStringLiteral("runs")).isArray() || !summary.value(QStringLiteral("pass")).isBool())
+        return fail(tr("%1 is not a validation summary (no runs / pass)").arg(file.fileName()));
+
+    auto addRow = [this](const QString &run, const QString &item, const QString &figure, const QString &value,
+                         const QString &tolerance, bool pass) {
+        const int row = m_table->rowCount();
+        m_table->insertRow(row);
+        const QStringList cells{run, item, figure, value, tolerance, pass ? tr("PASS") : tr("FAIL")};
+        for (int c = 0; c < cells.size(); ++c) {
+            auto *cell = new QTableWidgetItem(cells[c]);
+            if (c == 5) {
+                cell->setForeground(pass ? kPass : kFail);
+                QFont f = cell->font();
+                f.setBold(true);
+                cell->setFont(f);
+            }
+            if (c >= 3 && c <= 4)
+                cell->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
+            m_table->setItem(row, c, cell);
+        }
+    };
+
+    static const char *const kQuantities[3] = {"position", "velocity", "acceleration"};
+    for (const QJsonValue &rv : summary.value(QStringLiteral("runs")).toArray()) {
+        const QJsonObject run = rv.toObject();
+        const QString name = run.value(QStringLiteral("name")).toString();
+        m_runNames << name;
+        for (const QJsonValue &jv : run.value(QStringLiteral("joints")).toArray()) {
+            const QJsonObject joint = jv.toObject();
+            const QString unit = joint.value(QStringLiteral("unit")).toString();
+            for (int q = 0; q < 3; ++q) {
+                const QJsonObject f = joint.value(QLatin1String(kQuantities[q])).toObject();
+                const QString criterion = f.value(QStringLiteral("criterion")).toString();
+                const QJsonValue value = f.value(criterion);
+                const QString u = figureUnit(unit, q);
+                addRow(name, joint.value(QStringLiteral("joint")).toString(),
+                       QStringLiteral("%1 %2").arg(QLatin1String(kQuantities[q]), criterion),
+                       value.isDouble() ? QStringLiteral("%1 %2").arg(number(value.toDouble()), u) : tr("—"),
+                       QStringLiteral("%1 %2").arg(number(f.value(QStringLiteral("tolerance")).toDouble()), u),
+                       f.value(QStringLiteral("pass")).toBool());
+            }
+        }
+        for (const QJsonValue &sv : run.value(QStringLiteral("steps")).toArray()) {
+            const QJsonObject step = sv.toObject();
+            const QJsonValue measured = step.value(QStringLiteral("measured_s"));
+            addRow(name, tr("step %1 (%2)").arg(step.value(QStringLiteral("step")).toInt()).arg(step.value(QStringLiteral("joints")).toString()),
+                   tr("duration, planned %1 s").arg(step.value(QStringLiteral("planned_s")).toDouble(), 0, 'f', 3),
+                   measured.isDouble() ? QStringLiteral("%1 s").arg(measured.toDouble(), 0, 'f', 3) : tr("never settled"),
+                   QStringLiteral("± %1 s").arg(step.value(QStringLiteral("tolerance_s")).toDouble(), 0, 'f', 3),
+                   step.value(QStringLiteral("pass")).toBool());
+        }
+        const QJsonObject tip = run.value(QStringLiteral("tip")).toObject();
+        if (!tip.isEmpty()) {
+            const QJsonValue d = tip.value(QStringLiteral("distance_mm"));
+            addRow(name, tr("tip"), tr("distance to B"),
+                   d.isDouble() ? QStringLiteral("%1 mm").arg(number(d.toDouble())) : tr("—"),
+                   QStringLiteral("%1 mm").arg(number(tip.value(QStringLiteral("tolerance_mm")).toDouble())),
+                   tip.value(QStringLiteral("pass")).toBool());
+        }
+        const QString aborted = run.value(QStringLiteral("aborted")).toString();
+        if (!aborted.isEmpty())
+            addRow(name, tr("run"), tr("aborted"), aborted, {}, false);
+
+        QImage png(dir.filePath(name + QStringLiteral(".png")));
+        m_plots.push_back(png);
+    }
+    for (const QJsonValue &f : summary.value(QStringLiteral("failures")).toArray())
+        appendLog(tr("FAIL %1").arg(f.toString()), true);
+
+    m_resultDirectory = directory;
+    {
+        const QSignalBlocker block(m_plotSelector);
+        for (int i = 0; i < m_runNames.size(); ++i)
+            m_plotSelector->addItem(m_plots[static_cast<std::size_t>(i)].isNull() ? tr("%1 (no plot)").arg(m_runNames[i])
+                                                                                  : m_runNames[i]);
+        m_plotSelector->setEnabled(!m_runNames.isEmpty());
+        m_plotSelector->setCurrentIndex(m_runNames.isEmpty() ? -1 : 0);
+    }
+    selectRun(m_runNames.isEmpty() ? -1 : 0);
+    return true;
+}
+
+void ValidationPage::selectRun(int index)
+{
+    if (index < 0 || index >= static_cast<int>(m_plots.size())) {
+        m_plot->setImage({}, tr("No plot"));
+        return;
+    }
+    if (m_plotSelector->currentIndex() != index) {
+        const QSignalBlocker block(m_plotSelector);
+        m_plotSelector->setCurrentIndex(index);
+    }
+    const QImage &img = m_plots[static_cast<std::size_t>(index)];
+    m_plot->setImage(img, tr("%1.png is missing or unreadable in %2").arg(m_runNames[index], m_resultDirectory));
+}
+
+} // namespace sc::ui
