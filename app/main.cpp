@@ -2,6 +2,7 @@
 #include "console_options.h"
 #include "console_system.h"
 #include "console_window.h"
+#include "scenario.h"
 #include "startup.h"
 #include "validation_run.h"
 
@@ -49,8 +50,15 @@ int main(int argc, char *argv[])
         return sc::app::runValidation(*parsed.options, config, out, err);
     }
     if (!parsed.options->scenario.isEmpty()) {
-        std::fprintf(stderr, "surgeon-console: --scenario is not available in this version\n");
-        return 2;
+        // Headless: no window, no display needed (offscreen platform unless one is chosen).
+        if (parsed.options->headless && qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM"))
+            qputenv("QT_QPA_PLATFORM", "offscreen");
+        QApplication app(argc, argv);
+        QApplication::setApplicationName(QStringLiteral("surgeon-console"));
+        QApplication::setApplicationVersion(QStringLiteral(SURGEON_VERSION));
+        app.setStyleSheet(sc::ui::consoleStyleSheet());
+        QTextStream out(stdout), err(stderr);
+        return sc::app::runScenarioCommand(*parsed.options, config, out, err);
     }
 
     QApplication app(argc, argv);

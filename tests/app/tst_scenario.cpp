@@ -1,0 +1,177 @@
+// `surgeon-console --scenario FILE`, run as a user runs it: the real executable on the simulated
+// robot (headless, and once with its window offscreen). The example session passes (exit 0), the
+// failure example fails at its line (exit 1), bad files are refused before anything starts (exit 2).
+#include <QDir>
+#include <QFile>
+#include <QFileInfo>
+#include <QImage>
+#include <QProcess>
+#include <QRegularExpression>
+#include <QTemporaryDir>
+#include <QTest>
+
+class TestScenario : public QObject {
+    Q_OBJECT
+private:
+    struct Run {
+        int code = -1;
+        QString out, err;
+    };
+
+    Run run(const QString &file, bool headless = true, int timeoutMs = 90000)
+    {
+        QProcess p;
+        p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
+        QStringList args{QStringLiteral("--simulate"), QStringLiteral("--camera"), QStringLiteral("synthetic"),
+                         QStringLiteral("--scenario"), file};
+        if (headless)
+            args << QStringLiteral("--headless");
+        p.setArguments(args);
+        QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+        env.insert(QStringLiteral("SURGEON_DATA_DIR"), m_dir.path());
+        env.insert(QStringLiteral("SPNAV_SOCKET"), m_dir.filePath(QStringLiteral("no-spacenavd.sock")));
+        env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
+        p.setProcessEnvironment(env);
+        p.setWorkingDirectory(m_dir.path());
+        p.start();
+        Run r;
+        if (!p.waitForStarted(10000) || !p.waitForFinished(timeoutMs)) {
+            p.kill();
+            p.waitForFinished(3000);
+            r.err = QStringLiteral("did not finish: ") + QString::fromLocal8Bit(p.readAllStandardError());
+            return r;
+        }
+        r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
+        r.out = QString::fromLocal8Bit(p.readAllStandardOutput());
+        r.err = QString::fromLocal8Bit(p.readAllStandardError());
+        return r;
+    }
+
+    QString write(const QString &name, const QString &text)
+    {
+        const QString path = m_dir.filePath(name);
+        QFile f(path);
+        if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate))
+            return {};
+        f.write(text.toUtf8());
+        return path;
+    }
+
+    static QString example(const char *name)
+    {
+        return QStringLiteral(SURGEON_SOURCE_DIR "/resources/scenarios/") + QLatin1String(name);
+    }
+
+private slots:
+    void initTestCase()
+    {
+        QVERIFY(m_dir.isValid());
+        QVERIFY(QFileInfo::exists(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console")));
+    }
+
+    void sessionExamplePasses()
+    {
+        const Run r = run(example("surgeon-session.scn"));
+        QVERIFY2(r.code == 0, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(r.out.contains(QStringLiteral("every expectation held")), qPrintable(r.out));
+        // One line per step, each ok; the refusal was seen and the tip moved.
+        QVERIFY(r.out.contains(QRegularExpression(QStringLiteral("line +9: expect refused — ok \\(.+\\)"))));
+        QVERIFY(r.out.contains(QRegularExpression(QStringLiteral("expect moved norm 5 60 — ok \\(norm [0-9.]+ mm\\)"))));
+        QVERIFY(r.out.contains(QStringLiteral("expect state E-Stop — ok")));
+        QVERIFY(!r.out.contains(QStringLiteral("FAILED")));
+        QVERIFY2(!r.err.contains(QStringLiteral(".scn:")), qPrintable(r.err));
+        // The event log of the run recorded the scenario and the E-stop.
+        const QStringList logs = QDir(m_dir.path()).entryList({QStringLiteral("events-*.jsonl")}, QDir::Files, QDir::Time);
+        QVERIFY(!logs.isEmpty());
+        QFile log(m_dir.filePath(logs.first()));
+        QVERIFY(log.open(QIODevice::ReadOnly));
+        const QByteArray text = log.readAll();
+        QVERIFY(text.contains("scenario passed"));
+        QVERIFY(text.contains("E-stop"));
+    }
+
+    void failureExampleExitsOneAtItsLine()
+    {
+        const QString file = example("expect-fails.scn");
+        const Run r = run(file);
+        QVERIFY2(r.code == 1, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(r.err.contains(file + QStringLiteral(":8: expected state Ready, got Enabled")), qPrintable(r.err));
+        QVERIFY(r.out.contains(QStringLiteral("expect state Ready — FAILED")));
+        QVERIFY(!r.out.contains(QStringLiteral("expect state Enabled"))); // stopped at the failure
+        // Left safe: the drives were disabled after the failure.
+        const QStringList logs = QDir(m_dir.path()).entryList({QStringLiteral("events-*.jsonl")}, QDir::Files, QDir::Time);
+        QVERIFY(!logs.isEmpty());
+        QFile log(m_dir.filePath(logs.first()));
+        QVERIFY(log.open(QIODevice::ReadOnly));
+        const QByteArray text = log.readAll();
+        QVERIFY(text.contains("scenario failed at line 8"));
+        QVERIFY(text.contains("disable by scenario end: accepted"));
+    }
+
+    void badFileExitsTwo_data()
+    {
+        QTest::addColumn<QString>("text");
+        QTest::addColumn<int>("line");
+        QTest::addColumn<QString>("message");
+        QTest::newRow("unknown command") << "wait_state Connected\n# comment\nfly_to 1 2 3\n" << 3 << "unknown command 'fly_to'";
+        QTest::newRow("bad number") << "wait 100\nmove_to 10 abc 30\n" << 2 << "Y 'abc' is not a number";
+        QTest::newRow("bad state") << "\nwait_state Flying 1000\n" << 2 << "unknown state 'Flying'";
+        QTest::newRow("bad expect state") << "enable\nexpect state Armed\n" << 2 << "unknown state 'Armed'";
+        QTest::newRow("negative wait") << "wait -5\n" << 1 << "'-5' is not a whole number of milliseconds";
+        QTest::newRow("axis out of range") << "input 0 0 0 0 0 0 0\ninput 100 1.5 0 0 0 0 0\n" << 2 << "x = 1.5 is outside -1..1";
+        QTest::newRow("time backwards") << "input 100 0 0 0 0 0 0\ninput 50 0 0 0 0 0 0\n" << 2 << "before the previous sample";
+        QTest::newRow("refused without action") << "wait 10\nexpect refused\n" << 2 << "must follow an action";
+        QTest::newRow("moved without mark") << "expect moved norm 1\n" << 1 << "needs an earlier 'mark'";
+        QTest::newRow("unreachable target") << "wait 1\nmove_to 0 0 5\n" << 2 << "cannot be reached";
+        QTest::newRow("missing argument") << "jog +x\n" << 1 << "jog takes 2 arguments";
+    }
+
+    void badFileExitsTwo()
+    {
+        QFETCH(QString, text);
+        QFETCH(int, line);
+        QFETCH(QString, message);
+        const QString file = write(QStringLiteral("bad.scn"), text);
+        QVERIFY(!file.isEmpty());
+        const Run r = run(file, true, 20000);
+        QVERIFY2(r.code == 2, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        const QString expected = QStringLiteral("%1:%2: ").arg(file).arg(line);
+        QVERIFY2(r.err.startsWith(expected), qPrintable(r.err));
+        QVERIFY2(r.err.contains(message), qPrintable(r.err));
+        QVERIFY2(r.out.isEmpty(), qPrintable(r.out)); // nothing was started
+    }
+
+    void missingFileExitsTwo()
+    {
+        const Run r = run(m_dir.filePath(QStringLiteral("absent.scn")), true, 20000);
+        QCOMPARE(r.code, 2);
+        QVERIFY2(r.err.contains(QStringLiteral("cannot read the scenario")), qPrintable(r.err));
+    }
+
+    void withWindowOffscreen()
+    {
+        const QString shot = QStringLiteral(SURGEON_TEST_ARTIFACTS "/scenario_window.png");
+        QFile::remove(shot);
+        const QString file = write(QStringLiteral("window.scn"),
+                                   QStringLiteral("wait_state Connected 15000\n"
+                                                  "enable\n"
+                                                  "wait_state Enabled 5000\n"
+                                                  "expect plc_bit enabled\n"
+                                                  "expect plc_bit homed off\n"
+                                                  "wait 300\n"
+                                                  "screenshot %1\n")
+                                       .arg(shot));
+        const Run r = run(file, false, 30000);
+        QVERIFY2(r.code == 0, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY(!r.out.contains(QStringLiteral("skipped (headless)")));
+        const QImage image(shot);
+        QVERIFY(!image.isNull());
+        QVERIFY(image.width() >= 1000);
+    }
+
+private:
+    QTemporaryDir m_dir;
+};
+
+QTEST_MAIN(TestScenario)
+#include "tst_scenario.moc"
