@@ -940,9 +940,15 @@ PlcError PlcClient::setStreamTarget(const Eigen::Vector3d &targetSi)
             return PlcError::invalid(QStringLiteral("stream target q%1 = %2 is not a finite int32 in ICD units").arg(i + 1).arg(targetSi[i]));
         u[static_cast<std::size_t>(i)] = *v;
     }
-    std::lock_guard lock(d->streamMutex);
-    d->streamTarget = u;
-    d->streamTargetSet = true;
+    {
+        std::lock_guard lock(d->streamMutex);
+        d->streamTarget = u;
+        d->streamTargetSet = true;
+    }
+    // While streaming, a new target goes on the wire at once (a write without the read), so the
+    // input→wire latency is the control loop's, not the loop's plus up to one PLC cycle.
+    if (d->streamLevel)
+        d->wakeWorker();
     return {};
 }
 

@@ -1,0 +1,327 @@
+// The control loop against the simulated PLC and Pico on loopback: teleoperation direction and
+// speed, limits under random input, and every injected fault ending in Fault with no further
+// motion command.
+#include "sc/core/kinematics.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_client.h"
+#include "sc/drivers/pico_simulator.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_icd.h"
+#include "sc/drivers/plc_simulator.h"
+
+#include <QElapsedTimer>
+#include <QTest>
+
+#include <atomic>
+#include <thread>
+
+#include <memory>
+#include <mutex>
+#include <random>
+
+using namespace sc;
+using namespace std::chrono_literals;
+
+namespace {
+
+/// An input the test sets directly: a 3D mouse whose samples carry their own time.
+class TestInput final : public drivers::InputSource {
+public:
+    void set(const std::array<double, 6> &axes, std::uint32_t buttons,
+             std::chrono::steady_clock::time_point t = std::chrono::steady_clock::now())
+    {
+        std::lock_guard lock(m_mutex);
+        m_sample.axes = axes;
+        m_sample.buttons = buttons;
+        m_sample.time = t;
+        ++m_sample.sequence;
+    }
+    drivers::InputSample latest() const override
+    {
+        std::lock_guard lock(m_mutex);
+        return m_sample;
+    }
+    QString name() const override { return QStringLiteral("test input"); }
+    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
+
+private:
+    mutable std::mutex m_mutex;
+    drivers::InputSample m_sample;
+};
+
+constexpr std::uint32_t kClutch = 1u << 0;
+
+std::array<std::int32_t, 3> wireTargets(const drivers::PlcSimulator &sim)
+{
+    const auto h = sim.holdingRegisters();
+    return {drivers::icd::getI32(&h[10]), drivers::icd::getI32(&h[12]), drivers::icd::getI32(&h[14])};
+}
+
+bool wireStreaming(const drivers::PlcSimulator &sim)
+{
+    return (sim.holdingRegisters()[0] & (1u << 5)) != 0;
+}
+
+} // namespace
+
+class TestControlLoop : public QObject {
+    Q_OBJECT
+
+    struct Rig {
+        drivers::Config config;
+        std::unique_ptr<drivers::PlcSimulator> plcSim;
+        std::unique_ptr<drivers::PicoSimulator> picoSim;
+        std::unique_ptr<drivers::PlcClient> plc;
+        std::unique_ptr<drivers::PicoClient> pico;
+        drivers::EventLog log;
+        TestInput input;
+        std::unique_ptr<drivers::ControlLoop> loop;
+        ~Rig()
+        {
+            if (loop)
+                loop->stop();
+            if (plc)
+                plc->stop();
+            if (pico)
+                pico->shutdown();
+            if (picoSim)
+                picoSim->stop();
+            if (plcSim)
+                plcSim->stop();
+        }
+        core::SystemState state() const { return loop->latest().state; }
+    };
+
+    /// Simulators, clients and loop, driven to Teleoperation at the reference point A.
+    std::unique_ptr<Rig> makeRig(bool instrument, int loopHz = 100)
+    {
+        auto rig = std::make_unique<Rig>();
+        rig->config = drivers::ConfigStore::defaults();
+        rig->config.teleop.loopHz = loopHz;
+        rig->config.plc.cycleHz = 250;
+        rig->config.robot.activeTool = instrument ? core::ToolKind::Instrument : core::ToolKind::Endoscope;
+        rig->plcSim = std::make_unique<drivers::PlcSimulator>();
+        if (!rig->plcSim->start())
+            return nullptr;
+        rig->config.plc.endpoint = {QStringLiteral("127.0.0.1"), rig->plcSim->port()};
+        drivers::PicoSimulatorOptions po;
+        po.token = rig->config.pico.token;
+        rig->picoSim = std::make_unique<drivers::PicoSimulator>(po);
+        if (!rig->picoSim->start())
+            return nullptr;
+        rig->config.pico.endpoint = {QStringLiteral("127.0.0.1"), rig->picoSim->port()};
+        rig->plc = std::make_unique<drivers::PlcClient>(rig->config.plc, rig->config.robot);
+        rig->plc->start();
+        rig->pico = std::make_unique<drivers::PicoClient>(rig->config.pico);
+        if (instrument)
+            rig->pico->start();
+        rig->loop = std::make_unique<drivers::ControlLoop>(rig->config, rig->plc.get(), rig->pico.get(), &rig->log);
+        rig->loop->setInput(&rig->input);
+        rig->input.set({}, 0);
+        rig->loop->start();
+        return rig;
+    }
+
+    /// \a atA: go to the reference point A first (the home pose has the tool nearly vertical).
+    bool toTeleop(Rig &r, bool atA = true)
+    {
+        using S = core::SystemState;
+        auto waitState = [&](S s, int ms) {
+            const bool ok = QTest::qWaitFor([&] { return r.state() == s; }, ms);
+            if (!ok)
+                qWarning("waiting for %s, still %s", core::describe(s), core::describe(r.state()));
+            return ok;
+        };
+        if (!waitState(S::Connected, 10000))
+            return false;
+        r.loop->request(core::Request::Enable);
+        if (!waitState(S::Enabled, 5000))
+            return false;
+        r.loop->request(core::Request::Home);
+        if (!waitState(S::Ready, 30000))
+            return false;
+        if (atA) {
+            const core::IkResult a = r.loop->kinematics().inverse(r.config.validation.from, core::LimitSet::Soft);
+            drivers::MoveRequest m;
+            m.target = a.q;
+            if (!r.loop->requestMove(m))
+                return false;
+            if (!waitState(S::Moving, 5000) || !waitState(S::Ready, 60000))
+                return false;
+        }
+        r.loop->request(core::Request::EngageTeleop);
+        return waitState(S::Teleoperation, 5000);
+    }
+
+private slots:
+    void teleopMovesAtTheExpectedSpeedAndDirection()
+    {
+        auto r = makeRig(false);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r));
+        const Eigen::Vector3d q0 = r->loop->latest().measuredQ;
+        const core::TeleopMapper mapper(r->loop->kinematics(), core::TeleopParams{});
+        const Eigen::Vector3d up = mapper.cameraFrame(q0).col(1);
+        // y deflection 0.55 → 0.5 after the 0.05 dead band; scale 0.2 → 0.5 · 0.25 m/s · 0.2 = 25 mm/s.
+        QElapsedTimer feed;
+        feed.start();
+        Eigen::Vector3d tipA, tipB;
+        while (feed.elapsed() < 1500) {
+            r->input.set({0, 0.55, 0, 0, 0, 0}, kClutch); // a 3D mouse keeps sending while deflected
+            if (feed.elapsed() >= 500 && tipA.isZero())
+                tipA = r->loop->latest().tip;
+            QTest::qWait(10);
+        }
+        tipB = r->loop->latest().tip;
+        const double seconds = (feed.elapsed() - 500) / 1000.0;
+        r->input.set({}, 0);
+        const Eigen::Vector3d moved = tipB - tipA;
+        const double speed = moved.norm() / seconds;
+        qInfo("measured tip speed %.2f mm/s (expected 25)", speed * 1e3);
+        QVERIFY2(std::abs(speed - 0.025) < 0.004, qPrintable(QString::number(speed * 1e3)));
+        QVERIFY2(moved.normalized().dot(up) > 0.98, "tip did not move up in the image");
+    }
+
+    void randomInputNeverLeavesTheLimits()
+    {
+        auto r = makeRig(false, 500);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r));
+        r->loop->setMotionScale(1.0);
+        std::mt19937 rng(20261214);
+        std::uniform_real_distribution<double> u(-1.0, 1.0);
+        const auto &joints = r->config.robot.joints;
+        QElapsedTimer t;
+        t.start();
+        int checks = 0;
+        std::array<double, 6> axes{};
+        while (t.elapsed() < 6000) { // 3000 loop cycles at 500 Hz
+            if (checks % 5 == 0)
+                for (double &a : axes)
+                    a = u(rng) > 0.3 ? (u(rng) > 0 ? 1.0 : -1.0) : u(rng);
+            r->input.set(axes, u(rng) > -0.8 ? kClutch : 0);
+            QTest::qWait(10);
+            const auto target = wireTargets(*r->plcSim);
+            for (int j = 0; j < 3; ++j) {
+                const double si = target[j] * 1e-6;
+                QVERIFY2(si >= joints[j].softMin - 1e-6 && si <= joints[j].softMax + 1e-6,
+                         qPrintable(QStringLiteral("q%1 target %2 outside the soft limits").arg(j + 1).arg(si)));
+            }
+            const drivers::ControlSnapshot s = r->loop->latest();
+            QVERIFY(s.state == core::SystemState::Teleoperation);
+            QVERIFY(r->loop->kinematics().insertion(s.targetQ) >= r->config.robot.tool().minInsertion - 1e-9);
+            ++checks;
+        }
+        QVERIFY(r->loop->latest().cycles > 2500);
+        QVERIFY(checks > 300);
+    }
+
+    void staleInputHolds()
+    {
+        auto r = makeRig(false);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        // A deflection that stopped being refreshed 200 ms ago (device stalled): hold.
+        r->input.set({0.9, 0, 0, 0, 0, 0}, kClutch, std::chrono::steady_clock::now() - 200ms);
+        QTest::qWait(100);
+        const auto before = wireTargets(*r->plcSim);
+        QTest::qWait(300);
+        QCOMPARE(wireTargets(*r->plcSim), before);
+        QVERIFY(r->loop->latest().inputStale);
+        QCOMPARE(r->state(), core::SystemState::Teleoperation);
+    }
+
+    void injectedFaultStopsMotion_data()
+    {
+        QTest::addColumn<QString>("fault");
+        QTest::addColumn<bool>("instrument");
+        QTest::addColumn<int>("reason");
+        QTest::newRow("PLC drop") << "drop" << false << int(core::FaultReason::PlcLinkLost);
+        QTest::newRow("PLC freeze") << "freeze" << false << int(core::FaultReason::PlcLinkLost);
+        QTest::newRow("following error") << "ferror" << false << -1;
+        QTest::newRow("drive fault") << "drive" << false << int(core::FaultReason::PlcFault);
+        QTest::newRow("Pico overcurrent") << "overcurrent" << true << int(core::FaultReason::PicoFault);
+        QTest::newRow("Pico link loss") << "picodrop" << true << int(core::FaultReason::PicoLinkLost);
+        QTest::newRow("NaN input") << "nan" << false << int(core::FaultReason::NonFiniteValue);
+    }
+
+    void injectedFaultStopsMotion()
+    {
+        QFETCH(QString, fault);
+        QFETCH(bool, instrument);
+        QFETCH(int, reason);
+        auto r = makeRig(instrument);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        // Keep commanding motion the whole time: after the fault nothing may follow it.
+        std::atomic<bool> feeding{true};
+        std::atomic<bool> nan{false};
+        std::thread feeder([&] {
+            while (feeding) {
+                std::array<double, 6> a{0.6, 0.3, 0, 0.5, 0, 0};
+                if (nan)
+                    a[1] = std::numeric_limits<double>::quiet_NaN();
+                r->input.set(a, kClutch);
+                std::this_thread::sleep_for(5ms);
+            }
+        });
+        QTest::qWait(300);
+        QElapsedTimer t;
+        t.start();
+        if (fault == QLatin1String("drop"))
+            r->plcSim->dropConnections();
+        else if (fault == QLatin1String("freeze"))
+            r->plcSim->setFrozen(true);
+        else if (fault == QLatin1String("ferror"))
+            r->plcSim->setEncoderDisturbance(1, 3000.0); // 3 mm on q2, limit 2 mm
+        else if (fault == QLatin1String("drive"))
+            r->plcSim->setFault(drivers::PlcSimFault::DriveFault, 0, true);
+        else if (fault == QLatin1String("overcurrent"))
+            r->picoSim->injectOvercurrent(drivers::pico::kAxisRoll);
+        else if (fault == QLatin1String("picodrop"))
+            r->picoSim->dropConnection();
+        else if (fault == QLatin1String("nan"))
+            nan = true;
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 2000);
+        const qint64 detectedMs = t.elapsed();
+        qInfo("%s → Fault after %lld ms: %s", qPrintable(fault), detectedMs, qPrintable(r->loop->latest().faultText));
+        if (reason >= 0)
+            QCOMPARE(int(r->loop->latest().fault.reason), reason);
+        else
+            QVERIFY(r->loop->latest().fault.reason == core::FaultReason::FollowingError
+                    || r->loop->latest().fault.reason == core::FaultReason::PlcFault);
+        QVERIFY(detectedMs < 1000);
+        if (fault == QLatin1String("freeze"))
+            r->plcSim->setFrozen(false);
+        // No further motion command: STREAM off on the wire and the targets stand still.
+        QTest::qWait(200);
+        QTRY_VERIFY_WITH_TIMEOUT(!wireStreaming(*r->plcSim), 2000);
+        const auto held = wireTargets(*r->plcSim);
+        QTest::qWait(500);
+        QCOMPARE(wireTargets(*r->plcSim), held);
+        QVERIFY(!r->loop->latest().faultText.isEmpty());
+        QVERIFY(!r->loop->latest().clearHint.isEmpty());
+        feeding = false;
+        feeder.join();
+    }
+
+    void estopGoesOutAtOnce()
+    {
+        auto r = makeRig(false);
+        QVERIFY(r);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Connected, 10000);
+        QElapsedTimer t;
+        t.start();
+        r->loop->emergencyStop(QStringLiteral("test"));
+        while (!(r->plcSim->holdingRegisters()[0] & (1u << 6)) && t.elapsed() < 1000)
+            std::this_thread::sleep_for(50us);
+        const qint64 us = t.nsecsElapsed() / 1000;
+        qInfo("E-stop request → ESTOP in the PLC's registers: %lld µs", us);
+        QVERIFY(us < 20000);
+        QTRY_COMPARE(r->state(), core::SystemState::EStop);
+    }
+};
+
+QTEST_GUILESS_MAIN(TestControlLoop)
+#include "tst_control_loop.moc"
