@@ -1053,9 +1053,9 @@ void ValidationLauncher::onFinished(int code, QProcess::ExitStatus status)
         result = 2;
         message = m_lastError.isEmpty() ? QStringLiteral("the validation process crashed") : m_lastError;
     } else if (code == 0) {
-        message = QStringLiteral("PASS: every figure within tolerance");
+        message = QStringLiteral("every figure within tolerance");
     } else if (code == 1) {
-        message = QStringLiteral("FAIL: at least one figure outside its tolerance");
+        message = QStringLiteral("at least one figure outside its tolerance");
     } else {
         result = 2;
         message = m_lastError.isEmpty() ? QStringLiteral("error (exit code %1)").arg(code) : m_lastError;

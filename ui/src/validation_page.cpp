@@ -141,6 +141,9 @@ ValidationPage::ValidationPage(QWidget *parent) : QWidget(parent)
     split->addWidget(right);
     split->setStretchFactor(0, 2);
     split->setStretchFactor(1, 3);
+    split->setSizes({640, 760});
+    left->setSizes({180, 520});
+    m_table->verticalHeader()->setDefaultSectionSize(fontMetrics().height() + 8);
     root->addWidget(split, 1);
 
     connect(m_run, &QPushButton::clicked, this, [this] {
@@ -170,6 +173,8 @@ void ValidationPage::clearResults()
 {
     m_table->setRowCount(0);
     m_runNames.clear();
+    m_failingJoints.clear();
+    m_failureCount = 0;
     m_plots.clear();
     m_resultDirectory.clear();
     const QSignalBlocker block(m_plotSelector);
@@ -216,6 +221,9 @@ void ValidationPage::showFinished(int exitCode, const QString &message, const QS
     case 1: text = tr("FAIL — %1").arg(message); break;
     default: text = tr("ERROR — %1").arg(message); break;
     }
+    if (loaded && exitCode == 1)
+        text += tr(" — %n failed figure(s)", nullptr, m_failureCount)
+              + (m_failingJoints.isEmpty() ? QString() : tr(", failing joints: %1").arg(m_failingJoints.join(QStringLiteral(", "))));
     if (!loaded && exitCode != 2)
         text += tr(" (results not readable: %1)").arg(loadError.isEmpty() ? tr("no summary.json") : loadError);
     m_status->setStyleSheet(exitCode == 0 ? QStringLiteral("color: #66bb6a; font-weight: bold;")
@@ -306,8 +314,10 @@ bool ValidationPage::loadResults(const QString &directory, QString *error)
         QImage png(dir.filePath(name + QStringLiteral(".png")));
         m_plots.push_back(png);
     }
-    for (const QJsonValue &f : summary.value(QStringLiteral("failures")).toArray())
-        appendLog(tr("FAIL %1").arg(f.toString()), true);
+    m_failingJoints.clear();
+    for (const QJsonValue &j : summary.value(QStringLiteral("failing_joints")).toArray())
+        m_failingJoints << j.toString();
+    m_failureCount = static_cast<int>(summary.value(QStringLiteral("failures")).toArray().size());
 
     m_resultDirectory = directory;
     {

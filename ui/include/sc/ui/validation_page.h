@@ -100,6 +100,8 @@ private:
     ValidationPlotView *m_plot = nullptr;
     QString m_resultDirectory;
     QStringList m_runNames;
+    QStringList m_failingJoints; ///< of the loaded summary
+    int m_failureCount = 0;
     std::vector<QImage> m_plots;
     bool m_running = false;
 };
