@@ -31,6 +31,7 @@ private:
         env.insert(QStringLiteral("SURGEON_DATA_DIR"), m_dir.path());
         env.insert(QStringLiteral("SPNAV_SOCKET"), m_dir.filePath(QStringLiteral("no-spacenavd.sock")));
         env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
+        env.insert(QStringLiteral("XDG_RUNTIME_DIR"), m_dir.path()); // 0700: no Qt warning on stderr
         p.setProcessEnvironment(env);
         p.setWorkingDirectory(m_dir.path());
         p.start();
@@ -75,7 +76,7 @@ private slots:
         QVERIFY2(r.code == 0, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
         QVERIFY2(r.out.contains(QStringLiteral("every expectation held")), qPrintable(r.out));
         // One line per step, each ok; the refusal was seen and the tip moved.
-        QVERIFY(r.out.contains(QRegularExpression(QStringLiteral("line +9: expect refused — ok \\(.+\\)"))));
+        QVERIFY(r.out.contains(QRegularExpression(QStringLiteral("line +8: expect refused — ok \\(.+\\)"))));
         QVERIFY(r.out.contains(QRegularExpression(QStringLiteral("expect moved norm 5 60 — ok \\(norm [0-9.]+ mm\\)"))));
         QVERIFY(r.out.contains(QStringLiteral("expect state E-Stop — ok")));
         QVERIFY(!r.out.contains(QStringLiteral("FAILED")));
@@ -88,6 +89,18 @@ private slots:
         const QByteArray text = log.readAll();
         QVERIFY(text.contains("scenario passed"));
         QVERIFY(text.contains("E-stop"));
+    }
+
+    void limitsDemoPasses()
+    {
+        const Run r = run(example("limits-demo.scn"));
+        QVERIFY2(r.code == 0, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(r.out.contains(QStringLiteral("expect near_limit lower limit — ok (q3 near its lower limit (retracted))")), qPrintable(r.out));
+        // The measured insertion range is printed: it went down to the limit (152 mm), not past it.
+        const QRegularExpression seen(QStringLiteral("expect stayed insertion 151.5 176 — ok \\(seen ([0-9.]+)\\.\\.([0-9.]+) mm\\)"));
+        const QRegularExpressionMatch m = seen.match(r.out);
+        QVERIFY2(m.hasMatch(), qPrintable(r.out));
+        QVERIFY2(m.captured(1).toDouble() < 155.0, qPrintable(m.captured(0)));
     }
 
     void failureExampleExitsOneAtItsLine()
@@ -136,8 +149,10 @@ private slots:
         const Run r = run(file, true, 20000);
         QVERIFY2(r.code == 2, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
         const QString expected = QStringLiteral("%1:%2: ").arg(file).arg(line);
-        QVERIFY2(r.err.startsWith(expected), qPrintable(r.err));
-        QVERIFY2(r.err.contains(message), qPrintable(r.err));
+        const QStringList lines = r.err.split(QLatin1Char('\n'), Qt::SkipEmptyParts);
+        QVERIFY2(lines.size() == 1, qPrintable(r.err)); // the first mistake only
+        QVERIFY2(lines[0].startsWith(expected), qPrintable(r.err));
+        QVERIFY2(lines[0].contains(message), qPrintable(r.err));
         QVERIFY2(r.out.isEmpty(), qPrintable(r.out)); // nothing was started
     }
 
