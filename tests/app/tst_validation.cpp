@@ -2,16 +2,33 @@
 // `surgeon-console --simulate --validate DIR --mode ...` as a subprocess (its own in-process
 // simulated PLC, the real PLC client and libmodbus on loopback), checked by its exit code, its
 // stdout/stderr and the files it writes.
+#include "console_system.h"
+#include "console_window.h"
 #include "validation_run.h"
+
+#include "sc/drivers/control_loop.h"
+#include "sc/ui/controls_panel.h"
+#include "sc/ui/main_window.h"
+#include "sc/ui/status_panel.h"
+#include "sc/ui/technician_panel.h"
+#include "sc/ui/validation_page.h"
 
 #include <QDir>
 #include <QFile>
-#include <QGuiApplication>
+#include <QApplication>
+#include <QComboBox>
+#include <QLabel>
+#include <QLineEdit>
+#include <QPlainTextEdit>
+#include <QPushButton>
+#include <QTabWidget>
+#include <QTableWidget>
 #include <QImage>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QProcess>
+#include <QSignalSpy>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -133,24 +150,6 @@ private slots:
         QVERIFY2(QFile::exists(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console")), "build surgeon-console first");
     }
 
-    void sequentialPasses()
-    {
-        const QDir dir(artifactDir(QStringLiteral("sequential")));
-        const Outcome o = validate(dir.path(), QStringLiteral("sequential"));
-        QVERIFY2(o.code == 0, qPrintable(o.err + o.out));
-        QVERIFY(o.out.contains(QStringLiteral("(simulated)")));
-        QVERIFY(o.out.contains(QStringLiteral("every figure within tolerance")));
-        const QJsonObject summary = readSummary(dir.path());
-        QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), true);
-        const QJsonArray runs = summary.value(QStringLiteral("runs")).toArray();
-        QCOMPARE(runs.size(), 1);
-        checkPassingRun(dir, runs.at(0).toObject(), QStringLiteral("sequential"), 3);
-        if (QTest::currentTestFailed())
-            return;
-        QCOMPARE(runs.at(0).toObject().value(QStringLiteral("profile")).toString(), QStringLiteral("trapezoidal (PROFILE 0)"));
-        QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("scurve.csv"))));
-    }
-
     void simultaneousAndSCurvePass()
     {
         const QDir dir(artifactDir(QStringLiteral("simultaneous-scurve")));
@@ -236,6 +235,103 @@ private slots:
         QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("out/summary.json"))));
     }
 
+    // The technician's Validation tab of a running console on the simulated robot: refused while
+    // the drives are on; with them off the console hands its PLC link to the subprocess (which
+    // talks to the console's own simulator), shows the results, and takes the link back.
+    void fromTheTechnicianScreen()
+    {
+        QTemporaryDir data;
+        qputenv("SURGEON_DATA_DIR", data.path().toLocal8Bit());
+        qputenv("SPNAV_SOCKET", data.filePath(QStringLiteral("no-spacenavd.sock")).toLocal8Bit());
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.camera.width = 640;
+        config.camera.height = 360;
+        app::ConsoleOptions options;
+        options.simulate = true;
+        qApp->setStyleSheet(ui::consoleStyleSheet());
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        auto state = [&] { return console.status()->stateText(); };
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 10000);
+
+        ui::ValidationPage *page = console.validationPage();
+        app::ValidationLauncher *launcher = console.validationLauncher();
+        QVERIFY(page && launcher);
+        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
+        QCOMPARE(tech->tabs()->tabText(tech->tabs()->indexOf(page)), QStringLiteral("&Validation"));
+        launcher->setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
+
+        QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("ENABLED"), 5000);
+        page->runButton()->click();
+        QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("disable the drives first")),
+                 qPrintable(page->statusLabel()->text()));
+        QVERIFY(!system.plcSuspended());
+        QVERIFY(!launcher->isRunning());
+        system.loop()->request(core::Request::Disable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
+
+        QSignalSpy finished(launcher, &app::ValidationLauncher::finished);
+        page->modeSelector()->setCurrentIndex(page->modeSelector()->findData(QStringLiteral("sequential")));
+        page->runButton()->click();
+        QVERIFY2(launcher->isRunning(), qPrintable(page->statusLabel()->text()));
+        QVERIFY(system.plcSuspended());
+        QVERIFY(page->isRunning());
+        const QStringList args = launcher->arguments();
+        QVERIFY(!args.contains(QStringLiteral("--simulate")));
+        QCOMPARE(args.at(args.indexOf(QStringLiteral("--plc")) + 1), system.config().plc.endpoint.toString());
+        QVERIFY(system.config().plc.endpoint.toString().startsWith(QStringLiteral("127.0.0.1:")));
+        const QString dir = launcher->outputDirectory();
+        QVERIFY2(dir.startsWith(data.filePath(QStringLiteral("validation/validation-"))), qPrintable(dir));
+        QVERIFY(page->directoryLabel()->text().contains(QDir::toNativeSeparators(dir)));
+        QTRY_VERIFY_WITH_TIMEOUT(page->logView()->toPlainText().contains(QStringLiteral("validation: homing")), 20000);
+        QVERIFY2(!page->logView()->toPlainText().contains(QStringLiteral("(simulated)")), "the subprocess started a simulator");
+
+        QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 1, 90000);
+        QCOMPARE(finished.at(0).at(0).toInt(), 0);
+        QVERIFY(!page->isRunning());
+        QVERIFY2(page->statusLabel()->text().startsWith(QStringLiteral("PASS")), qPrintable(page->statusLabel()->text()));
+        QCOMPARE(page->resultTable()->rowCount(), 9 + 3 + 1);
+        QCOMPARE(page->plotView()->image().size(), QSize(1800, 1200));
+        QVERIFY(QFile::exists(dir + QStringLiteral("/summary.json")));
+        QVERIFY(page->logView()->toPlainText().contains(QStringLiteral("every figure within tolerance")));
+        // The executable's sequential run, as written (this is the test's sequential case).
+        const QJsonObject summary = readSummary(dir);
+        QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), true);
+        QCOMPARE(summary.value(QStringLiteral("plc")).toString(), system.config().plc.endpoint.toString());
+        const QJsonArray runs = summary.value(QStringLiteral("runs")).toArray();
+        QCOMPARE(runs.size(), 1);
+        checkPassingRun(QDir(dir), runs.at(0).toObject(), QStringLiteral("sequential"), 3);
+        if (QTest::currentTestFailed())
+            return;
+        QCOMPARE(runs.at(0).toObject().value(QStringLiteral("profile")).toString(), QStringLiteral("trapezoidal (PROFILE 0)"));
+        QVERIFY(!QFile::exists(dir + QStringLiteral("/scurve.csv")));
+
+        // The console has its link back: the loop is recreated and reconnects.
+        QVERIFY(!system.plcSuspended());
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 15000);
+        // Enabling works again; the PLC is homed now (the validation homed it): READY.
+        QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 5000);
+        system.loop()->request(core::Request::Disable, QStringLiteral("test"));
+
+        // The screen as the technician sees it.
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
+        tech->pinEdit()->setText(QStringLiteral("2468"));
+        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        QVERIFY(tech->isUnlocked());
+        tech->tabs()->setCurrentWidget(page);
+        QTest::qWait(200);
+        QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));
+        system.shutdown();
+    }
+
     void faultWithoutSimulatorRefused()
     {
         QTemporaryDir dir;
@@ -266,7 +362,7 @@ private slots:
 
 int main(int argc, char **argv)
 {
-    QGuiApplication app(argc, argv);
+    QApplication app(argc, argv);
     TestValidation t;
     QTEST_SET_MAIN_SOURCE_PATH
     return QTest::qExec(&t, argc, argv);
