@@ -25,11 +25,16 @@ class BenchInput final : public sc::drivers::InputSource {
 public:
     void set(const std::array<double, 6> &axes, std::uint32_t buttons, Clock::time_point t)
     {
-        std::lock_guard lock(m_mutex);
-        m_s.axes = axes;
-        m_s.buttons = buttons;
-        m_s.time = t;
-        ++m_s.sequence;
+        sc::drivers::InputSample s;
+        {
+            std::lock_guard lock(m_mutex);
+            m_s.axes = axes;
+            m_s.buttons = buttons;
+            m_s.time = t;
+            ++m_s.sequence;
+            s = m_s;
+        }
+        emit sampleReceived(s); // as a real 3D mouse does for every event
     }
     sc::drivers::InputSample latest() const override
     {
@@ -115,6 +120,9 @@ void benchLoop(sc::bench::Reporter &r)
             return;
         }
         input.set({}, 1, Clock::now()); // clutch held, at rest
+        // Full speed (50 mm/s): a target crosses the 1 µm/µrad wire resolution within 20 µs of
+        // loop time; at low speed the first visible change waits for enough integrated motion.
+        loop.setMotionScale(1.0);
         std::this_thread::sleep_for(300ms);
 
         // Input sample → new TARGET in the PLC's holding registers.
@@ -123,7 +131,7 @@ void benchLoop(sc::bench::Reporter &r)
             const auto before = targets(sim);
             const double dir = (i % 2) ? 1.0 : -1.0;
             const auto t0 = Clock::now();
-            input.set({0, 0.6 * dir, 0, 0, 0, 0}, 1, t0);
+            input.set({0, dir, 0, 0, 0, 0}, 1, t0);
             while (targets(sim) == before && Clock::now() - t0 < 200ms)
                 std::this_thread::sleep_for(10us);
             latency.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());

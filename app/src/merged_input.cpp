@@ -8,6 +8,9 @@ void MergedInput::add(drivers::InputSource *source, bool live)
 {
     m_sources.append({source, live});
     connect(source, &drivers::InputSource::buttonChanged, this, &MergedInput::buttonChanged);
+    // Direct: a new sample reaches the control loop's wake-up at once, from the source's thread.
+    connect(source, &drivers::InputSource::sampleReceived, this, [this](const drivers::InputSample &) { emit sampleReceived(latest()); },
+            Qt::DirectConnection);
     connect(source, &drivers::InputSource::stateChanged, this,
             [this](drivers::InputLinkState, const QString &detail) { emit stateChanged(state(), detail); });
 }

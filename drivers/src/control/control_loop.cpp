@@ -76,6 +76,7 @@ ControlLoop::ControlLoop(const Config &config, PlcClient *plc, PicoClient *pico,
 
 ControlLoop::~ControlLoop()
 {
+    QObject::disconnect(m_inputConnection);
     stop();
 }
 
@@ -97,7 +98,20 @@ void ControlLoop::stop()
 
 void ControlLoop::setInput(InputSource *input)
 {
+    QObject::disconnect(m_inputConnection);
     m_input.store(input);
+    if (input) {
+        // Direct: runs on the input's thread and only wakes the loop.
+        m_inputConnection = connect(input, &InputSource::sampleReceived, input, [this](const InputSample &) {
+            if (!m_teleopActive.load())
+                return;
+            {
+                std::lock_guard lock(m_wakeMutex);
+                m_inputPending = true;
+            }
+            m_wakeCv.notify_one();
+        }, Qt::DirectConnection);
+    }
 }
 
 void ControlLoop::setCameraHealth(const LinkView &camera)
@@ -176,14 +190,26 @@ void ControlLoop::run()
     const auto period = std::chrono::nanoseconds(1'000'000'000LL / std::max(1, m_config.teleop.loopHz));
     auto deadline = Clock::now();
     auto last = deadline;
+    auto lastScheduled = deadline;
+    deadline += period;
     while (m_running.load()) {
-        deadline += period;
-        std::this_thread::sleep_until(deadline);
+        bool early = false;
+        {
+            std::unique_lock lock(m_wakeMutex);
+            early = m_wakeCv.wait_until(lock, deadline, [this] { return m_inputPending; });
+            m_inputPending = false;
+        }
         const auto now = Clock::now();
         const double dt = std::chrono::duration<double>(now - last).count();
-        m_periods[m_periodIndex++ % m_periods.size()] = dt * 1e6;
         last = now;
-        cycle(now, std::clamp(dt, 1e-4, 0.05));
+        if (early && now < deadline) {
+            cycle(now, std::clamp(dt, 1e-5, 0.05)); // an extra cycle for a new input sample
+            continue;
+        }
+        m_periods[m_periodIndex++ % m_periods.size()] = std::chrono::duration<double, std::micro>(now - lastScheduled).count();
+        lastScheduled = now;
+        deadline += period;
+        cycle(now, std::clamp(dt, 1e-5, 0.05));
         if (now - deadline > 10 * period)
             deadline = now; // fell far behind (debugger, suspend): restart the schedule
     }
@@ -461,6 +487,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
 
     // --- publish --------------------------------------------------------------------------
     w.state = m_supervisor.state();
+    m_teleopActive = m_supervisor.streamingAllowed();
     w.fault = m_supervisor.fault();
     w.faultText = w.fault.reason == core::FaultReason::None ? QString() : QString::fromLatin1(core::describe(w.fault.reason));
     if (w.fault.reason == core::FaultReason::PlcFault && plc.faultCode)

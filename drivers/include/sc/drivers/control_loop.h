@@ -17,6 +17,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -142,6 +143,13 @@ private:
     EventLog *m_log;
 
     std::atomic<InputSource *> m_input{nullptr};
+    QMetaObject::Connection m_inputConnection;
+    // A new input sample during teleoperation runs a cycle at once (between the scheduled ones),
+    // so input → wire does not wait up to a period.
+    std::mutex m_wakeMutex;
+    std::condition_variable m_wakeCv;
+    bool m_inputPending = false;
+    std::atomic<bool> m_teleopActive{false};
     std::atomic<bool> m_running{false};
     std::thread m_thread;
 
