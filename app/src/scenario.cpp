@@ -6,6 +6,7 @@
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/plc_icd.h"
+#include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 
 #include <QCoreApplication>
@@ -793,6 +794,8 @@ std::optional<QString> Runner::execute(std::size_t index)
     drivers::KeyboardJogInput *keys = m_system.keyboard();
     switch (step.op) {
     case ScenarioOp::Scale:
+        if (m_window) // the slider shows it (and passes it on, as when the surgeon moves it)
+            m_window->controls()->setMotionScale(step.value);
         loop()->setMotionScale(step.value);
         pumpUntil([&] { return std::abs(loop()->latest().motionScale - step.value) < 1e-9; }, 1000);
         return std::nullopt;
