@@ -11,6 +11,7 @@
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/camera_view.h"
 
 #include <QApplication>
 #include <QFile>
@@ -111,6 +112,17 @@ private slots:
         QVERIFY2(moved.norm() < 0.060, qPrintable(QString::number(moved.norm())));     // never above the 50 mm/s limit
         QVERIFY2(moved.normalized().dot(cameraX) > 0.95, "the tip did not move along the camera x axis");
         save(console.window(), "console_teleop");
+        // Readable and unclipped from 1280×720 up to 4K (at 4K with the usual 2× desktop scale the
+        // logical size is 1920×1080; unscaled 3840×2160 must still lay out cleanly).
+        for (const QSize size : {QSize(1920, 1080), QSize(3840, 2160)}) {
+            console.window()->resize(size);
+            QTest::qWait(100);
+            QCOMPARE(console.window()->size(), size);
+            QVERIFY(console.camera()->width() > size.width() / 2);
+            QVERIFY(console.window()->estopButton()->isVisible());
+            console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_teleop_%1x%2.png").arg(size.width()).arg(size.height()));
+        }
+        console.window()->resize(1280, 720);
 
         QTest::mouseClick(console.window()->estopButton(), Qt::LeftButton);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("E-STOP"), 2000);
