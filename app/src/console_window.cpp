@@ -69,6 +69,9 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
             m_validation->showRefused(error);
     });
     connect(m_validation, &ui::ValidationPage::abortRequested, m_validationLauncher, &ValidationLauncher::abort);
+    // While the run has the PLC link the loop is stopped: the E-stop button kills the run and
+    // E-stops through the recreated loop.
+    connect(m_window.get(), &ui::MainWindow::estopRequested, m_validationLauncher, &ValidationLauncher::emergencyStop);
     connect(m_validationLauncher, &ValidationLauncher::started, m_validation,
             [this](const QString &dir, const QStringList &) {
                 m_validation->showStarted(dir);

@@ -7,6 +7,7 @@
 #include "sc/core/joint_plan.h"
 #include "sc/core/kinematics.h"
 #include "sc/drivers/plc_client.h"
+#include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/plc_simulator.h"
 
@@ -977,6 +978,7 @@ bool ValidationLauncher::start(const QString &mode, bool scurve, QString *error)
     m_errBuffer.clear();
     m_lastError.clear();
     m_aborted = false;
+    m_estop = false;
     m_process = new QProcess(this);
     QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
     env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
@@ -1006,6 +1008,14 @@ void ValidationLauncher::abort()
         return;
     m_aborted = true;
     m_process->kill();
+}
+
+void ValidationLauncher::emergencyStop()
+{
+    if (!m_process)
+        return;
+    m_estop = true;
+    abort();
 }
 
 void ValidationLauncher::drain(bool error, bool flush)
@@ -1048,7 +1058,7 @@ void ValidationLauncher::onFinished(int code, QProcess::ExitStatus status)
     QString message;
     if (m_aborted) {
         result = 2;
-        message = QStringLiteral("aborted by the technician");
+        message = m_estop ? QStringLiteral("aborted by the E-stop") : QStringLiteral("aborted by the technician");
     } else if (status == QProcess::CrashExit) {
         result = 2;
         message = m_lastError.isEmpty() ? QStringLiteral("the validation process crashed") : m_lastError;
@@ -1063,6 +1073,8 @@ void ValidationLauncher::onFinished(int code, QProcess::ExitStatus status)
     QString why;
     if (!m_system.resumePlc(&why))
         message += QStringLiteral("; the PLC link did not restart: %1").arg(why);
+    else if (m_estop)
+        m_system.loop()->emergencyStop(QStringLiteral("E-stop button during the validation"));
     m_system.eventLog()->log(drivers::EventKind::Info, QStringLiteral("technician"),
                              QStringLiteral("validation finished (exit %1): %2").arg(result).arg(message),
                              QJsonObject{{QStringLiteral("directory"), m_dir}, {QStringLiteral("exit_code"), result}});

@@ -87,6 +87,10 @@ public:
     /// Kills the running subprocess (the PLC's watchdog stops the axes when its master goes
     /// silent); finished() follows with exit code 2.
     void abort();
+    /// The console's E-stop while a run goes on (the console's loop is stopped then): kills the
+    /// subprocess like abort(), and once the PLC link is back sends the E-stop through the
+    /// recreated loop. Without a run: does nothing (the loop handles the E-stop itself).
+    void emergencyStop();
 
 signals:
     /// A run started: its output directory and the subprocess arguments.
@@ -109,6 +113,7 @@ private:
     QByteArray m_outBuffer, m_errBuffer;
     QString m_lastError;
     bool m_aborted = false;
+    bool m_estop = false;
 };
 
 } // namespace sc::app

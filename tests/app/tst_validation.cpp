@@ -329,6 +329,20 @@ private slots:
         tech->tabs()->setCurrentWidget(page);
         QTest::qWait(200);
         QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));
+
+        // The E-stop button during a run (the console's loop is stopped then): the run is killed,
+        // the link comes back and the console goes to E-STOP.
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
+        page->runButton()->click();
+        QVERIFY2(launcher->isRunning(), qPrintable(page->statusLabel()->text()));
+        QTRY_VERIFY_WITH_TIMEOUT(page->logView()->toPlainText().contains(QStringLiteral("validation: homing")), 20000);
+        QTest::mouseClick(console.window()->estopButton(), Qt::LeftButton);
+        QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 2, 10000);
+        QCOMPARE(finished.at(1).at(0).toInt(), 2);
+        QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("aborted by the E-stop")), qPrintable(page->statusLabel()->text()));
+        QVERIFY(!system.plcSuspended());
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("E-STOP"), 15000);
+        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().plcStatus & (1u << 5), 5000); // the PLC reports ESTOP
         system.shutdown();
     }
 
