@@ -127,6 +127,11 @@ bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
 
 bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
 {
+    if (m_plcSuspended) {
+        if (error)
+            *error = QStringLiteral("a validation run holds the PLC link: wait until it ends");
+        return false;
+    }
     const auto state = m_loop ? m_loop->latest().state : core::SystemState::Disconnected;
     if (state != core::SystemState::Disconnected && state != core::SystemState::Connected
         && state != core::SystemState::Fault) {
