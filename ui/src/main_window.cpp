@@ -26,6 +26,9 @@ QPushButton#estopButton { background: #c62828; border: 3px solid #ff8a80; color:
                           font-weight: bold; min-height: 72px; min-width: 180px; }
 QPushButton#estopButton:pressed { background: #8e0000; }
 QStatusBar { background: #0b1014; color: #cfd8dc; }
+QCheckBox::indicator { width: 20px; height: 20px; border: 2px solid #5f8fb0; border-radius: 3px; background: #10161c; }
+QCheckBox::indicator:checked { background: #4fc3f7; border-color: #b3e5fc; }
+QCheckBox:focus { color: #ffd54f; }
 )");
 }
 
