@@ -117,7 +117,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
             [this, tech](quint32 id, const drivers::PlcError &result) {
                 if (id != m_pendingApply)
                     return;
-                tech->showApplyResult(result.ok(), result.ok() ? tr("written to the PLC and read back identical")
+                tech->showApplyResult(result.ok(), result.ok() ? tr("every value identical")
                                                                : result.describe());
                 m_system.eventLog()->log(drivers::EventKind::Config, QStringLiteral("technician"),
                                          result.ok() ? tr("parameters applied to the PLC and verified")

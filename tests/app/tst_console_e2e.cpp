@@ -12,6 +12,12 @@
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/camera_view.h"
+#include "sc/drivers/plc_icd.h"
+#include "sc/drivers/plc_simulator.h"
+
+#include <QDoubleSpinBox>
+#include <QLabel>
+#include <cmath>
 
 #include <QApplication>
 #include <QFile>
@@ -79,6 +85,27 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 5000);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 30000);
         save(console.window(), "console_technician_homed");
+
+        // Calibration: an invalid value is refused naming its key and nothing reaches the PLC; a
+        // valid one is written to the PLC and read back.
+        tech->tabs()->setCurrentWidget(tech->calibrationPage());
+        auto *softMax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q3.soft_max_mm")));
+        auto *vmax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q1.max_velocity_deg_s")));
+        QVERIFY(softMax && vmax);
+        const auto vmaxOnPlc = [&] { return drivers::icd::getI32(&system.plcSimulator()->holdingRegisters()[16]); };
+        const std::int32_t vmaxBefore = vmaxOnPlc();
+        softMax->setValue(1.0); // below soft_min (2 mm)
+        QTest::mouseClick(tech->applyButton(), Qt::LeftButton);
+        QVERIFY2(tech->calibrationMessage()->text().contains(QStringLiteral("robot.joints.q3.soft_max_mm")),
+                 qPrintable(tech->calibrationMessage()->text()));
+        QTest::qWait(200);
+        QCOMPARE(vmaxOnPlc(), vmaxBefore);
+        softMax->setValue(298.0);
+        vmax->setValue(18.0);
+        QTest::mouseClick(tech->applyButton(), Qt::LeftButton);
+        QTRY_VERIFY_WITH_TIMEOUT(tech->calibrationMessage()->text().contains(QStringLiteral("read back")), 5000);
+        QCOMPARE(vmaxOnPlc(), static_cast<std::int32_t>(std::lround(18.0 * M_PI / 180.0 * 1e6)));
+        save(console.window(), "console_technician_calibration_applied");
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton); // leave → logged out
         QVERIFY(!tech->isUnlocked());
 
