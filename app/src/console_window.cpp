@@ -202,8 +202,22 @@ void ConsoleWindow::toggleRecording(bool start)
     m_controls->setRecording(rec->isRecording(), false);
 }
 
-void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &s)
+void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &snapshot)
 {
+    // The camera's health is known here, on the GUI side: show it now, and hand it to the loop
+    // for the recordings and the technician's diagnostics.
+    drivers::ControlSnapshot s = snapshot;
+    drivers::LinkView cam;
+    const auto state = m_system.camera()->state();
+    cam.health = state == drivers::CameraSource::State::Running ? drivers::LinkHealth::Up
+               : state == drivers::CameraSource::State::Opening ? drivers::LinkHealth::Connecting
+               : state == drivers::CameraSource::State::Lost ? drivers::LinkHealth::Lost : drivers::LinkHealth::Down;
+    const auto stats = m_system.camera()->stats();
+    cam.detail = state == drivers::CameraSource::State::Running
+                     ? QStringLiteral("%1 fps").arg(stats.measuredFps, 0, 'f', 1)
+                     : m_system.camera()->stateReason();
+    m_system.loop()->setCameraHealth(cam);
+    s.camera = cam;
     m_status->updateSnapshot(s);
     static_cast<ui::TechnicianPanel *>(m_technician)->updateSnapshot(s);
     m_controls->updateSnapshot(s);
@@ -220,16 +234,6 @@ void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &s)
     rec->setTelemetry(drivers::RecordingTelemetry{o.stateText, {s.measuredQ[0], s.measuredQ[1], s.measuredQ[2]},
                                                   {s.tip.x(), s.tip.y(), s.tip.z()},
                                                   {s.wristMeasured.roll, s.wristMeasured.pitch, s.wristMeasured.yaw, s.wristMeasured.grip}});
-    drivers::LinkView cam;
-    const auto state = m_system.camera()->state();
-    cam.health = state == drivers::CameraSource::State::Running ? drivers::LinkHealth::Up
-               : state == drivers::CameraSource::State::Opening ? drivers::LinkHealth::Connecting
-               : state == drivers::CameraSource::State::Lost ? drivers::LinkHealth::Lost : drivers::LinkHealth::Down;
-    const auto stats = m_system.camera()->stats();
-    cam.detail = state == drivers::CameraSource::State::Running
-                     ? QStringLiteral("%1 fps").arg(stats.measuredFps, 0, 'f', 1)
-                     : m_system.camera()->stateReason();
-    m_system.loop()->setCameraHealth(cam);
 }
 
 bool ConsoleWindow::eventFilter(QObject *watched, QEvent *event)

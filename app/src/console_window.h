@@ -45,7 +45,7 @@ protected:
 
 private:
     void wireLoop();
-    void onSnapshot(const drivers::ControlSnapshot &s);
+    void onSnapshot(const drivers::ControlSnapshot &snapshot);
     void toggleRecording(bool start);
 
     ConsoleSystem &m_system;

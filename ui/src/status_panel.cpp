@@ -94,6 +94,7 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
 
     layout->addWidget(heading(tr("Joints"), this));
     m_homed = value(this, QStringLiteral("homedAxes"));
+    m_homed->setWordWrap(true);
     layout->addWidget(m_homed);
     auto *joints = new QGridLayout;
     for (int j = 0; j < 3; ++j) {
@@ -164,9 +165,9 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
 
     QStringList homed;
     for (int j = 0; j < 3; ++j)
-        homed << QStringLiteral("q%1 %2").arg(j + 1).arg((s.homedMask >> j) & 1 ? QStringLiteral("<span style='color:#66bb6a'>homed</span>")
-                                                                                : QStringLiteral("<span style='color:#ffca28'>not homed</span>"));
-    m_homed->setText(homed.join(QStringLiteral(" · ")));
+        homed << QStringLiteral("q%1 %2").arg(j + 1).arg((s.homedMask >> j) & 1 ? QStringLiteral("<span style='color:#66bb6a'>✔</span>")
+                                                                                : QStringLiteral("<span style='color:#ffca28'>✘</span>"));
+    m_homed->setText(tr("Homed: %1").arg(homed.join(QStringLiteral("  "))));
     for (int j = 0; j < 3; ++j) {
         const core::JointLimits &l = m_config.robot.joints[j];
         const bool known = (s.homedMask >> j) & 1;
@@ -196,7 +197,9 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
     }
     m_limit->setText(s.nearLimitText.isEmpty() ? QString()
                                                : QStringLiteral("<span style='color:#ffca28'>⚠ %1</span>").arg(s.nearLimitText.toHtmlEscaped()));
-    m_loop->setText(tr("loop %1 µs p50 · %2 µs p99 · scale %3").arg(s.periodP50Us, 0, 'f', 0).arg(s.periodP99Us, 0, 'f', 0).arg(s.motionScale, 0, 'f', 2));
+    m_loop->setText(s.periodP50Us > 0.0
+                        ? tr("loop %1 µs p50 · %2 µs p99 · scale %3").arg(s.periodP50Us, 0, 'f', 0).arg(s.periodP99Us, 0, 'f', 0).arg(s.motionScale, 0, 'f', 2)
+                        : tr("loop starting · scale %1").arg(s.motionScale, 0, 'f', 2));
 }
 
 QString StatusPanel::stateText() const

@@ -376,7 +376,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         w.picoFlags = pico.flagBits;
         w.picoAxisFaults = pico.axisFaultBits;
     } else {
-        w.pico = LinkView{LinkHealth::Unused, QStringLiteral("endoscope profile: instrument link not used"), 0, 0};
+        w.pico = LinkView{LinkHealth::Unused, QStringLiteral("endoscope profile"), 0, 0};
     }
 
     InputSource *input = m_input.load();
