@@ -69,7 +69,6 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
     controlsLayout->addStretch(1);
     m_estopButton = new QPushButton(tr("E-STOP"), controls);
     m_estopButton->setObjectName(QStringLiteral("estopButton"));
-    m_estopButton->setToolTip(tr("Emergency stop (Space or Esc... see docs/user-guide.md)"));
     controlsLayout->addWidget(m_estopButton);
     m_controlsPanel = controls;
 
