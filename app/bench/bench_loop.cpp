@@ -2,6 +2,7 @@
 // loop period and jitter at 100 and 500 Hz, E-stop request → ESTOP in the PLC's registers.
 #include "bench.h"
 
+#include "sc/core/stats.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/plc_client.h"
@@ -48,14 +49,6 @@ private:
     mutable std::mutex m_mutex;
     sc::drivers::InputSample m_s;
 };
-
-double pct(std::vector<double> v, double p)
-{
-    if (v.empty())
-        return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
-}
 
 bool waitUntil(const std::function<bool()> &pred, std::chrono::milliseconds timeout)
 {
@@ -139,8 +132,8 @@ void benchLoop(sc::bench::Reporter &r)
             std::this_thread::sleep_for(std::chrono::milliseconds(15 + (i % 7)));
         }
         const std::string suffix = "_" + std::to_string(hz) + "hz";
-        r.figure("input_to_wire_p50_us" + suffix, pct(latency, 0.5), "us");
-        r.figure("input_to_wire_p99_us" + suffix, pct(latency, 0.99), "us");
+        r.figure("input_to_wire_p50_us" + suffix, sc::core::percentile(latency, 0.5), "us");
+        r.figure("input_to_wire_p99_us" + suffix, sc::core::percentile(latency, 0.99), "us");
         std::this_thread::sleep_for(1500ms);
         const sc::drivers::ControlSnapshot s = loop.latest();
         r.figure("period_p50_us" + suffix, s.periodP50Us, "us");
@@ -161,8 +154,8 @@ void benchLoop(sc::bench::Reporter &r)
                 loop.request(sc::core::Request::ResetEStop);
                 waitUntil([&] { return state() == S::Connected; }, 3s);
             }
-            r.figure("estop_to_wire_p50_us", pct(estop, 0.5), "us");
-            r.figure("estop_to_wire_p99_us", pct(estop, 0.99), "us");
+            r.figure("estop_to_wire_p50_us", sc::core::percentile(estop, 0.5), "us");
+            r.figure("estop_to_wire_p99_us", sc::core::percentile(estop, 0.99), "us");
         } else {
             loop.request(sc::core::Request::DisengageTeleop);
             waitUntil([&] { return state() == S::Ready; }, 2s);

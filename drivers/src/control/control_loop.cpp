@@ -4,6 +4,8 @@
 #include "sc/drivers/pico_client.h"
 #include "sc/drivers/plc_client.h"
 
+#include "sc/core/stats.h"
+
 #include <QJsonArray>
 
 #include <algorithm>
@@ -35,15 +37,6 @@ core::TeleopParams teleopParams(const Config &c)
 bool finite(const Eigen::Vector3d &v)
 {
     return v.allFinite();
-}
-
-double percentile(std::vector<double> v, double p)
-{
-    if (v.empty())
-        return 0.0;
-    const auto k = static_cast<std::size_t>(std::clamp(p, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-    return v[k];
 }
 
 } // namespace
@@ -250,7 +243,6 @@ void ControlLoop::execute(core::Command c, const QString &why)
         break;
     case core::Command::Enable:
         m_plc->setStop(false);
-        m_holdLatched = false;
         m_plc->enable();
         if (m_pico)
             m_pico->enable();
@@ -294,7 +286,6 @@ void ControlLoop::execute(core::Command c, const QString &why)
     }
     case core::Command::Reset:
         m_plc->setStop(false);
-        m_holdLatched = false;
         m_plc->reset();
         if (m_pico)
             m_pico->disable(); // DISABLE clears a Pico fault; ENABLE comes with the next Enable
@@ -308,7 +299,6 @@ void ControlLoop::execute(core::Command c, const QString &why)
     case core::Command::ReleaseEStopAndReset:
         m_plc->setEstop(false);
         m_plc->setStop(false);
-        m_holdLatched = false;
         m_plc->reset();
         if (m_pico)
             m_pico->disable();
@@ -316,7 +306,6 @@ void ControlLoop::execute(core::Command c, const QString &why)
     case core::Command::Hold:
         m_plc->stopStreaming();
         m_plc->setStop(true);
-        m_holdLatched = true;
         if (m_pico)
             m_pico->stop();
         break;
@@ -400,10 +389,9 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     // device or daemon stalled → hold until the next sample. (Sources that hold a value on purpose,
     // keyboard jog and scripts, are refreshed by the input merger.)
     w.inputStale = w.clutch && !raw.isNeutral() && msBetween(raw.time, now) > m_config.teleop.staleInputMs;
-    {
-        std::lock_guard lock(m_snapshotMutex);
+    // The GUI sets the camera's health under this mutex: never wait for it here.
+    if (std::unique_lock lock(m_snapshotMutex, std::try_to_lock); lock.owns_lock())
         w.camera = m_camera;
-    }
 
     bool nonFinite = !finite(plc.actualPosition) || !finite(plc.setpointPosition);
     for (double a : raw.axes)
@@ -494,12 +482,12 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         w.faultText += QStringLiteral(": ") + plc.describeFault();
     w.clearHint = QString::fromLatin1(core::clearHint(w.fault.reason));
     if (w.cycles % 64 == 0) {
-        w.periodP50Us = percentile(m_periods, 0.5);
-        w.periodP99Us = percentile(m_periods, 0.99);
+        w.periodP50Us = core::percentile(m_periods, 0.5);
+        w.periodP99Us = core::percentile(m_periods, 0.99);
         const double nominal = 1e6 / std::max(1, m_config.teleop.loopHz);
         std::vector<double> jitter(m_periods.size());
         std::transform(m_periods.begin(), m_periods.end(), jitter.begin(), [&](double p) { return std::abs(p - nominal); });
-        w.jitterP99Us = percentile(jitter, 0.99);
+        w.jitterP99Us = core::percentile(jitter, 0.99);
     }
     if (std::unique_lock lock(m_snapshotMutex, std::try_to_lock); lock.owns_lock())
         m_snapshot = w;

@@ -1,6 +1,8 @@
 // PlcClient: one libmodbus TCP context on one worker thread, absolute-deadline cycle.
 #include "sc/drivers/plc_client.h"
 
+#include "sc/core/stats.h"
+
 #include <modbus.h>
 
 #include <QDebug>
@@ -57,15 +59,6 @@ QString errnoText(int err, int timeoutMs)
     if (const int ex = exceptionFromErrno(err))
         return icd::describe(static_cast<icd::ModbusException>(ex));
     return QString::fromLocal8Bit(modbus_strerror(err));
-}
-
-double percentile(std::vector<double> v, double p)
-{
-    if (v.empty())
-        return 0.0;
-    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-    return v[k];
 }
 
 struct Window {
@@ -575,11 +568,11 @@ struct PlcClient::Impl {
             stats.cycleLastMs = msBetween(t0, t2);
             ++stats.cycles;
             if (stats.cycles % 32 == 0) {
-                stats.rttP50Ms = percentile(rtt.values, 0.50);
-                stats.rttP99Ms = percentile(rtt.values, 0.99);
-                stats.cycleP50Ms = percentile(cycleDur.values, 0.50);
-                stats.cycleP99Ms = percentile(cycleDur.values, 0.99);
-                stats.jitterP99Us = percentile(jitter.values, 0.99);
+                stats.rttP50Ms = core::percentile(rtt.values, 0.50);
+                stats.rttP99Ms = core::percentile(rtt.values, 0.99);
+                stats.cycleP50Ms = core::percentile(cycleDur.values, 0.50);
+                stats.cycleP99Ms = core::percentile(cycleDur.values, 0.99);
+                stats.jitterP99Us = core::percentile(jitter.values, 0.99);
                 stats.jitterMaxUs = jitter.values.empty() ? 0.0 : *std::max_element(jitter.values.begin(), jitter.values.end());
             }
             publish(t1, {});

@@ -170,7 +170,6 @@ private:
     std::chrono::steady_clock::time_point m_lastPublish{};
     std::chrono::steady_clock::time_point m_lastWristSend{};
     std::uint32_t m_lastButtons = 0;
-    bool m_holdLatched = false; ///< STOP level set by a Hold, cleared by Enable/Reset
     std::vector<double> m_periods;
     std::size_t m_periodIndex = 0;
 };
