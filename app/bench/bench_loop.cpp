@@ -79,7 +79,10 @@ void benchLoop(sc::bench::Reporter &r)
     }
     config.plc.endpoint = {QStringLiteral("127.0.0.1"), sim.port()};
     sc::drivers::PlcClient plc(config.plc, config.robot);
-    plc.start();
+    if (const sc::drivers::PlcError e = plc.start(); !e.ok()) {
+        std::fprintf(stderr, "loop: PLC link did not start: %s\n", qPrintable(e.describe()));
+        return;
+    }
     sc::drivers::EventLog log;
     BenchInput input;
     input.set({}, 0, Clock::now());

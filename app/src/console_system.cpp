@@ -75,14 +75,18 @@ bool ConsoleSystem::start(QString *error)
                        .arg(m_config.plc.endpoint.toString(), m_config.pico.endpoint.toString()));
     }
 
+    // The links' lifecycle: configure (settings checked), activate (connect); the loop drives them.
     m_plc = std::make_unique<drivers::PlcClient>(m_config.plc, m_config.robot);
-    if (const drivers::PlcError e = m_plc->start(); !e.ok())
-        return fail(QStringLiteral("PLC client: ") + e.describe());
+    if (const drivers::LinkResult r = m_plc->configure(); !r.ok)
+        return fail(QStringLiteral("PLC client: ") + QString::fromUtf8(r.reason.c_str()));
+    if (const drivers::LinkResult r = m_plc->activate(); !r.ok)
+        return fail(QStringLiteral("PLC client: ") + QString::fromUtf8(r.reason.c_str()));
     m_pico = std::make_unique<drivers::PicoClient>(m_config.pico);
+    if (const drivers::LinkResult r = m_pico->configure(); !r.ok)
+        return fail(QStringLiteral("Pico client: ") + QString::fromUtf8(r.reason.c_str()));
     if (m_config.robot.activeTool == core::ToolKind::Instrument) {
-        QString picoError;
-        if (!m_pico->start(&picoError))
-            return fail(QStringLiteral("Pico client: ") + picoError);
+        if (const drivers::LinkResult r = m_pico->activate(); !r.ok)
+            return fail(QStringLiteral("Pico client: ") + QString::fromUtf8(r.reason.c_str()));
     }
 
     m_camera = std::make_unique<drivers::CameraSource>(m_config.camera);
@@ -127,9 +131,9 @@ bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
 
 bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
 {
-    if (m_plcSuspended) {
+    if (m_motionBusy) {
         if (error)
-            *error = QStringLiteral("a validation run holds the PLC link: wait until it ends");
+            *error = QStringLiteral("a validation run is moving the robot: wait until it ends");
         return false;
     }
     const auto state = m_loop ? m_loop->latest().state : core::SystemState::Disconnected;
@@ -146,59 +150,17 @@ bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
         m_config.plc.endpoint = plcEndpoint;
         m_config.pico.endpoint = picoEndpoint;
     }
-    if (m_config.robot.activeTool == core::ToolKind::Instrument && m_pico->linkState() == drivers::PicoLinkState::Disconnected)
-        m_pico->start();
+    if (m_config.robot.activeTool == core::ToolKind::Instrument && m_pico->lifecycle() != drivers::LinkLifecycle::Active) {
+        if (const drivers::LinkResult r = m_pico->activate(); !r.ok)
+            m_log->log(drivers::EventKind::Link, QStringLiteral("pico"),
+                       QStringLiteral("instrument link not started: %1").arg(QString::fromUtf8(r.reason.c_str())));
+    }
     if (m_config.robot.activeTool == core::ToolKind::Endoscope)
-        m_pico->shutdown();
+        m_pico->deactivate();
     m_log->log(drivers::EventKind::Config, QStringLiteral("console"),
                QStringLiteral("configuration applied (revision %1, tool %2)")
                    .arg(m_config.revision)
                    .arg(m_config.robot.activeTool == core::ToolKind::Endoscope ? QStringLiteral("endoscope") : QStringLiteral("instrument")));
-    createLoop();
-    return true;
-}
-
-bool ConsoleSystem::suspendPlc(QString *error)
-{
-    if (m_plcSuspended)
-        return true;
-    if (!m_started) {
-        if (error)
-            *error = QStringLiteral("the console is not running");
-        return false;
-    }
-    const auto state = m_loop ? m_loop->latest().state : core::SystemState::Disconnected;
-    if (state != core::SystemState::Disconnected && state != core::SystemState::Connected
-        && state != core::SystemState::Fault) {
-        if (error)
-            *error = QStringLiteral("disable the drives first (state %1)").arg(QString::fromLatin1(core::describe(state)));
-        return false;
-    }
-    if (m_loop)
-        m_loop->stop();
-    if (m_plc)
-        m_plc->stop();
-    m_plcSuspended = true;
-    m_log->log(drivers::EventKind::Link, QStringLiteral("console"),
-               QStringLiteral("PLC link suspended: %1 handed to another master").arg(m_config.plc.endpoint.toString()));
-    return true;
-}
-
-bool ConsoleSystem::resumePlc(QString *error)
-{
-    if (!m_plcSuspended)
-        return true;
-    if (!m_started) { // shut down meanwhile: nothing to restart
-        m_plcSuspended = false;
-        return true;
-    }
-    if (const drivers::PlcError e = m_plc->start(); !e.ok()) {
-        if (error)
-            *error = QStringLiteral("PLC client: ") + e.describe();
-        return false;
-    }
-    m_plcSuspended = false;
-    m_log->log(drivers::EventKind::Link, QStringLiteral("console"), QStringLiteral("PLC link resumed"));
     createLoop();
     return true;
 }
@@ -220,10 +182,10 @@ void ConsoleSystem::shutdown()
         m_camera->stop();
     if (m_plc) {
         m_plc->disable();
-        m_plc->stop();
+        m_plc->deactivate();
     }
     if (m_pico)
-        m_pico->shutdown();
+        m_pico->deactivate();
     if (m_picoSim)
         m_picoSim->stop();
     if (m_plcSim)

@@ -61,14 +61,10 @@ public:
     /// Replaces the configuration after a calibration save (restarts the loop; drives must be off).
     bool applyConfig(const drivers::Config &config, QString *error = nullptr);
 
-    /// Hands the PLC over to another Modbus master (the validation subprocess): stops the control
-    /// loop and the PlcClient, so the PLC sees its master go away. Only while the drives are off
-    /// (state Disconnected, Connected or Fault); false with the reason otherwise.
-    bool suspendPlc(QString *error = nullptr);
-    /// Restarts the PlcClient and recreates the loop (loopRecreated) after suspendPlc().
-    /// False with the reason when the client cannot start.
-    bool resumePlc(QString *error = nullptr);
-    bool plcSuspended() const { return m_plcSuspended; }
+    /// Set while an in-process validation run moves the robot through the loop: the
+    /// configuration (and with it the loop) is not replaced meanwhile.
+    void setMotionBusy(bool busy) { m_motionBusy = busy; }
+    bool motionBusy() const { return m_motionBusy; }
 
 signals:
     void loopRecreated();
@@ -91,7 +87,7 @@ private:
     std::unique_ptr<MergedInput> m_input;
     std::unique_ptr<drivers::ControlLoop> m_loop;
     bool m_started = false;
-    bool m_plcSuspended = false;
+    bool m_motionBusy = false;
 };
 
 /// Where the console keeps its files (event log, recordings): $XDG_STATE_HOME-like, or

@@ -58,8 +58,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     auto *jog = new ui::JogPad;
     jog->setInput(system.keyboard());
     tech->tabs()->addTab(jog, tr("&Jog"));
-    // The functional validation: run as a subprocess against the console's PLC endpoint while the
-    // console's own PLC client (the single Modbus master) is suspended.
+    // The functional validation: in process, through the console's own control loop.
     m_validation = new ui::ValidationPage;
     tech->tabs()->addTab(m_validation, tr("&Validation"));
     m_validationLauncher = new ValidationLauncher(system, this);
@@ -69,13 +68,10 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
             m_validation->showRefused(error);
     });
     connect(m_validation, &ui::ValidationPage::abortRequested, m_validationLauncher, &ValidationLauncher::abort);
-    // While the run has the PLC link the loop is stopped: the E-stop button kills the run and
-    // E-stops through the recreated loop.
-    connect(m_window.get(), &ui::MainWindow::estopRequested, m_validationLauncher, &ValidationLauncher::emergencyStop);
     connect(m_validationLauncher, &ValidationLauncher::started, m_validation,
             [this](const QString &dir, const QStringList &) {
                 m_validation->showStarted(dir);
-                m_window->showMessage(tr("Validation running — PLC link handed to it; results in %1").arg(dir));
+                m_window->showMessage(tr("Validation running through the control loop; results in %1").arg(dir));
             });
     connect(m_validationLauncher, &ValidationLauncher::outputLine, m_validation, &ui::ValidationPage::appendLog);
     connect(m_validationLauncher, &ValidationLauncher::finished, m_validation,

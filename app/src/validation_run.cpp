@@ -22,6 +22,8 @@
 #include <QSaveFile>
 
 #include <algorithm>
+#include <atomic>
+#include <functional>
 #include <bit>
 #include <chrono>
 #include <cmath>
@@ -201,26 +203,53 @@ double elapsedS(std::uint32_t t, std::uint32_t t0)
     return static_cast<std::int32_t>(t - t0) / 1000.0;
 }
 
+/// Where the run reports progress and problems (the headless streams, or the GUI's log).
+using Say = std::function<void(const QString &line, bool error)>;
+
+/// The running console the validation moves the robot through: its loop (the one supervised
+/// path), its PLC link (observed: every status image is recorded) and, on the simulated robot,
+/// the simulator (for fault injection).
+struct ValidationContext {
+    drivers::ControlLoop *loop = nullptr;
+    drivers::PlcClient *plc = nullptr;
+    drivers::PlcSimulator *sim = nullptr;
+    QString plcDescription;
+    const std::atomic<bool> *cancel = nullptr;
+};
+
+/// Exit codes.
+constexpr int kPass = 0, kFail = 1, kError = 2;
+
 class Validation {
 public:
-    Validation(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out,
-               QTextStream &err, const ValidationOverrides &overrides)
-        : m_options(options), m_config(config), m_out(out), m_err(err), m_overrides(overrides),
-          m_kin(config.robot)
+    Validation(const ConsoleOptions &options, const drivers::Config &config, const ValidationOverrides &overrides, Say say)
+        : m_options(options), m_config(config), m_overrides(overrides), m_say(std::move(say)), m_kin(config.robot)
     {
     }
 
-    int run();
+    /// Parses the arguments, plans every run and creates the output directory: kPass or kError.
+    int prepare();
+    /// Moves the robot through \a ctx's loop, analyses, writes the outputs.
+    int run(const ValidationContext &ctx);
+    QString lastMessage() const { return m_message; }
+    /// The injected fault, when any (prepare() reads it).
+    const std::optional<SimulatedFault> &fault() const { return m_fault; }
 
 private:
     int fail(const QString &message)
     {
-        m_err << "validation: " << message << Qt::endl;
-        return 2;
+        m_message = m_estop ? QStringLiteral("aborted by the E-stop (%1)").arg(message) : message;
+        m_say(QStringLiteral("validation: ") + message, true);
+        return kError;
     }
-    bool waitCommand(const drivers::PlcTicket &ticket, const char *what, QString *error);
-    bool waitIdle(std::uint16_t seq, std::uint8_t mask, std::chrono::milliseconds timeout, QString *error,
-                  QStringList *faultJoints = nullptr);
+    /// Waits until \a done holds for the loop's snapshot. False (with the reason) on timeout, on
+    /// cancel, or when the supervisor stops the robot (Fault, E-stop): nothing is waited out.
+    bool waitFor(const std::function<bool(const drivers::ControlSnapshot &)> &done, std::chrono::milliseconds timeout,
+                 const QString &what, QString *error);
+    /// A planned MOVE through the loop: accepted by the supervisor, sent, completed (Moving →
+    /// Ready). Returns its CMD_SEQ (0 on failure, reason in \a error).
+    std::uint16_t moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
+                         std::chrono::milliseconds timeout, QString *error);
     Execution execute(const core::JointPlan &plan, core::ProfileKind kind);
     RunResult analyse(const QString &name, const core::JointPlan &plan, core::ProfileKind kind, Execution &exec);
     bool writeOutputs(const RunResult &result, const ValidationSeries &series, const std::vector<double> &t,
@@ -228,63 +257,88 @@ private:
                       const std::array<std::array<std::vector<double>, 3>, 3> &measured,
                       const std::vector<Eigen::Vector3d> &tips, QString *error);
 
+    struct RunSpec {
+        QString name;
+        core::PlanMode mode;
+        core::ProfileKind kind;
+    };
+
     const ConsoleOptions &m_options;
     const drivers::Config &m_config;
-    QTextStream &m_out;
-    QTextStream &m_err;
     ValidationOverrides m_overrides;
+    Say m_say;
     core::Kinematics m_kin;
     Eigen::Vector3d m_from, m_to;
     std::array<double, 3> m_qFrom{}, m_qTo{};
-    Recorder m_recorder; // outlives the client, whose worker feeds it
-    std::unique_ptr<drivers::PlcSimulator> m_sim;
-    std::unique_ptr<drivers::PlcClient> m_client;
+    std::vector<RunSpec> m_modes;
+    std::vector<core::JointPlan> m_plans;
+    Recorder m_recorder; // outlives the connection through which the PLC worker feeds it
+    const ValidationContext *m_ctx = nullptr;
     QDir m_dir;
     std::optional<SimulatedFault> m_fault;
+    QString m_message;
+    bool m_stopped = false;     ///< the supervisor stopped the robot (Fault or E-stop) during the run
+    bool m_estop = false;       ///< … by an E-stop
+    bool m_cancelled = false;
+    std::uint8_t m_faultAxes = 0;
 };
 
-bool Validation::waitCommand(const drivers::PlcTicket &ticket, const char *what, QString *error)
+bool Validation::waitFor(const std::function<bool(const drivers::ControlSnapshot &)> &done, std::chrono::milliseconds timeout,
+                         const QString &what, QString *error)
 {
-    const drivers::PlcError e = m_client->waitFor(ticket, 3000ms);
-    if (!e.ok()) {
-        *error = QStringLiteral("%1 failed: %2").arg(QLatin1String(what), e.describe());
-        return false;
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+        const drivers::ControlSnapshot s = m_ctx->loop->latest();
+        if (s.state == core::SystemState::Fault || s.state == core::SystemState::EStop) {
+            m_stopped = true;
+            m_estop = s.state == core::SystemState::EStop;
+            m_faultAxes = s.fault.axes;
+            *error = QStringLiteral("%1: the supervisor stopped the robot (%2: %3)")
+                         .arg(what, QString::fromLatin1(core::describe(s.state)), s.faultText);
+            return false;
+        }
+        if (done(s))
+            return true;
+        if (m_ctx->cancel && m_ctx->cancel->load()) {
+            m_cancelled = true;
+            *error = QStringLiteral("%1: aborted by the technician").arg(what);
+            return false;
+        }
+        if (std::chrono::steady_clock::now() > end) {
+            *error = QStringLiteral("%1 did not finish within %2 s (state %3%4)")
+                         .arg(what)
+                         .arg(timeout.count() / 1000.0)
+                         .arg(QString::fromLatin1(core::describe(s.state)),
+                              s.lastRefusal.isEmpty() ? QString() : QStringLiteral("; last refusal: ") + s.lastRefusal);
+            return false;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(4));
     }
-    return true;
 }
 
-bool Validation::waitIdle(std::uint16_t seq, std::uint8_t mask, std::chrono::milliseconds timeout,
-                          QString *error, QStringList *faultJoints)
+std::uint16_t Validation::moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
+                                 std::chrono::milliseconds timeout, QString *error)
 {
-    drivers::PlcSnapshot last;
-    const bool ok = m_client->waitForSnapshot(
-        [&](const drivers::PlcSnapshot &s) {
-            last = s;
-            return s.fault || s.link != drivers::PlcLinkState::Connected
-                || (s.cmdAck == seq && (s.axisBusy & mask) == 0 && !s.busy);
-        },
-        timeout);
-    if (!ok) {
-        *error = QStringLiteral("the PLC did not finish within %1 s").arg(timeout.count() / 1000.0);
-        return false;
+    drivers::MoveRequest move;
+    move.target = Eigen::Vector3d(q[0], q[1], q[2]);
+    move.mask = mask;
+    move.profile = kind;
+    move.synchronised = sync;
+    QString why;
+    const std::uint32_t id = m_ctx->loop->requestMove(move, &why, QStringLiteral("validation"));
+    if (!id) {
+        *error = QStringLiteral("MOVE refused: %1").arg(why);
+        return 0;
     }
-    if (last.fault) {
-        QStringList joints;
-        for (int j = 0; j < 3; ++j)
-            if (last.axisFault & (1u << j))
-                joints << QLatin1String(kJointNames[j]);
-        if (faultJoints)
-            *faultJoints = joints;
-        *error = QStringLiteral("PLC fault %1 (%2) on %3")
-                     .arg(last.faultCode)
-                     .arg(last.describeFault(), joints.isEmpty() ? QStringLiteral("no axis named") : joints.join(QStringLiteral(", ")));
-        return false;
-    }
-    if (last.link != drivers::PlcLinkState::Connected) {
-        *error = QStringLiteral("PLC link lost: %1").arg(last.linkReason);
-        return false;
-    }
-    return true;
+    if (!waitFor([id](const drivers::ControlSnapshot &s) { return s.lastMoveRequestId == id; }, std::chrono::seconds(2),
+                 QStringLiteral("MOVE"), error))
+        return 0;
+    if (!waitFor([id](const drivers::ControlSnapshot &s) {
+                     return s.lastMoveWireRequestId == id && s.state == core::SystemState::Ready;
+                 },
+                 timeout, QStringLiteral("MOVE"), error))
+        return 0;
+    return static_cast<std::uint16_t>(m_ctx->loop->latest().lastMoveWireId);
 }
 
 Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kind)
@@ -300,25 +354,30 @@ Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kin
             continue;
         }
         const bool sync = std::popcount(step.move.mask) > 1;
-        const drivers::PlcTicket ticket =
-            m_client->move(step.to, kind, sync, step.move.mask);
+        const auto timeout = std::chrono::milliseconds(static_cast<int>(step.move.duration * 2000.0) + 5000);
         QString error;
-        if (!waitCommand(ticket, "MOVE", &error)) {
+        const std::uint16_t seq = moveTo(step.to, step.move.mask, kind, sync, timeout, &error);
+        const drivers::ControlSnapshot s = m_ctx->loop->latest();
+        if (s.lastMoveWireRequestId != 0 && s.lastMoveRequestId == s.lastMoveWireRequestId && seq == 0
+            && s.lastMoveWireId != 0) {
+            // Sent, then stopped: the step is on the record up to the stop.
+            x.sent = true;
+            x.seq = static_cast<std::uint16_t>(s.lastMoveWireId);
+        }
+        if (seq == 0) {
             exec.abortReason = QStringLiteral("step %1 (%2): %3").arg(exec.steps.size() + 1).arg(maskJoints(step.move.mask), error);
+            for (int j = 0; j < 3; ++j)
+                if (m_faultAxes & (1u << j))
+                    exec.abortJoints << QLatin1String(kJointNames[static_cast<std::size_t>(j)]);
             exec.steps.push_back(x);
             break;
         }
         x.sent = true;
-        x.seq = static_cast<std::uint16_t>(ticket.id);
+        x.seq = seq;
         exec.steps.push_back(x);
-        const auto timeout = std::chrono::milliseconds(static_cast<int>(step.move.duration * 2000.0) + 5000);
-        if (!waitIdle(x.seq, step.move.mask, timeout, &error, &exec.abortJoints)) {
-            exec.abortReason = QStringLiteral("step %1 (%2): %3").arg(exec.steps.size()).arg(maskJoints(step.move.mask), error);
-            break;
-        }
         // Let the plant settle before the next step, as an operator would; the settle time is part
         // of the measured duration, the gap is rest in both curves.
-        std::this_thread::sleep_for(100ms);
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(kLeadOutS * 1000)));
     exec.samples = m_recorder.disarm();
@@ -671,9 +730,8 @@ bool Validation::writeOutputs(const RunResult &result, const ValidationSeries &s
     return saveValidationPlot(series, m_dir.filePath(result.name + QStringLiteral(".png")), error);
 }
 
-int Validation::run()
+int Validation::prepare()
 {
-    // --- arguments ---
     QString error;
     const drivers::ValidationSettings &vs = m_config.validation;
     m_from = vs.from;
@@ -699,29 +757,23 @@ int Validation::run()
     m_qFrom = *qFrom;
     m_qTo = *qTo;
 
-    struct RunSpec {
-        QString name;
-        core::PlanMode mode;
-        core::ProfileKind kind;
-    };
-    std::vector<RunSpec> modes;
     const QString mode = m_options.validateMode.toLower();
     if (mode == QLatin1String("sequential") || mode == QLatin1String("both"))
-        modes.push_back({QStringLiteral("sequential"), core::PlanMode::Sequential, core::ProfileKind::Trapezoidal});
+        m_modes.push_back({QStringLiteral("sequential"), core::PlanMode::Sequential, core::ProfileKind::Trapezoidal});
     if (mode == QLatin1String("simultaneous") || mode == QLatin1String("both"))
-        modes.push_back({QStringLiteral("simultaneous"), core::PlanMode::Simultaneous, core::ProfileKind::Trapezoidal});
-    if (modes.empty())
+        m_modes.push_back({QStringLiteral("simultaneous"), core::PlanMode::Simultaneous, core::ProfileKind::Trapezoidal});
+    if (m_modes.empty())
         return fail(QStringLiteral("--mode '%1': expected sequential, simultaneous or both").arg(m_options.validateMode));
     // The optional third run: the simultaneous plan with the jerk-limited S-curve.
     if (m_options.validateSCurve)
-        modes.push_back({QStringLiteral("scurve"), core::PlanMode::Simultaneous, core::ProfileKind::SCurve});
+        m_modes.push_back({QStringLiteral("scurve"), core::PlanMode::Simultaneous, core::ProfileKind::SCurve});
 
-    std::vector<core::JointPlan> plans(modes.size());
-    for (std::size_t i = 0; i < modes.size(); ++i) {
-        const core::PlanStatus st = core::makeJointPlan(m_qFrom, m_qTo, core::axisLimits(m_config.robot), modes[i].mode,
-                                                        modes[i].kind, plans[i]);
+    m_plans.resize(m_modes.size());
+    for (std::size_t i = 0; i < m_modes.size(); ++i) {
+        const core::PlanStatus st = core::makeJointPlan(m_qFrom, m_qTo, core::axisLimits(m_config.robot), m_modes[i].mode,
+                                                        m_modes[i].kind, m_plans[i]);
         if (st != core::PlanStatus::Ok)
-            return fail(QStringLiteral("cannot plan the %1 run: %2").arg(modes[i].name, QString::fromUtf8(core::describe(st))));
+            return fail(QStringLiteral("cannot plan the %1 run: %2").arg(m_modes[i].name, QString::fromUtf8(core::describe(st))));
     }
 
     if (m_options.validateDir.isEmpty())
@@ -740,77 +792,81 @@ int Validation::run()
     }
     if (m_fault && !m_options.simulate)
         return fail(QStringLiteral("a simulated fault needs --simulate"));
+    return kPass;
+}
 
-    // --- PLC ---
-    drivers::PlcSettings plc = m_config.plc;
-    if (m_options.simulate) {
-        m_sim = std::make_unique<drivers::PlcSimulator>();
-        if (!m_sim->start(&error))
-            return fail(QStringLiteral("cannot start the simulated PLC: %1").arg(error));
-        plc.endpoint = {QStringLiteral("127.0.0.1"), m_sim->port()};
-    }
-    m_out << "validation: PLC " << plc.endpoint.toString() << (m_sim ? " (simulated)" : "") << ", A " << mm(m_from)
-          << ", B " << mm(m_to) << Qt::endl;
-    m_client = std::make_unique<drivers::PlcClient>(plc, m_config.robot);
-    QObject::connect(m_client.get(), &drivers::PlcClient::snapshotUpdated, m_client.get(),
-                     [this](const drivers::PlcSnapshot &s) { m_recorder.push(s); }, Qt::DirectConnection);
-    if (const drivers::PlcError e = m_client->start(); !e.ok())
-        return fail(QStringLiteral("cannot start the PLC link: %1").arg(e.describe()));
-    if (!m_client->waitForSnapshot(
-            [](const drivers::PlcSnapshot &s) { return s.link == drivers::PlcLinkState::Connected && s.parametersVerified; },
-            10s)) {
-        const drivers::PlcSnapshot s = m_client->latest();
-        return fail(QStringLiteral("no connection to the PLC at %1 within 10 s: %2 %3")
-                        .arg(plc.endpoint.toString(), describe(s.link), s.linkReason));
-    }
-    if (!waitCommand(m_client->enable(), "ENABLE", &error))
+int Validation::run(const ValidationContext &ctx)
+{
+    m_ctx = &ctx;
+    QString error;
+    using S = core::SystemState;
+    m_say(QStringLiteral("validation: PLC %1, A %2, B %3").arg(ctx.plcDescription, mm(m_from), mm(m_to)), false);
+
+    // --- through the loop: links up, drives on, homed, at A ---
+    if (!waitFor([](const drivers::ControlSnapshot &s) { return s.state != S::Disconnected; }, std::chrono::seconds(10),
+                 QStringLiteral("connecting to the PLC"), &error))
         return fail(error);
-    if (!m_client->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.enabled || s.fault; }, 3s)
-        || !m_client->latest().enabled)
-        return fail(QStringLiteral("the PLC did not enable: %1").arg(m_client->latest().describeFault()));
-    m_out << "validation: homing" << Qt::endl;
-    const drivers::PlcTicket home = m_client->home(7);
-    if (!waitCommand(home, "HOME", &error))
-        return fail(error);
-    if (!waitIdle(static_cast<std::uint16_t>(home.id), 7, 180s, &error) || !m_client->latest().homed)
-        return fail(QStringLiteral("homing: %1").arg(error.isEmpty() ? QStringLiteral("not homed") : error));
+    const S initial = ctx.loop->latest().state;
+    if (initial == S::Teleoperation || initial == S::Moving || initial == S::Homing)
+        return fail(QStringLiteral("the robot is busy (%1): disengage it first").arg(QString::fromLatin1(core::describe(initial))));
+    if (initial == S::Connected) {
+        ctx.loop->request(core::Request::Enable, QStringLiteral("validation"));
+        if (!waitFor([](const drivers::ControlSnapshot &s) { return s.state == S::Enabled || s.state == S::Ready; },
+                     std::chrono::seconds(3), QStringLiteral("ENABLE"), &error))
+            return fail(QStringLiteral("the PLC did not enable: %1").arg(error));
+    }
+
+    // Observation only: every status image the PLC link receives is recorded while armed.
+    struct Observer {
+        QMetaObject::Connection connection;
+        ~Observer() { QObject::disconnect(connection); }
+    } observer{QObject::connect(ctx.plc, &drivers::PlcClient::snapshotUpdated, ctx.plc,
+                                [this](const drivers::PlcSnapshot &s) { m_recorder.push(s); }, Qt::DirectConnection)};
+
+    m_say(QStringLiteral("validation: homing"), false);
+    ctx.loop->requestHome(7, QStringLiteral("validation"));
+    if (!waitFor([](const drivers::ControlSnapshot &s) { return s.state == S::Homing; }, std::chrono::seconds(3),
+                 QStringLiteral("HOME"), &error)
+        || !waitFor([](const drivers::ControlSnapshot &s) { return s.state == S::Ready; }, std::chrono::seconds(180),
+                    QStringLiteral("homing"), &error))
+        return fail(QStringLiteral("homing: %1").arg(error));
 
     auto goToA = [&]() -> bool {
-        const drivers::PlcTicket t = m_client->move(m_qFrom, core::ProfileKind::Trapezoidal, true, 7);
-        if (!waitCommand(t, "MOVE to A", &error))
+        if (!moveTo(m_qFrom, 7, core::ProfileKind::Trapezoidal, true, std::chrono::seconds(120), &error))
             return false;
-        if (!waitIdle(static_cast<std::uint16_t>(t.id), 7, 120s, &error))
-            return false;
-        std::this_thread::sleep_for(200ms);
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
         return true;
     };
-    m_out << "validation: moving to A" << Qt::endl;
+    m_say(QStringLiteral("validation: moving to A"), false);
     if (!goToA())
         return fail(QStringLiteral("moving to A: %1").arg(error));
 
-    if (m_fault) {
-        m_sim->setEncoderDisturbance(m_fault->axis, m_fault->amplitude * drivers::icd::kUnitsPerSi);
-        m_out << "validation: injected a following-error disturbance of " << m_fault->amplitude * displayScale(m_fault->axis)
-              << ' ' << displayUnit(m_fault->axis) << " on " << kJointNames[m_fault->axis] << Qt::endl;
+    if (m_fault && ctx.sim) {
+        ctx.sim->setEncoderDisturbance(m_fault->axis, m_fault->amplitude * drivers::icd::kUnitsPerSi);
+        m_say(QStringLiteral("validation: injected a following-error disturbance of %1 %2 on %3")
+                  .arg(m_fault->amplitude * displayScale(m_fault->axis))
+                  .arg(displayUnit(m_fault->axis), QLatin1String(kJointNames[static_cast<std::size_t>(m_fault->axis)])),
+              false);
     }
 
     // --- runs ---
     QJsonArray runs;
     QStringList failures, failingJoints;
     bool allPass = true;
-    for (std::size_t i = 0; i < modes.size(); ++i) {
+    for (std::size_t i = 0; i < m_modes.size(); ++i) {
         if (i > 0) {
-            m_out << "validation: back to A" << Qt::endl;
+            m_say(QStringLiteral("validation: back to A"), false);
             if (!goToA()) {
-                failures << QStringLiteral("%1: not run, going back to A failed: %2").arg(modes[i].name, error);
+                failures << QStringLiteral("%1: not run, going back to A failed: %2").arg(m_modes[i].name, error);
                 allPass = false;
                 break;
             }
         }
-        m_out << "validation: " << modes[i].name << " run (" << profileName(modes[i].kind) << "), planned "
-              << QString::number(plans[i].duration, 'f', 3) << " s" << Qt::endl;
-        Execution exec = execute(plans[i], modes[i].kind);
-        const RunResult r = analyse(modes[i].name, plans[i], modes[i].kind, exec);
+        m_say(QStringLiteral("validation: %1 run (%2), planned %3 s")
+                  .arg(m_modes[i].name, profileName(m_modes[i].kind), QString::number(m_plans[i].duration, 'f', 3)),
+              false);
+        Execution exec = execute(m_plans[i], m_modes[i].kind);
+        const RunResult r = analyse(m_modes[i].name, m_plans[i], m_modes[i].kind, exec);
         runs.append(r.json);
         allPass = allPass && r.pass;
         for (const QString &f : r.failures)
@@ -818,18 +874,26 @@ int Validation::run()
         for (const QString &j : r.failingJoints)
             if (!failingJoints.contains(j))
                 failingJoints << j;
-        m_out << "validation: " << r.name << (r.pass ? " PASS" : " FAIL") << Qt::endl;
+        m_say(QStringLiteral("validation: %1%2").arg(r.name, r.pass ? QStringLiteral(" PASS") : QStringLiteral(" FAIL")), false);
         if (!exec.abortReason.isEmpty())
-            break; // the PLC is in FAULT: no further run
+            break; // stopped by the supervisor or the technician: no further run
     }
-    if (runs.size() < static_cast<qsizetype>(modes.size()))
+    if (runs.size() < static_cast<qsizetype>(m_modes.size()))
         allPass = false;
+    if (m_fault && ctx.sim)
+        ctx.sim->setEncoderDisturbance(m_fault->axis, 0.0);
 
+    const drivers::ValidationSettings &vs = m_config.validation;
     QJsonObject summary;
     summary[QStringLiteral("pass")] = allPass;
     summary[QStringLiteral("failures")] = QJsonArray::fromStringList(failures);
     summary[QStringLiteral("failing_joints")] = QJsonArray::fromStringList(failingJoints);
-    summary[QStringLiteral("plc")] = plc.endpoint.toString() + (m_sim ? QStringLiteral(" (simulated)") : QString());
+    summary[QStringLiteral("plc")] = ctx.plcDescription;
+    summary[QStringLiteral("motion_path")] = QStringLiteral("requests to the console's control loop and supervisor (one path for every motion)");
+    if (m_stopped)
+        summary[QStringLiteral("stopped_by")] = m_estop ? QStringLiteral("E-stop") : QStringLiteral("supervisor fault");
+    if (m_cancelled)
+        summary[QStringLiteral("stopped_by")] = QStringLiteral("technician");
     summary[QStringLiteral("from_mm")] = jsonMm(m_from);
     summary[QStringLiteral("to_mm")] = jsonMm(m_to);
     summary[QStringLiteral("from_joints")] = QJsonArray{m_qFrom[0] * displayScale(0), m_qFrom[1] * 1000.0, m_qFrom[2] * 1000.0};
@@ -842,7 +906,7 @@ int Validation::run()
     if (m_fault)
         summary[QStringLiteral("injected_fault")] = QStringLiteral("following-error disturbance %1 %2 on %3")
                                                         .arg(m_fault->amplitude * displayScale(m_fault->axis))
-                                                        .arg(displayUnit(m_fault->axis), QLatin1String(kJointNames[m_fault->axis]));
+                                                        .arg(displayUnit(m_fault->axis), QLatin1String(kJointNames[static_cast<std::size_t>(m_fault->axis)]));
     summary[QStringLiteral("acceleration_filter")] = QJsonObject{
         {QStringLiteral("velocity"), QStringLiteral("central difference of ACTUAL_POS over PLC_TIME_MS, samples k-2 and k+2")},
         {QStringLiteral("method"), QStringLiteral("central difference of that velocity (k-2, k+2), then a centred moving average")},
@@ -863,23 +927,30 @@ int Validation::run()
         {QStringLiteral("tip_mm"), vs.tipTolerance * 1000.0}};
     summary[QStringLiteral("runs")] = runs;
 
-    m_client->disable();
-    std::this_thread::sleep_for(50ms);
-    m_client->stop();
-    if (m_sim)
-        m_sim->stop();
+    // Drives off at the end, through the loop like everything else (not after an E-stop: the
+    // E-stop latches and needs its own reset).
+    if (!m_stopped)
+        ctx.loop->request(core::Request::Disable, QStringLiteral("validation"));
 
     QSaveFile file(m_dir.filePath(QStringLiteral("summary.json")));
     if (!file.open(QIODevice::WriteOnly) || file.write(QJsonDocument(summary).toJson()) < 0 || !file.commit())
         return fail(QStringLiteral("cannot write %1: %2").arg(file.fileName(), file.errorString()));
-    m_out << "validation: results in " << m_dir.absolutePath() << Qt::endl;
+    m_say(QStringLiteral("validation: results in %1").arg(m_dir.absolutePath()), false);
+    if (m_estop || m_cancelled) {
+        m_message = m_estop ? QStringLiteral("aborted by the E-stop") : QStringLiteral("aborted by the technician");
+        m_say(QStringLiteral("validation: ") + m_message, true);
+        return kError;
+    }
     if (!allPass) {
         for (const QString &f : failures)
-            m_err << "validation: FAIL " << f << Qt::endl;
-        return 1;
+            m_say(QStringLiteral("validation: FAIL ") + f, true);
+        m_message = m_stopped ? QStringLiteral("stopped by the supervisor: %1").arg(failures.value(0))
+                              : QStringLiteral("at least one figure outside its tolerance");
+        return kFail;
     }
-    m_out << "validation: every figure within tolerance" << Qt::endl;
-    return 0;
+    m_message = QStringLiteral("every figure within tolerance");
+    m_say(QStringLiteral("validation: every figure within tolerance"), false);
+    return kPass;
 }
 
 } // namespace
@@ -916,28 +987,63 @@ std::optional<SimulatedFault> parseSimulatedFault(const QString &spec, QString *
 int runValidation(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out, QTextStream &err,
                   const ValidationOverrides &overrides)
 {
-    Validation v(options, config, out, err, overrides);
-    return v.run();
+    Say say = [&](const QString &line, bool error) { (error ? err : out) << line << Qt::endl; };
+    Validation v(options, config, overrides, say);
+    if (const int rc = v.prepare(); rc != kPass)
+        return rc;
+
+    // The same path as the console: a PLC link driven by a control loop and its supervisor.
+    // The validation exercises the robot structure: the loop runs it with the endoscope profile.
+    drivers::Config loopConfig = config;
+    loopConfig.robot.activeTool = core::ToolKind::Endoscope;
+    std::unique_ptr<drivers::PlcSimulator> sim;
+    QString error;
+    if (options.simulate) {
+        sim = std::make_unique<drivers::PlcSimulator>();
+        if (!sim->start(&error)) {
+            err << "validation: cannot start the simulated PLC: " << error << Qt::endl;
+            return kError;
+        }
+        loopConfig.plc.endpoint = {QStringLiteral("127.0.0.1"), sim->port()};
+    }
+    drivers::PlcClient plc(loopConfig.plc, loopConfig.robot);
+    if (const drivers::LinkResult r = plc.configure(); !r.ok) {
+        err << "validation: cannot start the PLC link: " << r.reason.c_str() << Qt::endl;
+        return kError;
+    }
+    if (const drivers::LinkResult r = plc.activate(); !r.ok) {
+        err << "validation: cannot start the PLC link: " << r.reason.c_str() << Qt::endl;
+        return kError;
+    }
+    drivers::EventLog log; // in memory: the headless run reports on its streams
+    drivers::ControlLoop loop(loopConfig, &plc, nullptr, &log);
+    loop.start();
+
+    ValidationContext ctx;
+    ctx.loop = &loop;
+    ctx.plc = &plc;
+    ctx.sim = sim.get();
+    ctx.plcDescription = loopConfig.plc.endpoint.toString() + (sim ? QStringLiteral(" (simulated)") : QString());
+    const int rc = v.run(ctx);
+    loop.stop();
+    plc.disable();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    plc.deactivate();
+    if (sim)
+        sim->stop();
+    return rc;
 }
 
 ValidationLauncher::ValidationLauncher(ConsoleSystem &system, QObject *parent) : QObject(parent), m_system(system)
 {
-    const QFileInfo self(QCoreApplication::applicationFilePath());
-    m_program = self.fileName() == QLatin1String("surgeon-console")
-        ? self.absoluteFilePath()
-        : QDir(self.absolutePath()).filePath(QStringLiteral("surgeon-console"));
 }
 
 ValidationLauncher::~ValidationLauncher()
 {
-    if (m_process) {
-        m_process->disconnect(this);
-        m_process->kill();
-        m_process->waitForFinished(3000);
-        delete m_process;
-        m_process = nullptr;
-        m_system.resumePlc();
-    }
+    abort();
+    if (m_thread.joinable())
+        m_thread.join();
+    m_system.setMotionBusy(false);
 }
 
 bool ValidationLauncher::start(const QString &mode, bool scurve, QString *error)
@@ -947,138 +1053,84 @@ bool ValidationLauncher::start(const QString &mode, bool scurve, QString *error)
             *error = why;
         return false;
     };
-    if (m_process)
+    if (m_running)
         return refuse(QStringLiteral("a validation is already running"));
     if (mode != QLatin1String("sequential") && mode != QLatin1String("simultaneous") && mode != QLatin1String("both"))
         return refuse(QStringLiteral("mode '%1': expected sequential, simultaneous or both").arg(mode));
-    const QFileInfo program(m_program);
-    if (!program.isFile() || !program.isExecutable())
-        return refuse(QStringLiteral("%1 is not an executable").arg(m_program));
+    drivers::ControlLoop *loop = m_system.loop();
+    if (!loop || !m_system.plc())
+        return refuse(QStringLiteral("the console is not running"));
+    using S = core::SystemState;
+    const S state = loop->latest().state;
+    if (state == S::Teleoperation || state == S::Moving || state == S::Homing)
+        return refuse(QStringLiteral("the robot is busy (%1): disengage it first").arg(QString::fromLatin1(core::describe(state))));
+    if (state == S::Fault || state == S::EStop)
+        return refuse(QStringLiteral("the console is in %1: reset it first").arg(QString::fromLatin1(core::describe(state))));
+    if (state == S::Disconnected)
+        return refuse(QStringLiteral("the PLC is not connected"));
     const QString dir = QDir(dataDirectory()).filePath(
         QStringLiteral("validation/validation-%1").arg(QDateTime::currentDateTime().toString(QStringLiteral("yyyyMMdd-HHmmss"))));
     if (!QDir().mkpath(dir))
         return refuse(QStringLiteral("cannot create %1").arg(dir));
+    if (m_thread.joinable())
+        m_thread.join(); // the previous run's thread, already finished
 
-    // The endpoint the console talks to: with --simulate its own simulator on loopback.
-    const drivers::Endpoint plc = m_system.config().plc.endpoint;
-    QStringList args{QStringLiteral("--validate"), dir, QStringLiteral("--mode"), mode};
-    if (scurve)
-        args << QStringLiteral("--scurve");
-    args << QStringLiteral("--plc") << plc.toString();
-    if (!m_system.configPath().isEmpty())
-        args << QStringLiteral("--config") << m_system.configPath();
-
-    QString why;
-    if (!m_system.suspendPlc(&why))
-        return refuse(why);
-
+    m_options = ConsoleOptions{};
+    m_options.validateDir = dir;
+    m_options.validateMode = mode;
+    m_options.validateSCurve = scurve;
+    m_options.simulate = m_system.options().simulate;
     m_dir = dir;
-    m_arguments = args;
-    m_outBuffer.clear();
-    m_errBuffer.clear();
-    m_lastError.clear();
-    m_aborted = false;
-    m_estop = false;
-    m_process = new QProcess(this);
-    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-    env.insert(QStringLiteral("QT_QPA_PLATFORM"), QStringLiteral("offscreen"));
-    env.remove(QStringLiteral("SURGEON_SIM_FAULT")); // only meaningful with an own simulator
-    m_process->setProcessEnvironment(env);
-    connect(m_process, &QProcess::readyReadStandardOutput, this, [this] { drain(false, false); });
-    connect(m_process, &QProcess::readyReadStandardError, this, [this] { drain(true, false); });
-    connect(m_process, &QProcess::finished, this, &ValidationLauncher::onFinished);
-    connect(m_process, &QProcess::errorOccurred, this, [this](QProcess::ProcessError e) {
-        if (e == QProcess::FailedToStart) {
-            m_lastError = QStringLiteral("%1 did not start: %2").arg(m_program, m_process->errorString());
-            onFinished(2, QProcess::CrashExit);
-        }
-    });
+    m_arguments = QStringList{QStringLiteral("--mode"), mode};
+    if (scurve)
+        m_arguments << QStringLiteral("--scurve");
+    m_cancel = false;
+    m_running = true;
+    m_system.setMotionBusy(true);
     m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("technician"),
-                             QStringLiteral("validation started (%1%2) into %3")
-                                 .arg(mode, scurve ? QStringLiteral(" + S-curve") : QString(), dir),
-                             QJsonObject{{QStringLiteral("arguments"), QJsonArray::fromStringList(args)}});
-    emit started(dir, args);
-    m_process->start(m_program, args);
+                             QStringLiteral("validation started (%1%2) into %3, through the control loop")
+                                 .arg(mode, scurve ? QStringLiteral(" + S-curve") : QString(), dir));
+    emit started(dir, m_arguments);
+
+    const drivers::Config config = m_system.config();
+    ValidationContext ctx;
+    ctx.loop = loop;
+    ctx.plc = m_system.plc();
+    ctx.sim = m_system.plcSimulator();
+    ctx.plcDescription = config.plc.endpoint.toString() + (ctx.sim ? QStringLiteral(" (simulated)") : QString());
+    ctx.cancel = &m_cancel;
+    // The run waits on the loop's snapshots and sleeps between steps: its own thread, so the GUI
+    // stays live (E-stop, status, video) and acts on the robot through the same loop meanwhile.
+    m_thread = std::thread([this, ctx, config, overrides = m_overrides] {
+        Say say = [this](const QString &line, bool error) {
+            QMetaObject::invokeMethod(this, [this, line, error] { emit outputLine(line, error); }, Qt::QueuedConnection);
+        };
+        Validation v(m_options, config, overrides, say);
+        int rc = v.prepare();
+        if (rc == kPass)
+            rc = v.run(ctx);
+        const QString message = v.lastMessage();
+        QMetaObject::invokeMethod(this, [this, rc, message] { onFinished(rc, message); }, Qt::QueuedConnection);
+    });
     return true;
 }
 
 void ValidationLauncher::abort()
 {
-    if (!m_process)
-        return;
-    m_aborted = true;
-    m_process->kill();
+    if (m_running)
+        m_cancel = true;
 }
 
-void ValidationLauncher::emergencyStop()
+void ValidationLauncher::onFinished(int code, const QString &message)
 {
-    if (!m_process)
-        return;
-    m_estop = true;
-    abort();
-}
-
-void ValidationLauncher::drain(bool error, bool flush)
-{
-    if (!m_process)
-        return;
-    QByteArray &buffer = error ? m_errBuffer : m_outBuffer;
-    buffer += error ? m_process->readAllStandardError() : m_process->readAllStandardOutput();
-    qsizetype nl;
-    while ((nl = buffer.indexOf('\n')) >= 0) {
-        const QString line = QString::fromLocal8Bit(buffer.left(nl)).trimmed();
-        buffer.remove(0, nl + 1);
-        if (line.isEmpty())
-            continue;
-        if (error)
-            m_lastError = line;
-        emit outputLine(line, error);
-    }
-    if (flush && !buffer.trimmed().isEmpty()) {
-        const QString line = QString::fromLocal8Bit(buffer).trimmed();
-        if (error)
-            m_lastError = line;
-        emit outputLine(line, error);
-        buffer.clear();
-    }
-}
-
-void ValidationLauncher::onFinished(int code, QProcess::ExitStatus status)
-{
-    if (!m_process)
-        return;
-    drain(false, true);
-    drain(true, true);
-    QProcess *process = m_process;
-    m_process = nullptr;
-    process->disconnect(this);
-    process->deleteLater();
-
-    int result = code;
-    QString message;
-    if (m_aborted) {
-        result = 2;
-        message = m_estop ? QStringLiteral("aborted by the E-stop") : QStringLiteral("aborted by the technician");
-    } else if (status == QProcess::CrashExit) {
-        result = 2;
-        message = m_lastError.isEmpty() ? QStringLiteral("the validation process crashed") : m_lastError;
-    } else if (code == 0) {
-        message = QStringLiteral("every figure within tolerance");
-    } else if (code == 1) {
-        message = QStringLiteral("at least one figure outside its tolerance");
-    } else {
-        result = 2;
-        message = m_lastError.isEmpty() ? QStringLiteral("error (exit code %1)").arg(code) : m_lastError;
-    }
-    QString why;
-    if (!m_system.resumePlc(&why))
-        message += QStringLiteral("; the PLC link did not restart: %1").arg(why);
-    else if (m_estop)
-        m_system.loop()->emergencyStop(QStringLiteral("E-stop button during the validation"));
+    if (m_thread.joinable())
+        m_thread.join();
+    m_running = false;
+    m_system.setMotionBusy(false);
     m_system.eventLog()->log(drivers::EventKind::Info, QStringLiteral("technician"),
-                             QStringLiteral("validation finished (exit %1): %2").arg(result).arg(message),
-                             QJsonObject{{QStringLiteral("directory"), m_dir}, {QStringLiteral("exit_code"), result}});
-    emit finished(result, message, m_dir);
+                             QStringLiteral("validation finished (exit %1): %2").arg(code).arg(message),
+                             QJsonObject{{QStringLiteral("directory"), m_dir}, {QStringLiteral("exit_code"), code}});
+    emit finished(code, message, m_dir);
 }
 
 } // namespace sc::app

@@ -10,14 +10,14 @@
 
 #include "sc/drivers/config.h"
 
-#include <QByteArray>
 #include <QObject>
-#include <QProcess>
 #include <QString>
 #include <QStringList>
 #include <QTextStream>
 
+#include <atomic>
 #include <memory>
+#include <thread>
 #include <optional>
 
 namespace sc::app {
@@ -54,66 +54,56 @@ int runValidation(const ConsoleOptions &options, const drivers::Config &config, 
 
 class ConsoleSystem;
 
-/// Runs the validation from the running console (the technician's Validation screen). The
-/// console's PlcClient is the PLC's single Modbus master, so the run cannot share the link: with
-/// the drives off it suspends the console's PLC client and loop (ConsoleSystem::suspendPlc()),
-/// runs `surgeon-console --validate DIR --mode M [--scurve] --plc HOST:PORT [--config FILE]` as a
-/// subprocess against the console's PLC endpoint (the in-process simulator's port with
-/// --simulate: the subprocess never starts a simulator of its own), streams its output lines, and
-/// when it exits resumes the PLC client and the loop. DIR is
+/// Runs the validation from the running console (the technician's Validation screen), in
+/// process and through the console's own control loop: the same supervised path as every other
+/// motion (no second Modbus master, no suspended link). The run waits on its own thread, so the
+/// GUI stays live; the E-stop acts through the normal path at once, and a fault or an E-stop
+/// during the run ends it with the reason in the results. DIR is
 /// `<dataDirectory()>/validation/validation-yyyyMMdd-HHmmss`.
 class ValidationLauncher final : public QObject {
     Q_OBJECT
 public:
     explicit ValidationLauncher(ConsoleSystem &system, QObject *parent = nullptr);
-    /// Kills a run still going and resumes the PLC link.
+    /// Cancels a run still going and waits for its thread.
     ~ValidationLauncher() override;
 
-    /// The surgeon-console executable run as the subprocess. Default: this program when it is
-    /// surgeon-console, else surgeon-console beside it.
-    void setProgram(const QString &path) { m_program = path; }
-    QString program() const { return m_program; }
-
-    bool isRunning() const { return m_process != nullptr; }
+    bool isRunning() const { return m_running; }
     /// The output directory of the current or last run (empty before the first).
     QString outputDirectory() const { return m_dir; }
-    /// The subprocess arguments of the current or last run.
+    /// The run's settings as command-line words (--mode M [--scurve]).
     QStringList arguments() const { return m_arguments; }
+    /// Test hook: a fault injected into the console's simulated PLC during the runs.
+    void setOverrides(const ValidationOverrides &overrides) { m_overrides = overrides; }
 
     /// Starts a run of `mode` (sequential, simultaneous or both), with the S-curve run when
     /// `scurve`. False with the reason (and nothing changed) when refused: already running, bad
-    /// mode, drives on, output directory not creatable, program missing or not started.
+    /// mode, the robot busy (teleoperation, a move, homing), a fault or E-stop to reset first,
+    /// no PLC, output directory not creatable.
     bool start(const QString &mode, bool scurve, QString *error = nullptr);
-    /// Kills the running subprocess (the PLC's watchdog stops the axes when its master goes
-    /// silent); finished() follows with exit code 2.
+    /// Ends the running run at its next wait (within a few ms); finished() follows with exit
+    /// code 2. The robot stops through the loop: the move in progress completes or the drives
+    /// are disabled by the run's end.
     void abort();
-    /// The console's E-stop while a run goes on (the console's loop is stopped then): kills the
-    /// subprocess like abort(), and once the PLC link is back sends the E-stop through the
-    /// recreated loop. Without a run: does nothing (the loop handles the E-stop itself).
-    void emergencyStop();
 
 signals:
-    /// A run started: its output directory and the subprocess arguments.
+    /// A run started: its output directory and its settings.
     void started(const QString &directory, const QStringList &arguments);
-    /// One line of the subprocess output (`error`: from stderr).
+    /// One progress line (`error`: a problem).
     void outputLine(const QString &line, bool error);
-    /// The run ended and the PLC link is back: exit code 0 pass, 1 fail, 2 error; `message`
-    /// a one-line account (the last error line for 2).
+    /// The run ended: exit code 0 pass, 1 fail, 2 error or aborted; `message` a one-line account.
     void finished(int exitCode, const QString &message, const QString &directory);
 
 private:
-    void drain(bool error, bool flush);
-    void onFinished(int code, QProcess::ExitStatus status);
+    void onFinished(int code, const QString &message);
 
     ConsoleSystem &m_system;
-    QString m_program;
+    ConsoleOptions m_options;
+    ValidationOverrides m_overrides;
     QString m_dir;
     QStringList m_arguments;
-    QProcess *m_process = nullptr;
-    QByteArray m_outBuffer, m_errBuffer;
-    QString m_lastError;
-    bool m_aborted = false;
-    bool m_estop = false;
+    std::thread m_thread;
+    std::atomic<bool> m_cancel{false};
+    bool m_running = false;
 };
 
 } // namespace sc::app

@@ -67,6 +67,7 @@ const char *describe(FaultReason r)
     case FaultReason::StreamingLost: return "PLC left or refused teleoperation streaming";
     case FaultReason::EnableTimeout: return "PLC did not power the drives";
     case FaultReason::EmergencyStop: return "emergency stop";
+    case FaultReason::CommandRefused: return "a command was refused";
     }
     return "?";
 }
@@ -86,6 +87,7 @@ const char *clearHint(FaultReason r)
     case FaultReason::StreamingLost: return "Reset fault, then engage teleoperation again";
     case FaultReason::EnableTimeout: return "check the drive power, then Reset fault";
     case FaultReason::EmergencyStop: return "release every E-stop, then Reset E-stop";
+    case FaultReason::CommandRefused: return "remove the cause the refusal names, then Reset fault";
     }
     return "";
 }
@@ -134,9 +136,9 @@ Decision Supervisor::enter(SystemState to, double now, const char *cause, Comman
     return d;
 }
 
-Decision Supervisor::enterFault(FaultReason reason, std::uint16_t code, double now, Command command)
+Decision Supervisor::enterFault(FaultReason reason, std::uint16_t code, double now, Command command, std::uint8_t axes)
 {
-    m_fault = FaultInfo{reason, code, now};
+    m_fault = FaultInfo{reason, code, now, axes};
     m_enablePending = false;
     m_resetPending = false;
     return enter(SystemState::Fault, now, describe(reason), command);
@@ -274,11 +276,13 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
         return enter(SystemState::Disconnected, now, "instrument link down", Command::None);
     }
     if (in.plcFault)
-        return enterFault(FaultReason::PlcFault, in.plcFaultCode, now, Command::Hold);
+        return enterFault(FaultReason::PlcFault, in.plcFaultCode, now, Command::Hold, in.plcAxisFault);
     if (in.picoFault)
         return enterFault(FaultReason::PicoFault, 0, now, Command::Hold);
     if (powered && in.followingErrorExceeded)
-        return enterFault(FaultReason::FollowingError, 0, now, Command::Hold);
+        return enterFault(FaultReason::FollowingError, 0, now, Command::Hold, in.followingErrorAxes);
+    if (in.commandRefused && (powered || m_enablePending))
+        return enterFault(FaultReason::CommandRefused, 0, now, Command::Hold);
 
     switch (m_state) {
     case SystemState::Disconnected:

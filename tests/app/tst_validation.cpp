@@ -7,6 +7,7 @@
 #include "validation_run.h"
 
 #include "sc/drivers/control_loop.h"
+#include "sc/drivers/plc_simulator.h"
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
@@ -31,6 +32,8 @@
 #include <QSignalSpy>
 #include <QTemporaryDir>
 #include <QTest>
+
+#include <chrono>
 
 using namespace sc;
 
@@ -235,9 +238,11 @@ private slots:
         QVERIFY(!QFile::exists(dir.filePath(QStringLiteral("out/summary.json"))));
     }
 
-    // The technician's Validation tab of a running console on the simulated robot: refused while
-    // the drives are on; with them off the console hands its PLC link to the subprocess (which
-    // talks to the console's own simulator), shows the results, and takes the link back.
+    // The technician's Validation tab of a running console on the simulated robot: the run goes
+    // in process through the console's own loop and supervisor (the GUI stays live and shows the
+    // states it passes through), shows the results; refused while teleoperation is engaged; the
+    // E-stop button during a run puts ESTOP on the simulated PLC's wire within one loop cycle and
+    // ends the run with the reason.
     void fromTheTechnicianScreen()
     {
         QTemporaryDir data;
@@ -265,35 +270,24 @@ private slots:
         QVERIFY(page && launcher);
         auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
         QCOMPARE(tech->tabs()->tabText(tech->tabs()->indexOf(page)), QStringLiteral("&Validation"));
-        launcher->setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
-
-        QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
-        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("ENABLED"), 5000);
-        page->runButton()->click();
-        QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("disable the drives first")),
-                 qPrintable(page->statusLabel()->text()));
-        QVERIFY(!system.plcSuspended());
-        QVERIFY(!launcher->isRunning());
-        system.loop()->request(core::Request::Disable, QStringLiteral("test"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
+        const int plcClients = system.plcSimulator()->connectionCount();
 
         QSignalSpy finished(launcher, &app::ValidationLauncher::finished);
         page->modeSelector()->setCurrentIndex(page->modeSelector()->findData(QStringLiteral("sequential")));
         page->runButton()->click();
         QVERIFY2(launcher->isRunning(), qPrintable(page->statusLabel()->text()));
-        QVERIFY(system.plcSuspended());
         QVERIFY(page->isRunning());
-        const QStringList args = launcher->arguments();
-        QVERIFY(!args.contains(QStringLiteral("--simulate")));
-        QCOMPARE(args.at(args.indexOf(QStringLiteral("--plc")) + 1), system.config().plc.endpoint.toString());
-        QVERIFY(system.config().plc.endpoint.toString().startsWith(QStringLiteral("127.0.0.1:")));
         const QString dir = launcher->outputDirectory();
         QVERIFY2(dir.startsWith(data.filePath(QStringLiteral("validation/validation-"))), qPrintable(dir));
         QVERIFY(page->directoryLabel()->text().contains(QDir::toNativeSeparators(dir)));
-        QTRY_VERIFY_WITH_TIMEOUT(page->logView()->toPlainText().contains(QStringLiteral("validation: homing")), 20000);
-        QVERIFY2(!page->logView()->toPlainText().contains(QStringLiteral("(simulated)")), "the subprocess started a simulator");
+        // One Modbus master throughout: the console's own link moves the robot.
+        QCOMPARE(system.plcSimulator()->connectionCount(), plcClients);
+        // The GUI stays live and shows the supervisor's states of the run.
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 10000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("MOVING"), 60000);
+        QVERIFY(page->logView()->toPlainText().contains(QStringLiteral("validation: homing")));
 
-        QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 1, 90000);
+        QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 1, 120000);
         QCOMPARE(finished.at(0).at(0).toInt(), 0);
         QVERIFY(!page->isRunning());
         QVERIFY2(page->statusLabel()->text().startsWith(QStringLiteral("PASS")), qPrintable(page->statusLabel()->text()));
@@ -301,10 +295,9 @@ private slots:
         QCOMPARE(page->plotView()->image().size(), QSize(1800, 1200));
         QVERIFY(QFile::exists(dir + QStringLiteral("/summary.json")));
         QVERIFY(page->logView()->toPlainText().contains(QStringLiteral("every figure within tolerance")));
-        // The executable's sequential run, as written (this is the test's sequential case).
         const QJsonObject summary = readSummary(dir);
         QCOMPARE(summary.value(QStringLiteral("pass")).toBool(), true);
-        QCOMPARE(summary.value(QStringLiteral("plc")).toString(), system.config().plc.endpoint.toString());
+        QCOMPARE(summary.value(QStringLiteral("plc")).toString(), system.config().plc.endpoint.toString() + QStringLiteral(" (simulated)"));
         const QJsonArray runs = summary.value(QStringLiteral("runs")).toArray();
         QCOMPARE(runs.size(), 1);
         checkPassingRun(QDir(dir), runs.at(0).toObject(), QStringLiteral("sequential"), 3);
@@ -312,14 +305,21 @@ private slots:
             return;
         QCOMPARE(runs.at(0).toObject().value(QStringLiteral("profile")).toString(), QStringLiteral("trapezoidal (PROFILE 0)"));
         QVERIFY(!QFile::exists(dir + QStringLiteral("/scurve.csv")));
+        QCOMPARE(system.plcSimulator()->connectionCount(), plcClients);
 
-        // The console has its link back: the loop is recreated and reconnects.
-        QVERIFY(!system.plcSuspended());
-        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 15000);
-        // Enabling works again; the PLC is homed now (the validation homed it): READY.
+        // The run ends with the drives off; the PLC stays homed: enabling gives READY.
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
         QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 5000);
-        system.loop()->request(core::Request::Disable, QStringLiteral("test"));
+
+        // Refused while the surgeon has the robot.
+        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("TELEOPERATION"), 5000);
+        page->runButton()->click();
+        QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("busy")), qPrintable(page->statusLabel()->text()));
+        QVERIFY(!launcher->isRunning());
+        system.loop()->request(core::Request::DisengageTeleop, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 5000);
 
         // The screen as the technician sees it.
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
@@ -330,18 +330,25 @@ private slots:
         QTest::qWait(200);
         QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));
 
-        // The E-stop button during a run (the console's loop is stopped then): the run is killed,
-        // the link comes back and the console goes to E-STOP.
-        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 5000);
+        // The E-stop button during a run: ESTOP on the wire within one loop cycle (the button
+        // writes the level through the loop's links at once), the run ends with the reason.
         page->runButton()->click();
         QVERIFY2(launcher->isRunning(), qPrintable(page->statusLabel()->text()));
-        QTRY_VERIFY_WITH_TIMEOUT(page->logView()->toPlainText().contains(QStringLiteral("validation: homing")), 20000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 10000);
+        constexpr int kEstopBit = 6;
+        QVERIFY(!(system.plcSimulator()->holdingRegisters()[0] & (1u << kEstopBit)));
+        const auto pressed = std::chrono::steady_clock::now();
         QTest::mouseClick(console.window()->estopButton(), Qt::LeftButton);
+        QTRY_VERIFY_WITH_TIMEOUT(system.plcSimulator()->holdingRegisters()[0] & (1u << kEstopBit), 1000);
+        const auto onWire = system.plcSimulator()->commandBitSetAt(kEstopBit);
+        const double latencyMs = std::chrono::duration<double, std::milli>(onWire - pressed).count();
+        const double cycleMs = 1000.0 / system.config().teleop.loopHz;
+        qInfo("E-stop button → ESTOP received by the simulated PLC: %.3f ms (one loop cycle: %.1f ms)", latencyMs, cycleMs);
+        QVERIFY2(latencyMs >= 0.0 && latencyMs <= cycleMs, qPrintable(QString::number(latencyMs)));
         QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 2, 10000);
         QCOMPARE(finished.at(1).at(0).toInt(), 2);
         QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("aborted by the E-stop")), qPrintable(page->statusLabel()->text()));
-        QVERIFY(!system.plcSuspended());
-        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("E-STOP"), 15000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("E-STOP"), 5000);
         QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().plcStatus & (1u << 5), 5000); // the PLC reports ESTOP
         system.shutdown();
     }

@@ -112,10 +112,11 @@ class TestControlLoop : public QObject {
             return nullptr;
         rig->config.pico.endpoint = {QStringLiteral("127.0.0.1"), rig->picoSim->port()};
         rig->plc = std::make_unique<drivers::PlcClient>(rig->config.plc, rig->config.robot);
-        rig->plc->start();
+        if (!rig->plc->configure().ok || !rig->plc->activate().ok)
+            return nullptr;
         rig->pico = std::make_unique<drivers::PicoClient>(rig->config.pico);
-        if (instrument)
-            rig->pico->start();
+        if (!rig->pico->configure().ok || (instrument && !rig->pico->activate().ok))
+            return nullptr;
         rig->loop = std::make_unique<drivers::ControlLoop>(rig->config, rig->plc.get(), rig->pico.get(), &rig->log);
         rig->loop->setInput(&rig->input);
         rig->input.set({}, 0);

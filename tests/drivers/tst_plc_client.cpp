@@ -1,5 +1,6 @@
 // PlcClient against the simulated PLC on loopback: commands, homing, moves, refusals, streaming,
-// watchdog, link-loss detection and reconnection, range checks, E-stop, single master, faults.
+// watchdog, link-loss detection and reconnection, the stale-image rule, range checks, E-stop,
+// single master, faults, a soak under CPU load.
 #include "sc/core/motion_law.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/plc_client.h"
@@ -7,13 +8,24 @@
 
 #include <modbus/modbus.h>
 
+#include <QRegularExpression>
 #include <QSignalSpy>
 #include <QTest>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/select.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 using namespace sc::drivers;
@@ -81,6 +93,244 @@ struct Rig {
 
 std::int32_t u(double si) { return static_cast<std::int32_t>(std::llround(si * 1e6)); }
 
+double msBetween(Clock::time_point a, Clock::time_point b)
+{
+    return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+/// Watches every image a client receives (on its worker thread) and every link change. It
+/// measures how long PLC_TIME_MS stood still in two ways: as the client's rule bounds it (the send
+/// time of the latest read that repeated the value minus the answer time of the read that brought
+/// it) and answer to answer (what the rule used to measure, which counts a slow read against the
+/// PLC). Stop the client before the watch goes out of scope.
+class LinkWatch {
+public:
+    struct Figures {
+        std::uint64_t reads = 0;
+        int losses = 0;
+        QStringList lossReasons;
+        int worstRepeats = 0;           ///< consecutive reads that repeated PLC_TIME_MS
+        double worstBoundMs = 0.0;      ///< longest proven stand-still (the client's rule)
+        double worstAnswerSpanMs = 0.0; ///< longest answer-to-answer span (the former rule)
+        double worstRttMs = 0.0;
+    };
+
+    explicit LinkWatch(PlcClient *client)
+    {
+        m_image = QObject::connect(client, &PlcClient::snapshotUpdated, client,
+                                   [this](const PlcSnapshot &s) { onImage(s); }, Qt::DirectConnection);
+        m_link = QObject::connect(client, &PlcClient::linkStateChanged, client,
+                                  [this](PlcLinkState state, const QString &reason) { onLink(state, reason); },
+                                  Qt::DirectConnection);
+    }
+    ~LinkWatch()
+    {
+        QObject::disconnect(m_image);
+        QObject::disconnect(m_link);
+    }
+    Figures figures() const
+    {
+        std::lock_guard lock(m_mutex);
+        return m_f;
+    }
+
+private:
+    void onImage(const PlcSnapshot &s)
+    {
+        const Clock::time_point answeredAt = s.receivedAt;
+        const Clock::time_point sentAt = answeredAt
+            - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(s.stats.rttLastMs));
+        std::lock_guard lock(m_mutex);
+        ++m_f.reads;
+        m_f.worstRttMs = std::max(m_f.worstRttMs, s.stats.rttLastMs);
+        if (!m_havePlcTime || s.plcTimeMs != m_plcTime) {
+            m_havePlcTime = true;
+            m_plcTime = s.plcTimeMs;
+            m_broughtAt = answeredAt;
+            m_repeats = 0;
+            return;
+        }
+        ++m_repeats;
+        m_f.worstRepeats = std::max(m_f.worstRepeats, m_repeats);
+        m_f.worstBoundMs = std::max(m_f.worstBoundMs, msBetween(m_broughtAt, sentAt));
+        m_f.worstAnswerSpanMs = std::max(m_f.worstAnswerSpanMs, msBetween(m_broughtAt, answeredAt));
+    }
+    void onLink(PlcLinkState state, const QString &reason)
+    {
+        std::lock_guard lock(m_mutex);
+        m_havePlcTime = false; // a new session starts from a new image
+        if (state == PlcLinkState::Lost) {
+            ++m_f.losses;
+            m_f.lossReasons << reason;
+        }
+    }
+
+    mutable std::mutex m_mutex;
+    Figures m_f;
+    bool m_havePlcTime = false;
+    std::uint32_t m_plcTime = 0;
+    Clock::time_point m_broughtAt{};
+    int m_repeats = 0;
+    QMetaObject::Connection m_image, m_link;
+};
+
+/// A bare ICD-PLC v1 Modbus server on loopback, standing in for an independent Modbus server: it
+/// answers from one register mapping (writes read back as written) and, when a status read
+/// arrives, builds the image: ICD_VERSION 1, HEARTBEAT_ECHO = HEARTBEAT, PLC_TIME_MS = ms since
+/// start. hiccup(n, ms) makes the next n status reads answer the image of the read before them,
+/// PLC_TIME_MS and HEARTBEAT_ECHO included (the PLC's image did not advance, as when its motion
+/// task runs late), and sends the answer to the last of them ms late (it reaches the client late,
+/// as when the client waits to be scheduled while the answer sits in its socket).
+class ScriptedPlc {
+public:
+    ScriptedPlc()
+    {
+        m_listenFd = ::socket(AF_INET, SOCK_STREAM, 0);
+        const int one = 1;
+        ::setsockopt(m_listenFd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+        sockaddr_in addr{};
+        addr.sin_family = AF_INET;
+        addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        if (m_listenFd < 0 || ::bind(m_listenFd, reinterpret_cast<sockaddr *>(&addr), sizeof addr) != 0
+            || ::listen(m_listenFd, 4) != 0)
+            qFatal("scripted PLC: %s", std::strerror(errno));
+        socklen_t len = sizeof addr;
+        ::getsockname(m_listenFd, reinterpret_cast<sockaddr *>(&addr), &len);
+        m_port = ntohs(addr.sin_port);
+        m_ctx = modbus_new_tcp("127.0.0.1", m_port);
+        m_mapping = modbus_mapping_new_start_address(0, 0, 0, 0, 0, icd::kHoldingCount, 0, icd::kInputCount);
+        if (!m_ctx || !m_mapping)
+            qFatal("scripted PLC: %s", modbus_strerror(errno));
+        modbus_set_slave(m_ctx, icd::kUnitId);
+        m_mapping->tab_input_registers[icd::ir::IcdVersion] = icd::kVersion;
+        m_thread = std::thread([this] { serve(); });
+    }
+    ~ScriptedPlc()
+    {
+        m_running = false;
+        m_thread.join();
+        if (m_clientFd >= 0)
+            ::close(m_clientFd);
+        ::close(m_listenFd);
+        modbus_set_socket(m_ctx, -1);
+        modbus_mapping_free(m_mapping);
+        modbus_free(m_ctx);
+    }
+    std::uint16_t port() const { return m_port; }
+    void hiccup(int reads, int delayMs)
+    {
+        std::lock_guard lock(m_mutex);
+        m_hiccupReads = reads;
+        m_hiccupDelayMs = delayMs;
+        m_hiccupDone = false;
+    }
+    bool hiccupDone() const
+    {
+        std::lock_guard lock(m_mutex);
+        return m_hiccupDone;
+    }
+
+private:
+    void serve()
+    {
+        std::vector<std::uint8_t> req(MODBUS_TCP_MAX_ADU_LENGTH);
+        const auto start = Clock::now();
+        while (m_running) {
+            fd_set rd;
+            FD_ZERO(&rd);
+            FD_SET(m_listenFd, &rd);
+            if (m_clientFd >= 0)
+                FD_SET(m_clientFd, &rd);
+            timeval tv{0, 5000};
+            if (::select(std::max(m_listenFd, m_clientFd) + 1, &rd, nullptr, nullptr, &tv) <= 0)
+                continue;
+            if (FD_ISSET(m_listenFd, &rd)) {
+                const int fd = ::accept(m_listenFd, nullptr, nullptr);
+                if (fd >= 0) {
+                    if (m_clientFd >= 0)
+                        ::close(m_clientFd); // one client at a time: a reconnecting client replaces it
+                    const int one = 1;
+                    ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+                    m_clientFd = fd;
+                }
+                continue;
+            }
+            if (m_clientFd < 0 || !FD_ISSET(m_clientFd, &rd))
+                continue;
+            modbus_set_socket(m_ctx, m_clientFd);
+            const int rc = modbus_receive(m_ctx, req.data());
+            if (rc == -1) {
+                ::close(m_clientFd);
+                m_clientFd = -1;
+                continue;
+            }
+            if (rc == 0)
+                continue;
+            int delayMs = 0;
+            if (req[static_cast<std::size_t>(modbus_get_header_length(m_ctx))] == MODBUS_FC_READ_INPUT_REGISTERS) {
+                bool repeat = false;
+                {
+                    std::lock_guard lock(m_mutex);
+                    if (m_hiccupReads > 0) {
+                        repeat = true;
+                        if (--m_hiccupReads == 0) {
+                            delayMs = m_hiccupDelayMs;
+                            m_hiccupDone = true;
+                        }
+                    }
+                }
+                if (!repeat) {
+                    const auto plcTime = static_cast<std::uint32_t>(
+                        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - start).count());
+                    icd::putU32(&m_mapping->tab_input_registers[icd::ir::PlcTimeMs], plcTime);
+                    m_mapping->tab_input_registers[icd::ir::HeartbeatEcho] = m_mapping->tab_registers[icd::hr::Heartbeat];
+                }
+            }
+            if (delayMs > 0)
+                std::this_thread::sleep_for(std::chrono::milliseconds(delayMs));
+            modbus_reply(m_ctx, req.data(), rc, m_mapping);
+        }
+    }
+
+    int m_listenFd = -1;
+    int m_clientFd = -1;
+    std::uint16_t m_port = 0;
+    modbus_t *m_ctx = nullptr;
+    modbus_mapping_t *m_mapping = nullptr;
+    mutable std::mutex m_mutex;
+    int m_hiccupReads = 0;
+    int m_hiccupDelayMs = 0;
+    bool m_hiccupDone = false;
+    std::atomic<bool> m_running{true};
+    std::thread m_thread;
+};
+
+/// Threads at normal priority that spin until destroyed.
+class CpuHog {
+public:
+    explicit CpuHog(int threads)
+    {
+        for (int i = 0; i < threads; ++i)
+            m_threads.emplace_back([this] {
+                std::uint64_t n = 0;
+                while (m_spin.load(std::memory_order_relaxed))
+                    n = n * 6364136223846793005ULL + 1;
+                m_sink += n;
+            });
+    }
+    ~CpuHog()
+    {
+        m_spin = false;
+        for (std::thread &t : m_threads)
+            t.join();
+    }
+
+private:
+    std::atomic<bool> m_spin{true};
+    std::atomic<std::uint64_t> m_sink{0};
+    std::vector<std::thread> m_threads;
+};
+
 } // namespace
 
 class TstPlcClient : public QObject {
@@ -95,6 +345,9 @@ private slots:
     void watchdogTripsWhenHeartbeatStops();
     void linkLossDetectedAndReconnects_data();
     void linkLossDetectedAndReconnects();
+    void slowReadIsNotAStaleImage();
+    void staleImageDetectedAcrossReads_data();
+    void staleImageDetectedAcrossReads();
     void outOfRangeRefusedBeforeSending();
     void estopLatchAndResetRules();
     void stopLevelCancelsMove();
@@ -103,6 +356,7 @@ private slots:
     void injectedFaults();
     void versionMismatchIsReadOnly();
     void sustains500Hz();
+    void soakUnderCpuLoadWithoutSpuriousLoss();
 };
 
 void TstPlcClient::connectsWritesAndVerifiesParameters()
@@ -425,6 +679,87 @@ void TstPlcClient::linkLossDetectedAndReconnects()
     QVERIFY(rig.client->latest().stats.reconnects > reconnects0);
 }
 
+void TstPlcClient::slowReadIsNotAStaleImage()
+{
+    // An independent Modbus server whose PLC_TIME_MS stands still for four reads (about 40 ms at
+    // 100 Hz, well inside the ICD's 100 ms) and whose answer to the fourth reaches the client 70 ms
+    // late (inside the 100 ms response timeout). Answer to answer, PLC_TIME_MS is then unchanged for
+    // about 110 ms, and the former rule declared the link lost ("stale image") although the PLC
+    // never stood still for 100 ms. What is proven is the time from the answer that brought the
+    // value to the sending of the last read that repeated it: about 40 ms.
+    ScriptedPlc plc;
+    PlcSettings s;
+    s.endpoint = {QStringLiteral("127.0.0.1"), plc.port()};
+    s.cycleHz = 100;
+    s.responseTimeoutMs = 100;
+    PlcClient client(s, robot());
+    LinkWatch watch(&client);
+    QVERIFY(client.start().ok());
+    QVERIFY(client.waitForSnapshot([](const PlcSnapshot &x) { return x.link == PlcLinkState::Connected && x.valid; }, kWait));
+    QTest::qWait(300);
+    for (int i = 0; i < 3; ++i) {
+        plc.hiccup(4, 70);
+        QTRY_VERIFY_WITH_TIMEOUT(plc.hiccupDone(), 2000);
+        QTest::qWait(300);
+    }
+    const PlcLinkState state = client.linkState();
+    client.stop();
+    const LinkWatch::Figures f = watch.figures();
+    qInfo("slow reads: %llu reads, worst RTT %.1f ms, PLC_TIME_MS repeated by up to %d reads, "
+          "answer to answer %.1f ms, proven stand-still %.1f ms, %d losses %s",
+          static_cast<unsigned long long>(f.reads), f.worstRttMs, f.worstRepeats, f.worstAnswerSpanMs,
+          f.worstBoundMs, f.losses, qPrintable(f.lossReasons.join(QStringLiteral("; "))));
+    QCOMPARE(state, PlcLinkState::Connected);
+    QVERIFY2(f.losses == 0, qPrintable(f.lossReasons.join(QStringLiteral("; "))));
+    // The scenario is the one the former rule failed on, and the PLC never provably stood still
+    // for 100 ms.
+    QVERIFY(f.worstRepeats >= 4);
+    QVERIFY2(f.worstRttMs >= 70.0, qPrintable(QString::number(f.worstRttMs)));
+    QVERIFY2(f.worstAnswerSpanMs > 100.0, qPrintable(QString::number(f.worstAnswerSpanMs)));
+    QVERIFY2(f.worstBoundMs < 100.0, qPrintable(QString::number(f.worstBoundMs)));
+}
+
+void TstPlcClient::staleImageDetectedAcrossReads_data()
+{
+    QTest::addColumn<int>("cycleHz");
+    QTest::addColumn<int>("latencyMs");
+    QTest::addColumn<int>("limitMs");
+    QTest::newRow("100 Hz") << 100 << 0 << 300;
+    QTest::newRow("200 Hz") << 200 << 0 << 300;
+    // Every request takes 25 ms: a read and a write per cycle, about 20 reads a second.
+    QTest::newRow("100 Hz, 25 ms per request") << 100 << 25 << 400;
+}
+
+void TstPlcClient::staleImageDetectedAcrossReads()
+{
+    QFETCH(int, cycleHz);
+    QFETCH(int, latencyMs);
+    QFETCH(int, limitMs);
+    Rig rig(PlcSimOptions{}, cycleHz);
+    QVERIFY(rig.connect());
+    rig.sim->setLatencyMs(latencyMs);
+    QTest::qWait(400); // slow requests alone are not a stale image
+    QCOMPARE(rig.client->linkState(), PlcLinkState::Connected);
+    const auto t0 = Clock::now();
+    rig.sim->setStaleImage(true);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.link == PlcLinkState::Lost; }, 3000ms));
+    const double ms = msBetween(t0, Clock::now());
+    const QString reason = rig.client->latest().linkReason;
+    qInfo("stale image at %d Hz, %d ms per request: link lost after %.0f ms: %s", cycleHz, latencyMs, ms, qPrintable(reason));
+    // The stale rule itself (more than 100 ms proven across at least 3 reads), or the echo rule
+    // tripping first on the repeated image (WATCHDOG_MS 200: also 100 ms), named by its cause.
+    const QRegularExpressionMatch m = QRegularExpression(QStringLiteral(
+        "^PLC_TIME_MS has not advanced for (\\d+) ms across (\\d+) reads \\(stale image\\)(: HEARTBEAT_ECHO \\d+ lags .*)?$"))
+                                          .match(reason);
+    QVERIFY2(m.hasMatch(), qPrintable(reason));
+    QVERIFY(m.captured(2).toInt() >= 1);
+    if (m.captured(3).isEmpty()) {
+        QVERIFY(m.captured(1).toInt() > 100);
+        QVERIFY(m.captured(2).toInt() >= 3);
+    }
+    QVERIFY2(ms < limitMs, qPrintable(QString::number(ms)));
+}
+
 void TstPlcClient::outOfRangeRefusedBeforeSending()
 {
     Rig rig;
@@ -691,6 +1026,58 @@ void TstPlcClient::sustains500Hz()
           hz, s.stats.cycleP50Ms, s.stats.cycleP99Ms, s.stats.jitterP99Us, static_cast<unsigned long long>(s.stats.overruns));
     QVERIFY2(hz > 400 && hz < 520, qPrintable(QString::number(hz)));
     QCOMPARE(s.link, PlcLinkState::Connected);
+}
+
+void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
+{
+    // Homing cycles at the console's 100 Hz while two threads at normal priority keep both cores of
+    // the development machine busy: whatever the scheduler does to the client and to the
+    // simulator, no link loss and no PLC fault. SURGEON_SOAK_S sets the duration (default 20 s;
+    // for long runs raise QTEST_FUNCTION_TIMEOUT [ms] above it).
+    const int seconds = qEnvironmentVariableIsSet("SURGEON_SOAK_S") ? qEnvironmentVariableIntValue("SURGEON_SOAK_S") : 20;
+    QVERIFY(seconds > 0);
+    Rig rig(PlcSimOptions{}, 100, 200);
+    LinkWatch watch(rig.client.get());
+    QVERIFY(rig.connect());
+    const auto cycles0 = rig.client->latest().stats.cycles;
+    const auto overruns0 = rig.client->latest().stats.overruns;
+    int homings = 0;
+    QString failure;
+    const auto start = Clock::now();
+    {
+        CpuHog hog(2);
+        const auto end = start + std::chrono::seconds(seconds);
+        if (!rig.run(rig.client->enable()).ok())
+            failure = QStringLiteral("enable refused");
+        while (failure.isEmpty() && Clock::now() < end) {
+            if (const PlcError e = rig.run(rig.client->home(7)); !e.ok()) {
+                failure = QStringLiteral("HOME: %1").arg(e.describe());
+                break;
+            }
+            if (!rig.waitFor([](const PlcSnapshot &s) { return (s.homed && !s.busy && !s.homing) || s.fault || s.link != PlcLinkState::Connected; }, 20000ms)
+                || !rig.client->latest().homed) {
+                failure = QStringLiteral("homing did not finish: %1").arg(rig.client->latest().describeFault());
+                break;
+            }
+            ++homings;
+        }
+    }
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+    const PlcSnapshot last = rig.client->latest();
+    rig.client->stop();
+    const LinkWatch::Figures f = watch.figures();
+    qInfo("soak %.0f s under 2 busy threads: %d homings, %llu reads (%llu overruns), %d link losses, "
+          "worst RTT %.1f ms, PLC_TIME_MS repeated by up to %d reads, proven stand-still %.1f ms, "
+          "answer to answer %.1f ms%s%s",
+          elapsed, homings, static_cast<unsigned long long>(last.stats.cycles - cycles0),
+          static_cast<unsigned long long>(last.stats.overruns - overruns0), f.losses, f.worstRttMs,
+          f.worstRepeats, f.worstBoundMs, f.worstAnswerSpanMs, f.losses ? ": " : "",
+          qPrintable(f.lossReasons.join(QStringLiteral("; "))));
+    QVERIFY2(failure.isEmpty(), qPrintable(failure));
+    QVERIFY2(f.losses == 0, qPrintable(f.lossReasons.join(QStringLiteral("; "))));
+    QCOMPARE(last.link, PlcLinkState::Connected);
+    QVERIFY2(!last.fault, qPrintable(last.describeFault()));
+    QVERIFY(homings >= 1);
 }
 
 QTEST_GUILESS_MAIN(TstPlcClient)

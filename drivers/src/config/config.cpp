@@ -314,7 +314,7 @@ Config parse(const QJsonObject &root)
                       QStringLiteral("grip_button"), QStringLiteral("estop_button")});
 
     const Reader tel = top.object(QStringLiteral("teleop"));
-    c.teleop.loopHz = tel.integer(QStringLiteral("loop_hz"), 50, 500);
+    c.teleop.loopHz = tel.integer(QStringLiteral("loop_hz"), 50, 1000);
     c.teleop.motionScale = tel.number(QStringLiteral("motion_scale"), 0.05, 1.0);
     c.teleop.maxTipSpeed = tel.positive(QStringLiteral("max_tip_speed_mm_s"), 200.0) * kMm;
     c.teleop.maxWristRate = tel.positive(QStringLiteral("max_wrist_rate_deg_s"), 720.0) * kDeg;

@@ -1,12 +1,9 @@
 #include "sc/drivers/control_loop.h"
 
 #include "sc/drivers/event_log.h"
-#include "sc/drivers/pico_client.h"
-#include "sc/drivers/plc_client.h"
+#include "sc/drivers/realtime.h"
 
-#include "sc/core/stats.h"
-
-#include <QJsonArray>
+#include <QJsonObject>
 
 #include <algorithm>
 #include <cmath>
@@ -17,54 +14,99 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double msBetween(Clock::time_point a, Clock::time_point b)
-{
-    return std::chrono::duration<double, std::milli>(b - a).count();
-}
+std::atomic<std::uint64_t (*)()> g_allocationCounter{nullptr};
 
-core::TeleopParams teleopParams(const Config &c)
+core::CycleParams cycleParams(const Config &c)
 {
-    core::TeleopParams p;
-    p.motionScale = c.teleop.motionScale;
-    p.maxTipSpeed = c.teleop.maxTipSpeed;
-    p.maxWristRate = c.teleop.maxWristRate;
-    p.gripRate = c.teleop.gripRate;
-    p.slowdownZoneAngle = c.teleop.slowdownZoneAngle;
-    p.slowdownZoneLength = c.teleop.slowdownZoneLength;
+    core::CycleParams p;
+    p.teleop.motionScale = c.teleop.motionScale;
+    p.teleop.maxTipSpeed = c.teleop.maxTipSpeed;
+    p.teleop.maxWristRate = c.teleop.maxWristRate;
+    p.teleop.gripRate = c.teleop.gripRate;
+    p.teleop.slowdownZoneAngle = c.teleop.slowdownZoneAngle;
+    p.teleop.slowdownZoneLength = c.teleop.slowdownZoneLength;
+    for (std::size_t j = 0; j < 3; ++j)
+        p.maxFollowingError[j] = c.robot.joints[j].maxFollowingError;
+    p.clutchButton = c.input.clutchButton;
+    p.gripButton = c.input.gripButton;
+    p.estopButton = c.input.estopButton;
+    p.staleInputS = c.teleop.staleInputMs / 1000.0;
+    p.wristRequired = c.robot.activeTool == core::ToolKind::Instrument;
     return p;
 }
 
-bool finite(const Eigen::Vector3d &v)
+core::LinkState inputLinkState(InputLinkState s)
 {
-    return v.allFinite();
+    switch (s) {
+    case InputLinkState::Connected: return core::LinkState::Up;
+    case InputLinkState::Connecting: return core::LinkState::Connecting;
+    case InputLinkState::Disconnected: return core::LinkState::Down;
+    }
+    return core::LinkState::Down;
+}
+
+/// Nearest-rank quantile of the first \a n values of \a scratch (reordered in place).
+double quantile(double *scratch, std::size_t n, double p)
+{
+    if (n == 0)
+        return 0.0;
+    const auto k = static_cast<std::size_t>(std::clamp(std::ceil(p * static_cast<double>(n)) - 1.0, 0.0, static_cast<double>(n - 1)));
+    std::nth_element(scratch, scratch + k, scratch + n);
+    return scratch[k];
+}
+
+QString originOf(const core::OriginText &o)
+{
+    return o.empty() ? QStringLiteral("supervisor") : QString::fromUtf8(o.c_str());
 }
 
 } // namespace
 
-const char *toString(LinkHealth h)
+struct ControlLoop::Shared {
+    MpmcQueue<core::CycleRequest, 64> requests;
+    SpscRing<core::CycleEvent, 1024> events;
+    std::atomic<std::uint64_t> requestsDropped{0};
+    std::atomic<std::uint64_t> eventsDropped{0};
+    std::atomic<bool> wakePending{false};
+    std::atomic<bool> reporterPending{false};
+
+    // Published by the loop with try-lock; read by latest() on any thread.
+    mutable std::mutex snapMutex;
+    core::CycleSnapshot snap;
+    LoopStats stats;
+    std::uint32_t lastMoveWireId = 0, lastMoveWireRequestId = 0;
+
+    // Loop thread only.
+    std::unique_ptr<core::ControlCycle> cycle;
+    core::CycleOutputs out;
+    std::array<core::CycleRequest, 8> requestBuffer{};
+    core::StaticVector<core::CommandOutcome, 64> outcomes;     // for this cycle
+    core::StaticVector<core::CommandOutcome, 64> nextOutcomes; // results of this cycle's ops
+    Clock::time_point start{};
+    std::array<double, 512> periods{};
+    std::array<double, 512> scratch{};
+    std::size_t periodCount = 0;
+    LoopStats local;
+    std::uint32_t moveWireId = 0, moveWireRequestId = 0;
+    RealtimeResult realtime;
+};
+
+void ControlLoop::setAllocationCounter(std::uint64_t (*counter)())
 {
-    switch (h) {
-    case LinkHealth::Unused: return "not used";
-    case LinkHealth::Down: return "down";
-    case LinkHealth::Connecting: return "connecting";
-    case LinkHealth::Up: return "up";
-    case LinkHealth::Lost: return "lost";
-    }
-    return "?";
+    g_allocationCounter.store(counter);
 }
 
-ControlLoop::ControlLoop(const Config &config, PlcClient *plc, PicoClient *pico, EventLog *log, QObject *parent)
-    : QObject(parent), m_config(config), m_kin(config.robot), m_teleop(m_kin, teleopParams(config)), m_plc(plc),
-      m_pico(config.robot.activeTool == core::ToolKind::Instrument ? pico : nullptr), m_log(log)
+ControlLoop::ControlLoop(const Config &config, RobotLink *robot, WristLink *wrist, EventLog *log, QObject *parent)
+    : QObject(parent), m_config(config), m_kin(config.robot), m_robot(robot),
+      m_wrist(config.robot.activeTool == core::ToolKind::Instrument ? wrist : nullptr), m_log(log),
+      m_shared(std::make_unique<Shared>())
 {
     qRegisterMetaType<sc::drivers::ControlSnapshot>();
     qRegisterMetaType<sc::core::Request>();
     qRegisterMetaType<sc::core::SystemState>();
     m_motionScale = config.teleop.motionScale;
-    m_periods.assign(512, 0.0);
-    m_work.tool = config.robot.activeTool;
-    m_work.motionScale = config.teleop.motionScale;
-    m_snapshot = m_work;
+    m_shared->cycle = std::make_unique<core::ControlCycle>(m_kin, cycleParams(config));
+    m_shared->snap = m_shared->cycle->snapshot();
 }
 
 ControlLoop::~ControlLoop()
@@ -77,16 +119,21 @@ void ControlLoop::start()
 {
     if (m_running.exchange(true))
         return;
-    m_start = Clock::now();
+    m_shared->start = Clock::now();
     m_thread = std::thread([this] { run(); });
+    m_reporter = std::thread([this] { report(); });
 }
 
 void ControlLoop::stop()
 {
     if (!m_running.exchange(false))
         return;
+    m_wake.release();
     if (m_thread.joinable())
         m_thread.join();
+    m_reporterWake.release();
+    if (m_reporter.joinable())
+        m_reporter.join();
 }
 
 void ControlLoop::setInput(InputSource *input)
@@ -94,76 +141,104 @@ void ControlLoop::setInput(InputSource *input)
     QObject::disconnect(m_inputConnection);
     m_input.store(input);
     if (input) {
-        // Direct: runs on the input's thread and only wakes the loop.
+        // Direct: runs on the input's thread and only wakes the loop (never waits).
         m_inputConnection = connect(input, &InputSource::sampleReceived, input, [this](const InputSample &) {
-            if (!m_teleopActive.load())
-                return;
-            {
-                std::lock_guard lock(m_wakeMutex);
-                m_inputPending = true;
-            }
-            m_wakeCv.notify_one();
+            if (m_teleopActive.load() && !m_shared->wakePending.exchange(true))
+                m_wake.release();
         }, Qt::DirectConnection);
     }
 }
 
 void ControlLoop::setCameraHealth(const LinkView &camera)
 {
-    std::lock_guard lock(m_snapshotMutex);
+    std::lock_guard lock(m_cameraMutex);
     m_camera = camera;
 }
 
-void ControlLoop::request(core::Request r, const QString &origin)
+std::uint32_t ControlLoop::enqueue(core::CycleRequest r)
+{
+    r.id = m_nextRequestId.fetch_add(1);
+    if (!m_shared->requests.push(r)) {
+        m_shared->requestsDropped.fetch_add(1);
+        if (m_log)
+            m_log->log(EventKind::Operator, QString::fromUtf8(r.origin.c_str()),
+                       QStringLiteral("%1 refused: the request queue is full").arg(QString::fromLatin1(core::describe(r.request))));
+        return 0;
+    }
+    return r.id;
+}
+
+std::uint32_t ControlLoop::request(core::Request r, const QString &origin)
 {
     if (r == core::Request::EStop) {
         emergencyStop(origin);
-        return;
+        return 0;
     }
-    std::lock_guard lock(m_requestMutex);
-    m_requests.push_back({r, origin});
+    core::CycleRequest q;
+    q.request = r;
+    q.origin.assign(origin.toStdString());
+    return enqueue(q);
 }
 
 void ControlLoop::emergencyStop(const QString &origin)
 {
-    // Straight to the wire: the PLC client writes ESTOP at once, the Pico gets STOP; the loop then
-    // latches the EStop state in its next cycle.
-    if (m_plc)
-        m_plc->setEstop(true);
-    if (m_pico)
-        m_pico->stop();
-    std::lock_guard lock(m_requestMutex);
-    m_requests.push_front({core::Request::EStop, origin});
+    // Straight to the wire on the caller's thread: the PLC client writes ESTOP at once, the Pico
+    // gets STOP; the loop then latches the EStop state in its next cycle (also from the PLC's
+    // ESTOP status, should the request queue be full).
+    if (m_robot) {
+        core::RobotOp op;
+        op.kind = core::RobotOpKind::SetEstop;
+        op.level = true;
+        if (const LinkResult r = m_robot->execute(op); !r.ok && m_log)
+            m_log->log(EventKind::Fault, QStringLiteral("plc"), QStringLiteral("ESTOP level not written: %1").arg(QString::fromUtf8(r.reason.c_str())));
+    }
+    if (m_wrist) {
+        core::WristOp op;
+        op.kind = core::WristOpKind::Stop;
+        if (const LinkResult r = m_wrist->execute(op); !r.ok && m_log)
+            m_log->log(EventKind::Fault, QStringLiteral("pico"), QStringLiteral("STOP not sent: %1").arg(QString::fromUtf8(r.reason.c_str())));
+    }
+    core::CycleRequest q;
+    q.request = core::Request::EStop;
+    q.origin.assign(origin.toStdString());
+    enqueue(q);
+    if (!m_shared->wakePending.exchange(true))
+        m_wake.release();
 }
 
-bool ControlLoop::requestMove(const MoveRequest &move, QString *error)
+std::uint32_t ControlLoop::requestMove(const MoveRequest &move, QString *error, const QString &origin)
 {
-    auto fail = [&](const QString &why) {
+    auto fail = [&](const QString &why) -> std::uint32_t {
         if (error)
             *error = why;
         if (m_log)
-            m_log->log(EventKind::Operator, QStringLiteral("control"), QStringLiteral("move refused: ") + why);
-        return false;
+            m_log->log(EventKind::Operator, origin, QStringLiteral("move refused: ") + why);
+        return 0;
     };
-    if (!finite(move.target))
+    if (!move.target.allFinite())
         return fail(QStringLiteral("target is not finite"));
     if (move.mask == 0 || move.mask > 7)
         return fail(QStringLiteral("axis mask must be 1..7"));
     int joint = -1;
     if (!m_kin.withinLimits(move.target, core::LimitSet::Soft, &joint))
         return fail(QStringLiteral("q%1 target outside its soft limits").arg(joint + 1));
-    {
-        std::lock_guard lock(m_requestMutex);
-        m_pendingMove = move;
-        m_requests.push_back({core::Request::StartMove, QStringLiteral("planner")});
-    }
-    return true;
+    core::CycleRequest q;
+    q.request = core::Request::StartMove;
+    q.origin.assign(origin.toStdString());
+    q.move = move;
+    const std::uint32_t id = enqueue(q);
+    if (!id)
+        return fail(QStringLiteral("the request queue is full"));
+    return id;
 }
 
-void ControlLoop::requestHome(std::uint8_t mask, const QString &origin)
+std::uint32_t ControlLoop::requestHome(std::uint8_t mask, const QString &origin)
 {
-    std::lock_guard lock(m_requestMutex);
-    m_homeMask = (mask & 0x7) ? (mask & 0x7) : 0x7;
-    m_requests.push_back({core::Request::Home, origin});
+    core::CycleRequest q;
+    q.request = core::Request::Home;
+    q.origin.assign(origin.toStdString());
+    q.homeMask = (mask & 0x7) ? static_cast<std::uint8_t>(mask & 0x7) : 0x7;
+    return enqueue(q);
 }
 
 void ControlLoop::setMotionScale(double scale)
@@ -172,34 +247,140 @@ void ControlLoop::setMotionScale(double scale)
         m_motionScale = std::clamp(scale, 0.05, 1.0);
 }
 
+LoopStats ControlLoop::stats() const
+{
+    std::lock_guard lock(m_shared->snapMutex);
+    LoopStats s = m_shared->stats;
+    s.requestsDropped = m_shared->requestsDropped.load();
+    s.eventsDropped = m_shared->eventsDropped.load();
+    return s;
+}
+
 ControlSnapshot ControlLoop::latest() const
 {
-    std::lock_guard lock(m_snapshotMutex);
-    return m_snapshot;
+    core::CycleSnapshot c;
+    LoopStats st;
+    std::uint32_t wireId = 0, wireRequest = 0;
+    {
+        std::lock_guard lock(m_shared->snapMutex);
+        c = m_shared->snap;
+        st = m_shared->stats;
+        wireId = m_shared->lastMoveWireId;
+        wireRequest = m_shared->lastMoveWireRequestId;
+    }
+    ControlSnapshot w;
+    w.time = m_shared->start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c.t));
+    w.state = c.state;
+    w.fault = c.fault;
+    w.tool = m_config.robot.activeTool;
+    const LinkDetail robot = m_robot ? m_robot->detail() : LinkDetail{};
+    if (c.fault.reason != core::FaultReason::None) {
+        w.faultText = QString::fromLatin1(core::describe(c.fault.reason));
+        if (c.fault.reason == core::FaultReason::PlcFault && c.fault.plcFaultCode && !robot.faultText.isEmpty())
+            w.faultText += QStringLiteral(": ") + robot.faultText;
+        if (!c.faultDetail.empty())
+            w.faultText += QStringLiteral(": ") + QString::fromUtf8(c.faultDetail.c_str());
+        if (c.fault.axes) {
+            QStringList axes;
+            for (int j = 0; j < 3; ++j)
+                if (c.fault.axes & (1u << j))
+                    axes << QStringLiteral("q%1").arg(j + 1);
+            w.faultText += QStringLiteral(" (%1)").arg(axes.join(QStringLiteral(", ")));
+        }
+    }
+    w.clearHint = QString::fromLatin1(core::clearHint(c.fault.reason));
+    w.lastRefusal = QString::fromUtf8(c.lastRefusal.c_str());
+
+    w.plc = LinkView{c.robot.link, robot.reason, robot.rttMs, c.robot.valid ? c.robot.ageS * 1000.0 : 0.0};
+    if (m_wrist) {
+        const LinkDetail d = m_wrist->detail();
+        w.pico = LinkView{c.wrist.link, d.reason, d.rttMs, c.wrist.hasTelemetry ? c.wrist.telemetryAgeS * 1000.0 : 0.0};
+    } else {
+        w.pico = LinkView{LinkHealth::Unused, QStringLiteral("endoscope profile"), 0, 0};
+    }
+    if (InputSource *input = m_input.load())
+        w.inputLink = LinkView{c.input.link, input->name(), 0.0, c.input.ageS * 1000.0};
+    else
+        w.inputLink = LinkView{LinkHealth::Down, QStringLiteral("no input device"), 0, 0};
+    {
+        std::lock_guard lock(m_cameraMutex);
+        w.camera = m_camera;
+    }
+
+    const core::RobotLinkStatus &r = c.robot;
+    w.plcStatus = r.statusBits;
+    w.plcFaultCode = r.faultCode;
+    w.homedMask = r.axisHomed;
+    w.limitSwitches = r.limitSwitch;
+    w.homeSensors = r.homeSensor;
+    w.busyMask = r.axisBusy;
+    w.axisFaultMask = r.axisFault;
+    w.plcTimeMs = r.deviceTimeMs;
+    w.plcRegisters = r.registers;
+    w.measuredQ = r.actual;
+    w.measuredQd = r.actualVelocity;
+    w.setpointQ = r.setpoint;
+    w.setpointQd = r.setpointVelocity;
+    w.setpointQdd = r.setpointAcceleration;
+    w.targetQ = c.targetQ;
+    w.tip = c.tip;
+    w.tipValid = c.tipValid;
+    w.insertion = c.insertion;
+
+    w.wristMeasured = c.wrist.position;
+    w.wristTarget = c.wristTarget;
+    w.wristCurrentMa = c.wrist.currentMa;
+    w.picoFlags = c.wrist.flagBits;
+    w.picoAxisFaults = c.wrist.axisFaults;
+
+    w.input.axes = c.input.axes;
+    w.input.buttons = c.input.buttons;
+    w.input.time = w.time - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c.input.ageS));
+    w.clutch = c.clutch;
+    w.inputStale = c.inputStale;
+    w.nearLimits = c.nearLimits;
+    w.nearLimitText = c.inputStale ? QStringLiteral("3D mouse input stale: holding")
+                                   : QString::fromLatin1(core::describeNearLimit(c.nearLimits));
+    w.slowdown = c.slowdown;
+    w.motionScale = c.motionScale;
+
+    w.cycles = c.cycles;
+    w.periodP50Us = st.periodP50Us;
+    w.periodP99Us = st.periodP99Us;
+    w.jitterP99Us = st.jitterP99Us;
+    w.realtime = st.realtime;
+    w.lastMoveRequestId = c.lastMoveRequestId;
+    w.lastMoveWireId = wireId;
+    w.lastMoveWireRequestId = wireRequest;
+    w.commandFailures = c.commandFailures;
+    w.eventsDropped = m_shared->eventsDropped.load();
+    return w;
 }
 
 void ControlLoop::run()
 {
-    const auto period = std::chrono::nanoseconds(1'000'000'000LL / std::max(1, m_config.teleop.loopHz));
+    Shared &sh = *m_shared;
+    sh.realtime = makeThreadRealtime(kLoopPriority);
+    sh.local.realtime = sh.realtime.scheduling;
+    sh.local.memoryLocked = sh.realtime.memoryLocked;
+    const auto period = std::chrono::nanoseconds(1'000'000'000LL / std::clamp(m_config.teleop.loopHz, 1, 1000));
     auto deadline = Clock::now();
     auto last = deadline;
     auto lastScheduled = deadline;
     deadline += period;
     while (m_running.load()) {
-        bool early = false;
-        {
-            std::unique_lock lock(m_wakeMutex);
-            early = m_wakeCv.wait_until(lock, deadline, [this] { return m_inputPending; });
-            m_inputPending = false;
-        }
+        const bool woken = m_wake.try_acquire_until(deadline);
+        sh.wakePending.store(false);
+        if (!m_running.load())
+            break;
         const auto now = Clock::now();
         const double dt = std::chrono::duration<double>(now - last).count();
         last = now;
-        if (early && now < deadline) {
-            cycle(now, std::clamp(dt, 1e-5, 0.05)); // an extra cycle for a new input sample
+        if (woken && now < deadline) {
+            cycle(now, std::clamp(dt, 1e-5, 0.05)); // an extra cycle for a new input sample or an E-stop
             continue;
         }
-        m_periods[m_periodIndex++ % m_periods.size()] = std::chrono::duration<double, std::micro>(now - lastScheduled).count();
+        sh.periods[sh.periodCount++ % sh.periods.size()] = std::chrono::duration<double, std::micro>(now - lastScheduled).count();
         lastScheduled = now;
         deadline += period;
         cycle(now, std::clamp(dt, 1e-5, 0.05));
@@ -207,294 +388,212 @@ void ControlLoop::run()
             deadline = now; // fell far behind (debugger, suspend): restart the schedule
     }
     // Leaving: nothing may stay in motion because the console stopped.
-    if (m_plc)
-        m_plc->stopStreaming();
-}
-
-void ControlLoop::applyDecision(const core::Decision &d, const QString &what)
-{
-    if (d.transition) {
-        const QString from = QString::fromLatin1(core::describe(d.transition->from));
-        const QString to = QString::fromLatin1(core::describe(d.transition->to));
-        if (m_log)
-            m_log->log(d.transition->to == core::SystemState::Fault ? EventKind::Fault : EventKind::Transition,
-                       QStringLiteral("supervisor"), QStringLiteral("%1 → %2: %3").arg(from, to, QString::fromUtf8(d.transition->cause)),
-                       QJsonObject{{QStringLiteral("from"), from}, {QStringLiteral("to"), to},
-                                   {QStringLiteral("cause"), QString::fromUtf8(d.transition->cause)}});
-        emit stateChanged(d.transition->from, d.transition->to, QString::fromUtf8(d.transition->cause));
-        if (d.transition->to == core::SystemState::Teleoperation) {
-            // Start from where the PLC's generator is, so the first target is not a jump.
-            m_teleop.engage(m_work.setpointQ, m_work.wristMeasured);
-            m_work.targetQ = m_work.setpointQ;
-        }
-    }
-    if (d.command != core::Command::None)
-        execute(d.command, what);
-}
-
-void ControlLoop::execute(core::Command c, const QString &why)
-{
-    if (m_log)
-        m_log->log(EventKind::Command, QStringLiteral("control"), QStringLiteral("%1 (%2)").arg(QString::fromLatin1(core::describe(c)), why));
-    if (!m_plc)
-        return;
-    switch (c) {
-    case core::Command::None:
-        break;
-    case core::Command::Enable:
-        m_plc->setStop(false);
-        m_plc->enable();
-        if (m_pico)
-            m_pico->enable();
-        break;
-    case core::Command::Disable:
-        m_plc->stopStreaming();
-        m_plc->disable();
-        if (m_pico)
-            m_pico->disable();
-        break;
-    case core::Command::Home: {
-        std::uint8_t mask = 0x7;
-        {
-            std::lock_guard lock(m_requestMutex);
-            std::swap(mask, m_homeMask);
-        }
-        m_plc->home(mask);
-        if (m_pico)
-            m_pico->home();
-        break;
-    }
-    case core::Command::StartStreaming:
-        m_plc->setStreamTarget(m_work.setpointQ);
-        m_plc->startStreaming();
-        break;
-    case core::Command::StopStreaming:
-        m_plc->stopStreaming();
-        break;
-    case core::Command::Move: {
-        std::optional<MoveRequest> move;
-        {
-            std::lock_guard lock(m_requestMutex);
-            move.swap(m_pendingMove);
-        }
-        if (move) {
-            const PlcTicket t = m_plc->move(move->target, move->profile, move->synchronised, move->mask);
-            if (!t.ok() && m_log)
-                m_log->log(EventKind::Command, QStringLiteral("plc"), QStringLiteral("MOVE refused: ") + t.error.describe());
-        }
-        break;
-    }
-    case core::Command::Reset:
-        m_plc->setStop(false);
-        m_plc->reset();
-        if (m_pico)
-            m_pico->disable(); // DISABLE clears a Pico fault; ENABLE comes with the next Enable
-        break;
-    case core::Command::EStop:
-        m_plc->setEstop(true);
-        m_plc->stopStreaming();
-        if (m_pico)
-            m_pico->stop();
-        break;
-    case core::Command::ReleaseEStopAndReset:
-        m_plc->setEstop(false);
-        m_plc->setStop(false);
-        m_plc->reset();
-        if (m_pico)
-            m_pico->disable();
-        break;
-    case core::Command::Hold:
-        m_plc->stopStreaming();
-        m_plc->setStop(true);
-        if (m_pico)
-            m_pico->stop();
-        break;
+    if (m_robot) {
+        core::RobotOp op;
+        op.kind = core::RobotOpKind::StopStreaming;
+        (void)m_robot->execute(op); // a level: never refused
     }
 }
 
 void ControlLoop::cycle(Clock::time_point now, double dt)
 {
-    const double t = std::chrono::duration<double>(now - m_start).count();
-    ControlSnapshot &w = m_work;
-    w.time = now;
-    ++w.cycles;
+    Shared &sh = *m_shared;
+    std::uint64_t (*counter)() = g_allocationCounter.load(std::memory_order_relaxed);
+    const std::uint64_t allocationsBefore = counter ? counter() : 0;
 
     // --- gather ---------------------------------------------------------------------------
-    const PlcSnapshot plc = m_plc ? m_plc->latest() : PlcSnapshot{};
-    const bool plcUp = plc.link == PlcLinkState::Connected && plc.valid;
-    w.plc.health = plc.link == PlcLinkState::Connected ? LinkHealth::Up
-                 : plc.link == PlcLinkState::Connecting ? LinkHealth::Connecting
-                 : plc.link == PlcLinkState::Lost ? LinkHealth::Lost : LinkHealth::Down;
-    w.plc.detail = plc.linkReason;
-    w.plc.rttMs = plc.stats.rttLastMs;
-    w.plc.ageMs = plc.valid ? msBetween(plc.receivedAt, now) : 0.0;
-    w.plcStatus = plc.status;
-    w.plcFaultCode = plc.faultCode;
-    w.homedMask = plc.axisHomed;
-    w.limitSwitches = plc.limitSwitch;
-    w.homeSensors = plc.homeSensor;
-    w.busyMask = plc.axisBusy;
-    w.axisFaultMask = plc.axisFault;
-    w.plcTimeMs = plc.plcTimeMs;
-    w.plcRegisters = plc.raw;
-    w.measuredQ = plc.actualPosition;
-    w.measuredQd = plc.actualVelocity;
-    w.setpointQ = plc.setpointPosition;
-    w.setpointQd = plc.setpointVelocity;
-    w.setpointQdd = plc.setpointAcceleration;
-    const core::FkResult fk = m_kin.forward(plc.actualPosition);
-    w.tipValid = plc.valid && plc.homed && fk.status == core::KinematicsStatus::Ok;
-    w.tip = fk.tip;
-    w.insertion = m_kin.insertion(plc.actualPosition);
-
-    bool picoUp = false;
-    bool picoFault = false;
-    if (m_pico) {
-        const PicoSnapshot pico = m_pico->latest();
-        picoUp = pico.linkState == PicoLinkState::Connected;
-        picoFault = pico.hasTelemetry && pico.flags.fault;
-        w.pico.health = picoUp ? LinkHealth::Up
-                      : pico.linkState == PicoLinkState::Connecting ? LinkHealth::Connecting
-                      : pico.linkState == PicoLinkState::Lost ? LinkHealth::Lost : LinkHealth::Down;
-        w.pico.detail = pico.linkState == PicoLinkState::Lost ? QString::fromLatin1(toString(pico.linkReason))
-                      : pico.telemetryStale ? QStringLiteral("telemetry stale") : QString();
-        w.pico.rttMs = pico.stats.rttLastMs;
-        w.pico.ageMs = pico.hasTelemetry ? msBetween(pico.receivedAt, now) : 0.0;
-        w.wristMeasured = pico.position;
-        w.wristCurrentMa = pico.currentMa;
-        w.picoFlags = pico.flagBits;
-        w.picoAxisFaults = pico.axisFaultBits;
-    } else {
-        w.pico = LinkView{LinkHealth::Unused, QStringLiteral("endoscope profile"), 0, 0};
+    core::CycleInputs in;
+    in.t = std::chrono::duration<double>(now - sh.start).count();
+    in.dt = dt;
+    in.robot = m_robot ? m_robot->status(now) : core::RobotLinkStatus{};
+    if (m_wrist)
+        in.wrist = m_wrist->status(now);
+    if (InputSource *input = m_input.load()) {
+        const InputSample raw = input->latest();
+        const InputSample shaped = applyInputSettings(raw, m_config.input);
+        in.input.link = inputLinkState(input->state());
+        in.input.axes = shaped.axes;
+        in.input.buttons = raw.buttons;
+        in.input.ageS = std::chrono::duration<double>(now - raw.time).count();
+        in.input.rawNeutral = raw.isNeutral();
+        for (double a : raw.axes)
+            in.input.nonFinite = in.input.nonFinite || !std::isfinite(a);
     }
+    in.motionScale = m_motionScale.load();
 
-    InputSource *input = m_input.load();
-    const InputSample raw = input ? input->latest() : InputSample{};
-    const InputSample sample = applyInputSettings(raw, m_config.input);
-    w.input = sample;
-    w.clutch = input && sample.button(m_config.input.clutchButton);
-    const bool grip = input && sample.button(m_config.input.gripButton);
-    const bool estopButton = input && sample.button(m_config.input.estopButton);
-    if (input) {
-        const InputLinkState s = input->state();
-        w.input.time = raw.time;
-        w.inputLink.health = s == InputLinkState::Connected ? LinkHealth::Up
-                             : s == InputLinkState::Connecting ? LinkHealth::Connecting : LinkHealth::Down;
-        w.inputLink.detail = input->name();
-        w.inputLink.ageMs = raw.sequence ? msBetween(raw.time, now) : 0.0;
-    } else {
-        w.inputLink = LinkView{LinkHealth::Down, QStringLiteral("no input device"), 0, 0};
-    }
-    // A deflection not refreshed for longer than the stale time while the clutch is held means the
-    // device or daemon stalled → hold until the next sample. (Sources that hold a value on purpose,
-    // keyboard jog and scripts, are refreshed by the input merger.)
-    w.inputStale = w.clutch && !raw.isNeutral() && msBetween(raw.time, now) > m_config.teleop.staleInputMs;
-    // The GUI sets the camera's health under this mutex: never wait for it here.
-    if (std::unique_lock lock(m_snapshotMutex, std::try_to_lock); lock.owns_lock())
-        w.camera = m_camera;
+    std::size_t nRequests = 0;
+    while (nRequests < sh.requestBuffer.size() && sh.requests.pop(sh.requestBuffer[nRequests]))
+        ++nRequests;
+    in.requests = std::span<const core::CycleRequest>(sh.requestBuffer.data(), nRequests);
 
-    bool nonFinite = !finite(plc.actualPosition) || !finite(plc.setpointPosition);
-    for (double a : raw.axes)
-        nonFinite = nonFinite || !std::isfinite(a);
-
-    core::SupervisorInputs in;
-    in.plcLinkUp = plcUp;
-    in.picoRequired = m_pico != nullptr;
-    in.picoLinkUp = picoUp;
-    in.drivesEnabled = plc.enabled;
-    in.allHomed = plc.homed;
-    in.homing = plc.homing;
-    in.busy = plc.busy;
-    in.inPosition = plc.inPosition;
-    in.streaming = plc.streaming;
-    in.plcEStop = plc.estop || plc.faultCode == 5;
-    in.plcFault = plc.fault && !in.plcEStop;
-    in.plcFaultCode = plc.faultCode;
-    in.picoFault = picoFault;
-    if (plc.valid && plc.enabled) {
-        for (int j = 0; j < 3; ++j)
-            if (std::abs(plc.setpointPosition[j] - plc.actualPosition[j]) > m_config.robot.joints[j].maxFollowingError)
-                in.followingErrorExceeded = true;
-    }
-    in.nonFinite = nonFinite;
-    in.estopSourceActive = estopButton;
+    sh.outcomes.clear();
+    for (const core::CommandOutcome &o : sh.nextOutcomes)
+        sh.outcomes.push(o);
+    sh.nextOutcomes.clear();
+    core::CommandOutcome o;
+    while (sh.outcomes.size() < sh.outcomes.capacity() && m_robot && m_robot->nextOutcome(o))
+        sh.outcomes.push(o);
+    while (sh.outcomes.size() < sh.outcomes.capacity() && m_wrist && m_wrist->nextOutcome(o))
+        sh.outcomes.push(o);
+    in.outcomes = sh.outcomes.span();
 
     // --- decide ---------------------------------------------------------------------------
-    if (estopButton && !(m_lastButtons & (1u << m_config.input.estopButton)))
-        emergencyStop(QStringLiteral("3D-mouse E-stop button"));
-    m_lastButtons = raw.buttons;
+    sh.cycle->step(in, sh.out);
 
-    std::deque<PendingRequest> requests;
-    if (std::unique_lock lock(m_requestMutex, std::try_to_lock); lock.owns_lock())
-        requests.swap(m_requests);
-    for (const PendingRequest &r : requests) {
-        const core::Decision d = m_supervisor.request(r.request, in, t);
-        const QString what = QStringLiteral("%1 by %2").arg(QString::fromLatin1(core::describe(r.request)), r.origin);
+    // --- act: every result is checked and goes back into the next cycle --------------------
+    for (const core::RobotOp &op : sh.out.robot) {
+        if (!m_robot)
+            break;
+        const LinkResult r = m_robot->execute(op);
+        const bool streamed = op.kind == core::RobotOpKind::StreamTarget;
+        if (r.ok && op.kind == core::RobotOpKind::Move) {
+            sh.moveWireId = r.id;
+            sh.moveWireRequestId = op.requestId;
+        }
+        if (!r.ok || streamed) {
+            core::CommandOutcome x;
+            x.robotOp = op.kind;
+            x.ok = r.ok;
+            x.code = r.code;
+            x.requestId = op.requestId;
+            x.reason = r.reason;
+            sh.nextOutcomes.push(x);
+        }
+    }
+    for (const core::WristOp &op : sh.out.wrist) {
+        if (!m_wrist)
+            break;
+        const LinkResult r = m_wrist->execute(op);
+        if (!r.ok || op.kind == core::WristOpKind::Set) {
+            core::CommandOutcome x;
+            x.wrist = true;
+            x.wristOp = op.kind;
+            x.ok = r.ok;
+            x.code = r.code;
+            x.reason = r.reason;
+            sh.nextOutcomes.push(x);
+        }
+    }
+    const core::CycleSnapshot &snap = sh.cycle->snapshot();
+    m_teleopActive = snap.state == core::SystemState::Teleoperation;
+
+    // --- report: events to the reporter thread, the snapshot to whoever reads it -----------
+    for (const core::CycleEvent &e : sh.out.events)
+        if (!sh.events.push(e))
+            sh.eventsDropped.fetch_add(1, std::memory_order_relaxed);
+    if (!sh.out.events.empty() && !sh.reporterPending.exchange(true))
+        m_reporterWake.release();
+
+    ++sh.local.cycles;
+    if (sh.local.cycles % 64 == 0) {
+        const std::size_t n = std::min(sh.periodCount, sh.periods.size());
+        std::copy_n(sh.periods.begin(), n, sh.scratch.begin());
+        sh.local.periodP50Us = quantile(sh.scratch.data(), n, 0.5);
+        std::copy_n(sh.periods.begin(), n, sh.scratch.begin());
+        sh.local.periodP99Us = quantile(sh.scratch.data(), n, 0.99);
+        const double nominal = 1e6 / std::clamp(m_config.teleop.loopHz, 1, 1000);
+        for (std::size_t i = 0; i < n; ++i)
+            sh.scratch[i] = std::abs(sh.periods[i] - nominal);
+        sh.local.jitterP99Us = quantile(sh.scratch.data(), n, 0.99);
+    }
+    if (counter)
+        sh.local.allocations += counter() - allocationsBefore;
+    if (std::unique_lock lock(sh.snapMutex, std::try_to_lock); lock.owns_lock()) {
+        sh.snap = snap;
+        sh.stats = sh.local;
+        sh.lastMoveWireId = sh.moveWireId;
+        sh.lastMoveWireRequestId = sh.moveWireRequestId;
+    }
+}
+
+void ControlLoop::logEvent(const core::CycleEvent &e)
+{
+    const QString text = QString::fromUtf8(e.text);
+    switch (e.kind) {
+    case core::CycleEventKind::Transition: {
+        const QString from = QString::fromLatin1(core::describe(e.from));
+        const QString to = QString::fromLatin1(core::describe(e.to));
+        QString cause = text;
+        if (!e.detail.empty())
+            cause += QStringLiteral(": ") + QString::fromUtf8(e.detail.c_str());
         if (m_log)
-            m_log->log(EventKind::Operator, r.origin, QStringLiteral("%1: %2").arg(what, d.accepted ? QStringLiteral("accepted") : QStringLiteral("refused, ") + QString::fromUtf8(d.reason)));
-        w.lastRefusal = d.accepted ? QString() : QString::fromUtf8(d.reason);
-        emit requestDecided(r.request, d.accepted, QString::fromUtf8(d.reason));
-        if (!d.accepted && r.request == core::Request::StartMove) {
-            std::lock_guard lock(m_requestMutex);
-            m_pendingMove.reset();
-        }
-        applyDecision(d, what);
+            m_log->log(e.to == core::SystemState::Fault ? EventKind::Fault : EventKind::Transition, QStringLiteral("supervisor"),
+                       QStringLiteral("%1 → %2: %3").arg(from, to, cause),
+                       QJsonObject{{QStringLiteral("from"), from}, {QStringLiteral("to"), to}, {QStringLiteral("cause"), cause},
+                                   {QStringLiteral("t"), e.t}});
+        emit stateChanged(e.from, e.to, cause);
+        break;
     }
-    applyDecision(m_supervisor.update(in, t), QStringLiteral("supervisor"));
+    case core::CycleEventKind::RequestDecided: {
+        const QString origin = originOf(e.origin);
+        const QString what = QStringLiteral("%1 by %2").arg(QString::fromLatin1(core::describe(e.request)), origin);
+        if (m_log)
+            m_log->log(EventKind::Operator, origin,
+                       QStringLiteral("%1: %2").arg(what, e.accepted ? QStringLiteral("accepted") : QStringLiteral("refused, ") + text),
+                       QJsonObject{{QStringLiteral("request_id"), static_cast<qint64>(e.requestId)}, {QStringLiteral("t"), e.t}});
+        emit requestDecided(e.request, e.accepted, text);
+        break;
+    }
+    case core::CycleEventKind::CommandSent:
+        if (m_log)
+            m_log->log(EventKind::Command, QStringLiteral("control"),
+                       QStringLiteral("%1 (%2%3)").arg(QString::fromLatin1(core::describe(e.command)), text,
+                                                       e.origin.empty() ? QString() : QStringLiteral(" by ") + originOf(e.origin)),
+                       QJsonObject{{QStringLiteral("t"), e.t}});
+        break;
+    case core::CycleEventKind::CommandFailed:
+        if (m_log)
+            m_log->log(EventKind::Command, e.wrist ? QStringLiteral("pico") : QStringLiteral("plc"),
+                       QStringLiteral("%1 refused: %2").arg(text, QString::fromUtf8(e.detail.c_str())),
+                       QJsonObject{{QStringLiteral("t"), e.t}});
+        break;
+    case core::CycleEventKind::Notice:
+        if (m_log)
+            m_log->log(EventKind::Info, QStringLiteral("control"),
+                       e.detail.empty() ? text : QStringLiteral("%1: %2").arg(text, QString::fromUtf8(e.detail.c_str())));
+        break;
+    }
+}
 
-    // --- act ------------------------------------------------------------------------------
-    m_teleop.setMotionScale(m_motionScale.load());
-    w.motionScale = m_teleop.params().motionScale;
-    w.nearLimits = 0;
-    w.slowdown = 1.0;
-    if (m_supervisor.streamingAllowed()) {
-        core::TeleopInput ti;
-        ti.axes = sample.axes;
-        ti.clutch = w.clutch && !w.inputStale;
-        ti.grip = grip;
-        const core::TeleopOutput out = m_teleop.step(ti, dt);
-        w.nearLimits = out.nearLimits;
-        w.slowdown = out.slowdown;
-        if (out.status == core::KinematicsStatus::Ok && finite(out.targetQ)) {
-            w.targetQ = out.targetQ;
-            const PlcError e = m_plc->setStreamTarget(out.targetQ);
-            if (!e.ok() && m_log)
-                m_log->log(EventKind::Command, QStringLiteral("plc"), QStringLiteral("stream target refused: ") + e.describe());
+void ControlLoop::report()
+{
+    // The loop's voice: writes its events into the event log (file I/O happens here, never on
+    // the loop thread), emits the Qt signals and publishes the snapshot at ≤ 60 Hz.
+    Shared &sh = *m_shared;
+    bool toldRealtime = false;
+    std::uint64_t toldDropped = 0;
+    auto lastPublish = Clock::now();
+    auto drain = [&] {
+        core::CycleEvent e;
+        while (sh.events.pop(e))
+            logEvent(e);
+    };
+    while (m_running.load()) {
+        m_reporterWake.try_acquire_for(std::chrono::milliseconds(16));
+        sh.reporterPending.store(false);
+        drain();
+        const LoopStats st = stats();
+        if (!toldRealtime && st.cycles > 0) {
+            toldRealtime = true;
+            if (m_log)
+                m_log->log(EventKind::Info, QStringLiteral("control"), QString::fromUtf8(sh.realtime.describe().c_str()),
+                           QJsonObject{{QStringLiteral("sched_fifo"), sh.realtime.scheduling},
+                                       {QStringLiteral("mlockall"), sh.realtime.memoryLocked},
+                                       {QStringLiteral("loop_hz"), m_config.teleop.loopHz}});
         }
-        w.wristTarget = out.wrist;
-        if (m_pico && msBetween(m_lastWristSend, now) >= 20.0) {
-            m_lastWristSend = now;
-            m_pico->set(out.wrist);
+        if (st.eventsDropped != toldDropped) {
+            if (m_log)
+                m_log->log(EventKind::Fault, QStringLiteral("control"),
+                           QStringLiteral("%1 loop events were lost: the event writer fell behind").arg(st.eventsDropped - toldDropped));
+            toldDropped = st.eventsDropped;
         }
-    } else {
-        w.targetQ = plc.setpointPosition;
+        const auto now = Clock::now();
+        if (now - lastPublish >= std::chrono::microseconds(16'600)) {
+            lastPublish = now;
+            emit snapshotPublished(latest());
+        }
     }
-    w.nearLimitText = QString::fromLatin1(core::describeNearLimit(w.nearLimits));
-    if (w.inputStale)
-        w.nearLimitText = QStringLiteral("3D mouse input stale: holding");
-
-    // --- publish --------------------------------------------------------------------------
-    w.state = m_supervisor.state();
-    m_teleopActive = m_supervisor.streamingAllowed();
-    w.fault = m_supervisor.fault();
-    w.faultText = w.fault.reason == core::FaultReason::None ? QString() : QString::fromLatin1(core::describe(w.fault.reason));
-    if (w.fault.reason == core::FaultReason::PlcFault && plc.faultCode)
-        w.faultText += QStringLiteral(": ") + plc.describeFault();
-    w.clearHint = QString::fromLatin1(core::clearHint(w.fault.reason));
-    if (w.cycles % 64 == 0) {
-        w.periodP50Us = core::percentile(m_periods, 0.5);
-        w.periodP99Us = core::percentile(m_periods, 0.99);
-        const double nominal = 1e6 / std::max(1, m_config.teleop.loopHz);
-        std::vector<double> jitter(m_periods.size());
-        std::transform(m_periods.begin(), m_periods.end(), jitter.begin(), [&](double p) { return std::abs(p - nominal); });
-        w.jitterP99Us = core::percentile(jitter, 0.99);
-    }
-    if (std::unique_lock lock(m_snapshotMutex, std::try_to_lock); lock.owns_lock())
-        m_snapshot = w;
-    if (msBetween(m_lastPublish, now) >= 1000.0 / 60.0) {
-        m_lastPublish = now;
-        emit snapshotPublished(w);
-    }
+    drain();
 }
 
 } // namespace sc::drivers

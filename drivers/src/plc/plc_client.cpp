@@ -33,6 +33,7 @@ namespace {
 constexpr std::size_t kMaxQueuedCommands = 32;
 constexpr auto kCommandAckTimeout = 1000ms;
 constexpr auto kPlcTimeFrozenLimit = 100ms;
+constexpr int kPlcTimeFrozenMinReads = 3; ///< answered reads that must repeat PLC_TIME_MS
 constexpr int kMaxResponseTimeoutMs = 100;
 constexpr std::size_t kStatsWindow = 1024;
 constexpr std::size_t kHeartbeatRing = 4096;
@@ -232,7 +233,8 @@ struct PlcClient::Impl {
     std::array<Clock::time_point, kHeartbeatRing> hbWriteTime{};
     bool hbWritten = false;
     std::uint32_t lastPlcTime = 0;
-    Clock::time_point lastPlcTimeAdvance{};
+    Clock::time_point lastPlcTimeAdvance{}; ///< answer time of the read that brought lastPlcTime
+    int plcTimeRepeats = 0;                 ///< answered reads since then that repeated it
     bool enableSeen = false, streamSeen = false;
     Window rtt, cycleDur, jitter;
     PlcLinkStats stats;
@@ -421,6 +423,7 @@ struct PlcClient::Impl {
         inFlight.reset();
         lastPlcTime = icd::getU32(&image[icd::ir::PlcTimeMs]);
         lastPlcTimeAdvance = Clock::now();
+        plcTimeRepeats = 0;
         {
             std::lock_guard lock(streamMutex);
             streamTargetSet = false;
@@ -557,7 +560,7 @@ struct PlcClient::Impl {
             const auto t1 = Clock::now();
             rtt.add(msBetween(t0, t1));
             stats.rttLastMs = msBetween(t0, t1);
-            if (const QString e = checkImage(t1); !e.isEmpty())
+            if (const QString e = checkImage(t0, t1); !e.isEmpty())
                 return e;
             if (const QString e = serviceParameters(); !e.isEmpty())
                 return e;
@@ -579,27 +582,48 @@ struct PlcClient::Impl {
         }
     }
 
-    /// Dead-PLC detection and command confirmation on a fresh image. Returns a loss reason.
-    QString checkImage(Clock::time_point now)
+    /// Dead-PLC detection and command confirmation on a fresh image (the read was sent at
+    /// `sentAt`, its answer arrived at `now`). Returns a loss reason.
+    QString checkImage(Clock::time_point sentAt, Clock::time_point now)
     {
+        // Stale image: PLC_TIME_MS repeated by several consecutive answered reads while the PLC
+        // provably stood still for longer than the limit. The value was in the PLC's image no later
+        // than the answer of the read that brought it (lastPlcTimeAdvance), and still there after
+        // the latest read was sent (the PLC cannot look at its image for a request it has not
+        // received), so the send time of the latest read minus that answer time is a lower bound of
+        // the time the PLC did not advance. The time a read spends on the wire, in the PLC or
+        // waiting for this thread to run again is not part of it: a slow read is a slow read, not a
+        // frozen PLC, and a read that takes too long is the response timeout's business.
         const std::uint32_t plcTime = icd::getU32(&image[icd::ir::PlcTimeMs]);
         if (plcTime != lastPlcTime) {
             lastPlcTime = plcTime;
             lastPlcTimeAdvance = now;
-        } else if (now - lastPlcTimeAdvance > kPlcTimeFrozenLimit) {
-            return QStringLiteral("PLC_TIME_MS has not advanced for %1 ms (stale image)")
-                .arg(std::llround(msBetween(lastPlcTimeAdvance, now)));
+            plcTimeRepeats = 0;
+        } else {
+            ++plcTimeRepeats;
         }
+        const auto staleImage = [&] {
+            return QStringLiteral("PLC_TIME_MS has not advanced for %1 ms across %2 reads (stale image)")
+                .arg(std::llround(msBetween(lastPlcTimeAdvance, sentAt)))
+                .arg(plcTimeRepeats);
+        };
+        if (plcTimeRepeats >= kPlcTimeFrozenMinReads && sentAt - lastPlcTimeAdvance > kPlcTimeFrozenLimit)
+            return staleImage();
         if (hbWritten) {
+            // The echo lag is measured to the send time of this read as well: the PLC looked at
+            // its image after that, and how long the answer took to arrive is not the PLC's lag.
             const std::uint16_t echo = image[icd::ir::HeartbeatEcho];
             const std::uint16_t missing = static_cast<std::uint16_t>(heartbeat - echo);
             if (missing != 0) {
                 const double lagMs = missing >= kHeartbeatRing
                     ? 1e9
-                    : msBetween(hbWriteTime[static_cast<std::uint16_t>(echo + 1) % kHeartbeatRing], now);
-                if (lagMs > watchdogOnPlc / 2.0)
-                    return QStringLiteral("HEARTBEAT_ECHO %1 lags the heartbeat written (%2) by %3 ms > WATCHDOG_MS/2")
+                    : msBetween(hbWriteTime[static_cast<std::uint16_t>(echo + 1) % kHeartbeatRing], sentAt);
+                if (lagMs > watchdogOnPlc / 2.0) {
+                    const QString lag = QStringLiteral("HEARTBEAT_ECHO %1 lags the heartbeat written (%2) by %3 ms > WATCHDOG_MS/2")
                         .arg(echo).arg(heartbeat).arg(std::llround(std::min(lagMs, 1e6)));
+                    // An image that repeats PLC_TIME_MS repeats its echo too: the image is the cause.
+                    return plcTimeRepeats > 0 ? staleImage() + QStringLiteral(": ") + lag : lag;
+                }
             }
         }
         const PlcSnapshot s = PlcSnapshot::decode(image);

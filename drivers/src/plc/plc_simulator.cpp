@@ -101,6 +101,8 @@ struct PlcSimulator::Impl {
     std::vector<int> clients;
     int masterFd = -1;
     Clock::time_point masterHbChange{};
+    std::array<Clock::time_point, 16> cmdBitSetAt{};
+    Clock::time_point targetsChangedAt{};
     modbus_t *ctx = nullptr;
     modbus_mapping_t *mapping = nullptr;
 
@@ -438,6 +440,11 @@ struct PlcSimulator::Impl {
             return MODBUS_EXCEPTION_SLAVE_OR_SERVER_BUSY;
         if (next[icd::hr::Heartbeat] != holding[icd::hr::Heartbeat])
             masterHbChange = now;
+        for (int b = 0; b < 16; ++b)
+            if ((next[icd::hr::Cmd] & (1u << b)) && !(holding[icd::hr::Cmd] & (1u << b)))
+                cmdBitSetAt[static_cast<std::size_t>(b)] = now;
+        if (!std::equal(next.begin() + icd::hr::Target, next.begin() + icd::hr::Target + 6, holding.begin() + icd::hr::Target))
+            targetsChangedAt = now;
         holding = next;
         events.push_back({next, addr == icd::hr::Cmd});
         return 0;
@@ -1068,6 +1075,18 @@ std::array<std::uint16_t, icd::kInputCount> PlcSimulator::inputImage() const
 {
     std::lock_guard lock(d->mutex);
     return d->image;
+}
+
+Clock::time_point PlcSimulator::commandBitSetAt(int bit) const
+{
+    std::lock_guard lock(d->mutex);
+    return bit >= 0 && bit < 16 ? d->cmdBitSetAt[static_cast<std::size_t>(bit)] : Clock::time_point{};
+}
+
+Clock::time_point PlcSimulator::targetsChangedAt() const
+{
+    std::lock_guard lock(d->mutex);
+    return d->targetsChangedAt;
 }
 
 std::array<std::uint16_t, icd::kHoldingCount> PlcSimulator::holdingRegisters() const

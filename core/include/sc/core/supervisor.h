@@ -39,7 +39,7 @@ const char *describe(Command command);
 
 enum class FaultReason : std::uint8_t {
     None, PlcLinkLost, PicoLinkLost, PlcFault, PicoFault, FollowingError, NonFiniteValue, HomingFailed,
-    MoveFailed, StreamingLost, EnableTimeout, EmergencyStop,
+    MoveFailed, StreamingLost, EnableTimeout, EmergencyStop, CommandRefused,
 };
 const char *describe(FaultReason reason);
 /// What the operator must do to clear a fault, in plain words.
@@ -61,6 +61,9 @@ struct SupervisorInputs {
     bool plcEStop = false;       ///< PLC STATUS.ESTOP or FAULT_CODE 5
     bool picoFault = false;
     bool followingErrorExceeded = false; ///< measured by the console against the configured limit
+    std::uint8_t followingErrorAxes = 0; ///< the axes beyond it (b0 q1, b1 q2, b2 q3)
+    std::uint8_t plcAxisFault = 0;       ///< PLC AXIS_FAULT: the axes that caused a PLC fault
+    bool commandRefused = false; ///< a link refused a command the state depends on (reason in the cycle)
     bool nonFinite = false;      ///< NaN/inf seen in any input of this cycle
     bool estopSourceActive = false; ///< an E-stop button still held (the cause is not gone)
 };
@@ -83,6 +86,7 @@ struct FaultInfo {
     FaultReason reason = FaultReason::None;
     std::uint16_t plcFaultCode = 0;
     double since = 0.0; ///< [s]
+    std::uint8_t axes = 0; ///< the axes concerned, when known (b0 q1, b1 q2, b2 q3)
 };
 
 /// The guarded state machine. Not thread-safe: owned by the control loop thread.
@@ -107,7 +111,7 @@ public:
 
 private:
     Decision enter(SystemState to, double now, const char *cause, Command command);
-    Decision enterFault(FaultReason reason, std::uint16_t code, double now, Command command);
+    Decision enterFault(FaultReason reason, std::uint16_t code, double now, Command command, std::uint8_t axes = 0);
 
     SystemState m_state = SystemState::Disconnected;
     FaultInfo m_fault;

@@ -64,7 +64,7 @@ struct InputSettings {
 };
 
 struct TeleopSettings {
-    int loopHz = 100;                 ///< control loop rate, 50..500
+    int loopHz = 500;                 ///< control loop rate, 50..1000 [Hz]
     double motionScale = 0.2;         ///< 0.05..1.0
     double maxTipSpeed = 0.050;       ///< [m/s]
     double maxWristRate = 1.5707963;  ///< [rad/s]

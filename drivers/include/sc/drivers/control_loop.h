@@ -1,38 +1,39 @@
 #pragma once
 /// \file control_loop.h
-/// The master's control loop: on its own thread at a fixed period it takes the latest input
-/// sample and link snapshots, runs the supervisor, maps the input to tip and joint targets,
-/// streams them to the PLC and the wrist targets to the Pico, and publishes a snapshot to the GUI.
+/// The thin thread around the pure control cycle (sc::core::ControlCycle). At a fixed period
+/// (default 500 Hz, and at once for a new input sample during teleoperation) it reads the links'
+/// status, takes the queued requests and the links' late answers, runs one cycle, executes the
+/// cycle's commands on the links and hands its events to the reporter thread. It never blocks on
+/// the GUI (requests arrive through a lock-free queue, the snapshot leaves with try-lock), never
+/// touches a file (the reporter thread writes the event log) and allocates nothing per cycle.
+/// See docs/control-loop.md.
 
+#include "sc/core/control_cycle.h"
 #include "sc/core/kinematics.h"
 #include "sc/core/motion_law.h"
 #include "sc/core/supervisor.h"
-#include "sc/core/teleop.h"
 #include "sc/core/wrist.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/input.h"
+#include "sc/drivers/robot_link.h"
 
 #include <QObject>
 #include <QString>
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
-#include <deque>
 #include <memory>
 #include <mutex>
-#include <optional>
+#include <semaphore>
 #include <thread>
 
 namespace sc::drivers {
 
-class PlcClient;
-class PicoClient;
 class EventLog;
 
-/// Health of one link, as the status panel shows it.
-enum class LinkHealth { Unused, Down, Connecting, Up, Lost };
-const char *toString(LinkHealth health);
+/// Health of one link, as the status panel shows it: the control layer's one LinkState.
+using LinkHealth = core::LinkState;
+inline const char *toString(LinkHealth health) { return core::describe(health); }
 
 struct LinkView {
     LinkHealth health = LinkHealth::Down;
@@ -82,96 +83,108 @@ struct ControlSnapshot {
     std::uint64_t cycles = 0;
     double periodP50Us = 0.0, periodP99Us = 0.0; ///< measured loop period
     double jitterP99Us = 0.0;                    ///< |period − nominal|, p99
+    bool realtime = false;                       ///< SCHED_FIFO on the loop thread
+
+    std::uint32_t lastMoveRequestId = 0; ///< the last planned move the supervisor accepted
+    std::uint32_t lastMoveWireId = 0;    ///< its CMD_SEQ on the wire (0 until sent)
+    std::uint32_t lastMoveWireRequestId = 0; ///< the request of lastMoveWireId
+    std::uint64_t commandFailures = 0;   ///< refused or failed commands since the loop started
+    std::uint64_t eventsDropped = 0;     ///< events the reporter could not take
 };
 
 /// A planned point-to-point move (homing follow-ups, validation runs), executed by the PLC's MOVE.
-struct MoveRequest {
-    Eigen::Vector3d target = Eigen::Vector3d::Zero(); ///< [rad, m, m]
-    std::uint8_t mask = 0x7;
-    core::ProfileKind profile = core::ProfileKind::Trapezoidal;
-    bool synchronised = true;
+using MoveRequest = core::PlannedMove;
+
+/// What the loop thread measures of itself (not part of the pure cycle).
+struct LoopStats {
+    std::uint64_t cycles = 0;
+    double periodP50Us = 0.0, periodP99Us = 0.0, jitterP99Us = 0.0;
+    std::uint64_t requestsDropped = 0; ///< requests refused because the queue was full
+    std::uint64_t eventsDropped = 0;   ///< events lost because the reporter fell behind
+    std::uint64_t allocations = 0;     ///< heap allocations counted on the loop thread (when counted)
+    bool realtime = false;             ///< SCHED_FIFO in force on the loop thread
+    bool memoryLocked = false;         ///< mlockall in force
 };
 
 class ControlLoop final : public QObject {
     Q_OBJECT
 public:
-    /// \a pico may be null (endoscope profile: the Pico is not used). The clients must outlive the loop.
-    ControlLoop(const Config &config, PlcClient *plc, PicoClient *pico, EventLog *log, QObject *parent = nullptr);
+    /// \a wrist may be null (endoscope profile: no wrist). The links must outlive the loop; the
+    /// loop does not activate them (their owner does).
+    ControlLoop(const Config &config, RobotLink *robot, WristLink *wrist, EventLog *log, QObject *parent = nullptr);
     ~ControlLoop() override;
 
     void start();
     void stop();
+    bool isRunning() const { return m_running.load(); }
 
     /// Thread-safe: the input the loop reads each cycle (may be changed while running; null: none).
     void setInput(InputSource *input);
+    /// The camera's health, shown with the links (the loop does not use it).
     void setCameraHealth(const LinkView &camera);
 
-    /// Thread-safe operator requests; the outcome comes with requestDecided (and is logged).
-    void request(core::Request request, const QString &origin = QStringLiteral("operator"));
-    /// A planned move: validated (finite, soft limits) now; refused moves never reach the PLC.
-    bool requestMove(const MoveRequest &move, QString *error = nullptr);
+    /// Thread-safe operator requests (lock-free queue, never blocks). The decision comes with
+    /// requestDecided (and is logged). Returns the request id, 0 when the queue was full.
+    std::uint32_t request(core::Request request, const QString &origin = QStringLiteral("operator"));
+    /// A planned move: validated (finite, mask, soft limits) now; refused moves never reach the
+    /// loop. Returns the request id (see ControlSnapshot::lastMoveRequestId), 0 when refused.
+    std::uint32_t requestMove(const MoveRequest &move, QString *error = nullptr,
+                              const QString &origin = QStringLiteral("planner"));
     /// Homes the axes in \a mask (b0 q1, b1 q2, b2 q3); the same guards as Request::Home.
-    void requestHome(std::uint8_t mask, const QString &origin = QStringLiteral("operator"));
+    std::uint32_t requestHome(std::uint8_t mask, const QString &origin = QStringLiteral("operator"));
     void setMotionScale(double scale);
 
+    /// The latest state, with the links' details, built on the caller's thread.
     ControlSnapshot latest() const;
+    LoopStats stats() const;
     const core::Kinematics &kinematics() const { return m_kin; }
+    const Config &config() const { return m_config; }
 
-    /// E-stop from anywhere: the ESTOP bit is written at once by the PLC client (not a cycle later).
+    /// E-stop from anywhere: the ESTOP level is written at once on the caller's thread (the PLC
+    /// client wakes its worker; the Pico gets STOP), then the loop latches the EStop state in its
+    /// next cycle.
     void emergencyStop(const QString &origin);
 
+    /// Counts heap allocations on the loop thread (tests and the benchmark install a counting
+    /// operator new and set this hook; null: not counted).
+    static void setAllocationCounter(std::uint64_t (*counter)());
+
 signals:
+    /// ≤ 60 Hz, from the reporter thread.
     void snapshotPublished(const sc::drivers::ControlSnapshot &snapshot);
     void requestDecided(sc::core::Request request, bool accepted, const QString &reason);
     void stateChanged(sc::core::SystemState from, sc::core::SystemState to, const QString &cause);
 
 private:
-    struct PendingRequest {
-        core::Request request;
-        QString origin;
-    };
     void run();
     void cycle(std::chrono::steady_clock::time_point now, double dt);
-    void execute(core::Command command, const QString &why);
-    void applyDecision(const core::Decision &d, const QString &what);
+    void report();
+    void logEvent(const core::CycleEvent &e);
+    std::uint32_t enqueue(core::CycleRequest r);
 
     Config m_config;
     core::Kinematics m_kin;
-    core::TeleopMapper m_teleop;
-    PlcClient *m_plc;
-    PicoClient *m_pico;
+    RobotLink *m_robot;
+    WristLink *m_wrist;
     EventLog *m_log;
 
     std::atomic<InputSource *> m_input{nullptr};
     QMetaObject::Connection m_inputConnection;
-    // A new input sample during teleoperation runs a cycle at once (between the scheduled ones),
-    // so input → wire does not wait up to a period.
-    std::mutex m_wakeMutex;
-    std::condition_variable m_wakeCv;
-    bool m_inputPending = false;
+    // A new input sample during teleoperation runs a cycle at once (between the scheduled ones).
+    std::binary_semaphore m_wake{0};
     std::atomic<bool> m_teleopActive{false};
     std::atomic<bool> m_running{false};
     std::thread m_thread;
-
-    mutable std::mutex m_requestMutex;
-    std::deque<PendingRequest> m_requests;
-    std::optional<MoveRequest> m_pendingMove;
-    std::uint8_t m_homeMask = 0x7;
+    std::thread m_reporter;
+    std::binary_semaphore m_reporterWake{0};
     std::atomic<double> m_motionScale{0.2};
+    std::atomic<std::uint32_t> m_nextRequestId{1};
 
-    mutable std::mutex m_snapshotMutex;
-    ControlSnapshot m_snapshot;
+    struct Shared;
+    std::unique_ptr<Shared> m_shared;
+
+    mutable std::mutex m_cameraMutex; ///< GUI side only
     LinkView m_camera;
-
-    // Loop-thread state.
-    core::Supervisor m_supervisor;
-    ControlSnapshot m_work;
-    std::chrono::steady_clock::time_point m_start{};
-    std::chrono::steady_clock::time_point m_lastPublish{};
-    std::chrono::steady_clock::time_point m_lastWristSend{};
-    std::uint32_t m_lastButtons = 0;
-    std::vector<double> m_periods;
-    std::size_t m_periodIndex = 0;
 };
 
 } // namespace sc::drivers

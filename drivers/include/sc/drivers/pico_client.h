@@ -6,6 +6,7 @@
 #include "sc/core/wrist.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/pico_codec.h"
+#include "sc/drivers/robot_link.h"
 
 #include <QObject>
 #include <QString>
@@ -117,7 +118,7 @@ struct PicoSnapshot {
 };
 
 /// What a command call decided at once: queued with a sequence number, or refused.
-struct PicoCommandTicket {
+struct [[nodiscard]] PicoCommandTicket {
     std::uint32_t seq = 0; ///< 0 when refused
     QString error;         ///< why it was refused (not connected, out of range, 4 unanswered)
     bool accepted() const { return seq != 0; }
@@ -137,7 +138,7 @@ struct PicoCommandTicket {
 /// the network (only on a short internal mutex). The socket lives on the client's own thread.
 /// Signals are emitted from that thread: connect with Qt::AutoConnection (queued to receivers in
 /// other threads).
-class PicoClient final : public QObject {
+class PicoClient final : public QObject, public WristLink {
     Q_OBJECT
 public:
     static constexpr int kMaxOutstanding = 4;   ///< commands sent or queued but unanswered
@@ -178,6 +179,16 @@ public:
     PicoLinkState linkState() const;
     PicoSettings settings() const;
 
+    // --- WristLink (drivers/src/pico/pico_wrist_link.cpp) -------------------------------------
+    LinkResult configure() override;   ///< checks the settings (token, endpoint, rates)
+    LinkResult activate() override;    ///< start()
+    void deactivate() override;        ///< shutdown()
+    LinkLifecycle lifecycle() const override;
+    core::WristLinkStatus status(std::chrono::steady_clock::time_point now) const override;
+    LinkResult execute(const core::WristOp &op) override;
+    bool nextOutcome(core::CommandOutcome &out) override;
+    LinkDetail detail() const override;
+
 signals:
     void linkStateChanged(sc::drivers::PicoLinkState state, sc::drivers::PicoLinkReason reason, const QString &detail);
     /// A STAT was decoded (≈ 50 Hz).
@@ -190,6 +201,10 @@ signals:
 
 private:
     PicoCommandTicket submit(pico::CommandType type, const pico::Counts &target);
+
+    struct LinkSide;
+    static std::shared_ptr<LinkSide> makeLinkSide();
+    std::shared_ptr<LinkSide> m_link = makeLinkSide();
 
     struct Shared;
     class Worker;

@@ -14,6 +14,7 @@
 #include "sc/drivers/config.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_parameters.h"
+#include "sc/drivers/robot_link.h"
 
 #include <QMetaType>
 #include <QObject>
@@ -45,7 +46,7 @@ enum class PlcErrorKind {
 };
 
 /// A typed error with the ICD's meaning in words.
-struct PlcError {
+struct [[nodiscard]] PlcError {
     PlcErrorKind kind = PlcErrorKind::None;
     std::uint16_t code = 0; ///< Modbus exception / CMD_RESULT / FAULT_CODE, by kind
     QString detail;         ///< extra context (field name, value, errno text)
@@ -65,7 +66,7 @@ struct PlcError {
 
 /// Result of a non-blocking call: an id to match with commandFinished()/parametersFinished()
 /// (the CMD_SEQ for commands, ≥ 0x10000 for parameter writes) or the synchronous refusal.
-struct PlcTicket {
+struct [[nodiscard]] PlcTicket {
     std::uint32_t id = 0;
     PlcError error;
     bool ok() const { return error.ok(); }
@@ -134,7 +135,7 @@ struct PlcSnapshot {
 /// \note Every public method is thread-safe and non-blocking (short mutex at most), except
 /// waitFor()/waitForSnapshot(), which are meant for tests and the validation run. Signals are
 /// emitted from the worker thread; connect them queued (the default across threads).
-class PlcClient final : public QObject {
+class PlcClient final : public QObject, public RobotLink {
     Q_OBJECT
 public:
     /// `robot` gives the joint limits written as parameters and the travel used for range checks.
@@ -194,6 +195,19 @@ public:
     bool waitForSnapshot(const std::function<bool(const PlcSnapshot &)> &predicate,
                          std::chrono::milliseconds timeout) const;
 
+    // --- RobotLink (drivers/src/plc/plc_robot_link.cpp) --------------------------------------
+    /// Checks the settings and parameters (the same checks as start()) without connecting.
+    LinkResult configure() override;
+    /// start(): connect, write the parameters, cycle.
+    LinkResult activate() override;
+    /// stop().
+    void deactivate() override;
+    LinkLifecycle lifecycle() const override;
+    core::RobotLinkStatus status(std::chrono::steady_clock::time_point now) const override;
+    LinkResult execute(const core::RobotOp &op) override;
+    bool nextOutcome(core::CommandOutcome &out) override;
+    LinkDetail detail() const override;
+
 signals:
     /// Every received image (worker thread; rate = cycleHz).
     void snapshotUpdated(const sc::drivers::PlcSnapshot &snapshot);
@@ -205,6 +219,9 @@ signals:
 private:
     struct Impl;
     std::unique_ptr<Impl> d;
+    struct LinkSide;
+    static std::shared_ptr<LinkSide> makeLinkSide();
+    std::shared_ptr<LinkSide> m_link = makeLinkSide();
 };
 
 } // namespace sc::drivers

@@ -11,6 +11,7 @@
 #include <QString>
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -92,6 +93,11 @@ public:
     // --- inspection (thread-safe copies) -------------------------------------------------------
     std::array<std::uint16_t, icd::kInputCount> inputImage() const;
     std::array<std::uint16_t, icd::kHoldingCount> holdingRegisters() const;
+    /// When a write of the master last set CMD bit \a bit (0 → 1), as the server received it
+    /// (steady clock; epoch when never): where latency is measured, not by polling.
+    std::chrono::steady_clock::time_point commandBitSetAt(int bit) const;
+    /// When a write of the master last changed the TARGET registers (steady clock).
+    std::chrono::steady_clock::time_point targetsChangedAt() const;
     /// Physical axis positions [units] (what the encoder shows once homed).
     std::array<double, 3> physicalPosition() const;
     int connectionCount() const;

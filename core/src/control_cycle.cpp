@@ -1,0 +1,399 @@
+#include "sc/core/control_cycle.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sc::core {
+
+const char *describe(LinkState s)
+{
+    switch (s) {
+    case LinkState::Unused: return "not used";
+    case LinkState::Down: return "down";
+    case LinkState::Connecting: return "connecting";
+    case LinkState::Up: return "up";
+    case LinkState::Lost: return "lost";
+    }
+    return "?";
+}
+
+const char *describe(RobotOpKind k)
+{
+    switch (k) {
+    case RobotOpKind::SetStop: return "STOP level";
+    case RobotOpKind::SetEstop: return "ESTOP level";
+    case RobotOpKind::Enable: return "ENABLE";
+    case RobotOpKind::Disable: return "DISABLE";
+    case RobotOpKind::Home: return "HOME";
+    case RobotOpKind::StartStreaming: return "STREAM on";
+    case RobotOpKind::StopStreaming: return "STREAM off";
+    case RobotOpKind::StreamTarget: return "stream target";
+    case RobotOpKind::Move: return "MOVE";
+    case RobotOpKind::Reset: return "RESET";
+    }
+    return "?";
+}
+
+const char *describe(WristOpKind k)
+{
+    switch (k) {
+    case WristOpKind::Enable: return "ENABLE";
+    case WristOpKind::Disable: return "DISABLE";
+    case WristOpKind::Home: return "HOME";
+    case WristOpKind::Stop: return "STOP";
+    case WristOpKind::Set: return "SET";
+    }
+    return "?";
+}
+
+bool opAllowedIn(const RobotOp &op, SystemState state)
+{
+    switch (op.kind) {
+    case RobotOpKind::StartStreaming:
+    case RobotOpKind::StreamTarget: return state == SystemState::Teleoperation;
+    case RobotOpKind::Move: return state == SystemState::Moving;
+    case RobotOpKind::Home: return state == SystemState::Homing;
+    case RobotOpKind::Enable: return state == SystemState::Connected;
+    case RobotOpKind::Reset: return state == SystemState::Fault || state == SystemState::EStop;
+    case RobotOpKind::SetStop: return op.level || state == SystemState::Connected || state == SystemState::Fault
+                                   || state == SystemState::EStop;
+    case RobotOpKind::SetEstop: return op.level || state == SystemState::EStop;
+    case RobotOpKind::Disable:
+    case RobotOpKind::StopStreaming: return true;
+    }
+    return false;
+}
+
+namespace {
+
+bool button(std::uint32_t buttons, int n)
+{
+    return n >= 0 && n < 32 && ((buttons >> n) & 1u) != 0;
+}
+
+} // namespace
+
+ControlCycle::ControlCycle(const Kinematics &kinematics, const CycleParams &params)
+    : m_kin(kinematics), m_params(params), m_teleop(kinematics, params.teleop)
+{
+    m_snap.motionScale = params.teleop.motionScale;
+}
+
+void ControlCycle::event(CycleOutputs &out, const CycleEvent &e)
+{
+    if (!out.events.push(e))
+        ++m_snap.eventOverflow;
+}
+
+SupervisorInputs ControlCycle::observe(const CycleInputs &in)
+{
+    const RobotLinkStatus &r = in.robot;
+    SupervisorInputs s;
+    s.plcLinkUp = r.link == LinkState::Up && r.valid;
+    s.picoRequired = m_params.wristRequired;
+    s.picoLinkUp = in.wrist.link == LinkState::Up;
+    s.drivesEnabled = r.enabled;
+    s.allHomed = r.homed;
+    s.homing = r.homing;
+    s.busy = r.busy;
+    s.inPosition = r.inPosition;
+    s.streaming = r.streaming;
+    s.plcEStop = r.estop || r.faultCode == 5;
+    s.plcFault = r.fault && !s.plcEStop;
+    s.plcFaultCode = r.faultCode;
+    s.plcAxisFault = r.axisFault;
+    s.picoFault = m_params.wristRequired && in.wrist.hasTelemetry && in.wrist.fault;
+    if (r.valid && r.enabled) {
+        for (int j = 0; j < 3; ++j)
+            if (!(std::abs(r.setpoint[j] - r.actual[j]) <= m_params.maxFollowingError[static_cast<std::size_t>(j)]))
+                s.followingErrorAxes |= static_cast<std::uint8_t>(1u << j);
+        s.followingErrorExceeded = s.followingErrorAxes != 0;
+    }
+    s.nonFinite = !r.actual.allFinite() || !r.setpoint.allFinite() || in.input.nonFinite || !std::isfinite(in.dt);
+    s.estopSourceActive = button(in.input.buttons, m_params.estopButton);
+    return s;
+}
+
+void ControlCycle::feedback(const CycleInputs &in, CycleOutputs &out, SupervisorInputs &sin)
+{
+    // What the links did with earlier commands. A refusal the state depends on (enable, home,
+    // move, stream) makes a fault in a powered state; a run of refused stream or wrist targets
+    // does too: a silent loop of refusals is never normal operation.
+    for (const CommandOutcome &o : in.outcomes) {
+        if (o.ok) {
+            if (!o.wrist && o.robotOp == RobotOpKind::StreamTarget)
+                m_snap.streamRefusals = 0;
+            if (o.wrist && o.wristOp == WristOpKind::Set)
+                m_snap.wristRefusals = 0;
+            continue;
+        }
+        ++m_snap.commandFailures;
+        CycleEvent e;
+        e.kind = CycleEventKind::CommandFailed;
+        e.t = in.t;
+        e.text = o.wrist ? describe(o.wristOp) : describe(o.robotOp);
+        e.wrist = o.wrist;
+        e.requestId = o.requestId;
+        e.detail = o.reason;
+        bool fatal = false;
+        if (o.wrist) {
+            if (o.wristOp == WristOpKind::Set)
+                fatal = ++m_snap.wristRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit);
+            else
+                fatal = o.wristOp == WristOpKind::Enable || o.wristOp == WristOpKind::Home;
+        } else {
+            switch (o.robotOp) {
+            case RobotOpKind::StreamTarget:
+                fatal = ++m_snap.streamRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit);
+                break;
+            case RobotOpKind::Enable:
+            case RobotOpKind::Home:
+            case RobotOpKind::Move:
+            case RobotOpKind::StartStreaming: fatal = true; break;
+            default: break;
+            }
+        }
+        // Only in a wristed profile do wrist refusals matter.
+        if (o.wrist && !m_params.wristRequired)
+            fatal = false;
+        if (fatal && !sin.commandRefused) {
+            sin.commandRefused = true;
+            m_refusal = o.reason;
+        }
+        event(out, e);
+    }
+}
+
+void ControlCycle::issue(Command c, const CycleRequest *request, double t, const char *why, CycleOutputs &out)
+{
+    if (c == Command::None)
+        return;
+    CycleEvent e;
+    e.kind = CycleEventKind::CommandSent;
+    e.t = t;
+    e.command = c;
+    e.text = why;
+    if (request) {
+        e.requestId = request->id;
+        e.origin = request->origin;
+    }
+    event(out, e);
+
+    auto robot = [&](RobotOpKind k, bool level = false) {
+        RobotOp op;
+        op.kind = k;
+        op.level = level;
+        out.robot.push(op);
+    };
+    auto wrist = [&](WristOpKind k) {
+        if (!m_params.wristRequired)
+            return;
+        WristOp op;
+        op.kind = k;
+        out.wrist.push(op);
+    };
+    switch (c) {
+    case Command::None: break;
+    case Command::Enable:
+        robot(RobotOpKind::SetStop, false);
+        robot(RobotOpKind::Enable);
+        wrist(WristOpKind::Enable);
+        break;
+    case Command::Disable:
+        robot(RobotOpKind::StopStreaming);
+        robot(RobotOpKind::Disable);
+        wrist(WristOpKind::Disable);
+        break;
+    case Command::Home: {
+        RobotOp op;
+        op.kind = RobotOpKind::Home;
+        op.mask = request && (request->homeMask & 0x7) ? static_cast<std::uint8_t>(request->homeMask & 0x7) : 0x7;
+        out.robot.push(op);
+        wrist(WristOpKind::Home);
+        break;
+    }
+    case Command::StartStreaming: {
+        RobotOp op;
+        op.kind = RobotOpKind::StreamTarget;
+        op.target = m_snap.robot.setpoint; // start where the generator is: the first target is no jump
+        out.robot.push(op);
+        robot(RobotOpKind::StartStreaming);
+        break;
+    }
+    case Command::StopStreaming: robot(RobotOpKind::StopStreaming); break;
+    case Command::Move:
+        if (request) {
+            RobotOp op;
+            op.kind = RobotOpKind::Move;
+            op.move = request->move;
+            op.requestId = request->id;
+            out.robot.push(op);
+        }
+        break;
+    case Command::Reset:
+        robot(RobotOpKind::SetStop, false);
+        robot(RobotOpKind::Reset);
+        wrist(WristOpKind::Disable); // DISABLE clears a Pico fault; ENABLE comes with the next Enable
+        break;
+    case Command::EStop:
+        robot(RobotOpKind::SetEstop, true);
+        robot(RobotOpKind::StopStreaming);
+        wrist(WristOpKind::Stop);
+        break;
+    case Command::ReleaseEStopAndReset:
+        robot(RobotOpKind::SetEstop, false);
+        robot(RobotOpKind::SetStop, false);
+        robot(RobotOpKind::Reset);
+        wrist(WristOpKind::Disable);
+        break;
+    case Command::Hold:
+        robot(RobotOpKind::StopStreaming);
+        robot(RobotOpKind::SetStop, true);
+        wrist(WristOpKind::Stop);
+        break;
+    }
+}
+
+void ControlCycle::apply(const Decision &d, const CycleRequest *request, double t, const char *why, CycleOutputs &out)
+{
+    if (d.transition) {
+        CycleEvent e;
+        e.kind = CycleEventKind::Transition;
+        e.t = t;
+        e.from = d.transition->from;
+        e.to = d.transition->to;
+        e.text = d.transition->cause;
+        if (d.transition->to == SystemState::Fault) {
+            e.fault = m_supervisor.fault().reason;
+            if (e.fault == FaultReason::CommandRefused)
+                e.detail = m_refusal;
+        }
+        if (request)
+            e.origin = request->origin;
+        event(out, e);
+        if (d.transition->to == SystemState::Teleoperation) {
+            // Start from where the PLC's generator is, so the first target is not a jump.
+            m_teleop.engage(m_snap.robot.setpoint, m_snap.wrist.position);
+            m_snap.targetQ = m_snap.robot.setpoint;
+        }
+        if (d.transition->to == SystemState::Moving && request)
+            m_snap.lastMoveRequestId = request->id;
+    }
+    issue(d.command, request, t, why, out);
+}
+
+void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
+{
+    out.clear();
+    CycleSnapshot &w = m_snap;
+    ++w.cycles;
+    w.t = in.t;
+    w.robot = in.robot;
+    w.wrist = in.wrist;
+    w.input = in.input;
+
+    const FkResult fk = m_kin.forward(in.robot.actual);
+    w.tipValid = in.robot.valid && in.robot.homed && fk.status == KinematicsStatus::Ok;
+    w.tip = fk.tip;
+    w.insertion = m_kin.insertion(in.robot.actual);
+
+    const bool inputUp = in.input.link == LinkState::Up;
+    w.clutch = inputUp && button(in.input.buttons, m_params.clutchButton);
+    const bool grip = inputUp && button(in.input.buttons, m_params.gripButton);
+    // A deflection not refreshed for longer than the stale time while the clutch is held means the
+    // device or daemon stalled: hold until the next sample.
+    w.inputStale = w.clutch && !in.input.rawNeutral && !(in.input.ageS <= m_params.staleInputS);
+
+    SupervisorInputs sin = observe(in);
+    m_refusal = ReasonText{};
+    feedback(in, out, sin);
+
+    // An E-stop button pressed on the input device: the levels go out this cycle, first.
+    const bool estopButton = button(in.input.buttons, m_params.estopButton);
+    const bool estopEdge = estopButton && !button(m_lastButtons, m_params.estopButton);
+    m_lastButtons = in.input.buttons;
+    CycleRequest estopRequest;
+    if (estopEdge) {
+        estopRequest.request = Request::EStop;
+        estopRequest.origin.assign("3D-mouse E-stop button");
+    }
+
+    auto decide = [&](const CycleRequest &r) {
+        Decision d;
+        if (r.request == Request::StartMove
+            && (!r.move.target.allFinite() || r.move.mask == 0 || r.move.mask > 7
+                || !m_kin.withinLimits(r.move.target, LimitSet::Soft))) {
+            // Checked where it is sent as well as where it was asked for: nothing outside the
+            // soft limits reaches the PLC, whoever queued it.
+            d.accepted = false;
+            d.reason = "move target outside the soft limits or not finite";
+        } else {
+            d = m_supervisor.request(r.request, sin, in.t);
+        }
+        CycleEvent e;
+        e.kind = CycleEventKind::RequestDecided;
+        e.t = in.t;
+        e.request = r.request;
+        e.accepted = d.accepted;
+        e.requestId = r.id;
+        e.origin = r.origin;
+        e.text = d.reason;
+        event(out, e);
+        if (d.accepted)
+            w.lastRefusal = ReasonText{};
+        else
+            w.lastRefusal.assign(d.reason);
+        apply(d, &r, in.t, describe(r.request), out);
+    };
+    // Observation before requests: a fault seen in this image stops the robot first, so no
+    // request of the same cycle can send motion into it, and no request's command is taken as
+    // confirmed by an image read before the command was sent.
+    if (estopEdge)
+        decide(estopRequest);
+    apply(m_supervisor.update(sin, in.t), nullptr, in.t, "supervisor", out);
+    for (const CycleRequest &r : in.requests)
+        decide(r);
+
+    // --- act: teleoperation targets only while the supervisor is in Teleoperation ------------
+    m_teleop.setMotionScale(in.motionScale);
+    w.motionScale = m_teleop.params().motionScale;
+    w.nearLimits = 0;
+    w.slowdown = 1.0;
+    if (m_supervisor.streamingAllowed()) {
+        TeleopInput ti;
+        ti.axes = in.input.axes;
+        ti.clutch = w.clutch && !w.inputStale;
+        ti.grip = grip;
+        const TeleopOutput t = m_teleop.step(ti, std::clamp(in.dt, 0.0, 0.05));
+        w.nearLimits = t.nearLimits;
+        w.slowdown = t.slowdown;
+        if (t.status == KinematicsStatus::Ok && t.targetQ.allFinite()) {
+            w.targetQ = t.targetQ;
+            RobotOp op;
+            op.kind = RobotOpKind::StreamTarget;
+            op.target = t.targetQ;
+            out.robot.push(op);
+        }
+        w.wristTarget = t.wrist;
+        if (m_params.wristRequired && in.t - m_lastWristSend >= m_params.wristSendPeriodS - 1e-9) {
+            m_lastWristSend = in.t;
+            WristOp op;
+            op.kind = WristOpKind::Set;
+            op.target = t.wrist;
+            out.wrist.push(op);
+        }
+    } else {
+        w.targetQ = in.robot.setpoint;
+    }
+
+    w.state = m_supervisor.state();
+    w.fault = m_supervisor.fault();
+    if (w.state != SystemState::Fault)
+        w.faultDetail = ReasonText{};
+    else if (w.fault.reason == FaultReason::CommandRefused && !m_refusal.empty())
+        w.faultDetail = m_refusal;
+    if (out.robot.overflow() || out.wrist.overflow())
+        w.eventOverflow += out.robot.overflow() + out.wrist.overflow();
+}
+
+} // namespace sc::core
