@@ -167,7 +167,7 @@ private slots:
         // y deflection 0.55 → 0.5 after the 0.05 dead band; scale 0.2 → 0.5 · 0.25 m/s · 0.2 = 25 mm/s.
         QElapsedTimer feed;
         feed.start();
-        Eigen::Vector3d tipA, tipB;
+        Eigen::Vector3d tipA = Eigen::Vector3d::Zero(), tipB = Eigen::Vector3d::Zero();
         while (feed.elapsed() < 1500) {
             r->input.set({0, 0.55, 0, 0, 0, 0}, kClutch); // a 3D mouse keeps sending while deflected
             if (feed.elapsed() >= 500 && tipA.isZero())

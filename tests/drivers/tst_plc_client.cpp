@@ -102,7 +102,7 @@ double msBetween(Clock::time_point a, Clock::time_point b)
 /// measures how long PLC_TIME_MS stood still in two ways: as the client's rule bounds it (the send
 /// time of the latest read that repeated the value minus the answer time of the read that brought
 /// it) and answer to answer (what the rule used to measure, which counts a slow read against the
-/// PLC). Stop the client before the watch goes out of scope.
+/// PLC). The slots share their state, so they stay valid if the watch goes first.
 class LinkWatch {
 public:
     struct Figures {
@@ -117,10 +117,11 @@ public:
 
     explicit LinkWatch(PlcClient *client)
     {
+        auto state = m_state;
         m_image = QObject::connect(client, &PlcClient::snapshotUpdated, client,
-                                   [this](const PlcSnapshot &s) { onImage(s); }, Qt::DirectConnection);
+                                   [state](const PlcSnapshot &s) { state->onImage(s); }, Qt::DirectConnection);
         m_link = QObject::connect(client, &PlcClient::linkStateChanged, client,
-                                  [this](PlcLinkState state, const QString &reason) { onLink(state, reason); },
+                                  [state](PlcLinkState link, const QString &reason) { state->onLink(link, reason); },
                                   Qt::DirectConnection);
     }
     ~LinkWatch()
@@ -130,47 +131,51 @@ public:
     }
     Figures figures() const
     {
-        std::lock_guard lock(m_mutex);
-        return m_f;
+        std::lock_guard lock(m_state->mutex);
+        return m_state->f;
     }
 
 private:
-    void onImage(const PlcSnapshot &s)
-    {
-        const Clock::time_point answeredAt = s.receivedAt;
-        const Clock::time_point sentAt = answeredAt
-            - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(s.stats.rttLastMs));
-        std::lock_guard lock(m_mutex);
-        ++m_f.reads;
-        m_f.worstRttMs = std::max(m_f.worstRttMs, s.stats.rttLastMs);
-        if (!m_havePlcTime || s.plcTimeMs != m_plcTime) {
-            m_havePlcTime = true;
-            m_plcTime = s.plcTimeMs;
-            m_broughtAt = answeredAt;
-            m_repeats = 0;
-            return;
-        }
-        ++m_repeats;
-        m_f.worstRepeats = std::max(m_f.worstRepeats, m_repeats);
-        m_f.worstBoundMs = std::max(m_f.worstBoundMs, msBetween(m_broughtAt, sentAt));
-        m_f.worstAnswerSpanMs = std::max(m_f.worstAnswerSpanMs, msBetween(m_broughtAt, answeredAt));
-    }
-    void onLink(PlcLinkState state, const QString &reason)
-    {
-        std::lock_guard lock(m_mutex);
-        m_havePlcTime = false; // a new session starts from a new image
-        if (state == PlcLinkState::Lost) {
-            ++m_f.losses;
-            m_f.lossReasons << reason;
-        }
-    }
+    struct State {
+        std::mutex mutex;
+        Figures f;
+        bool havePlcTime = false;
+        std::uint32_t plcTime = 0;
+        Clock::time_point broughtAt{};
+        int repeats = 0;
 
-    mutable std::mutex m_mutex;
-    Figures m_f;
-    bool m_havePlcTime = false;
-    std::uint32_t m_plcTime = 0;
-    Clock::time_point m_broughtAt{};
-    int m_repeats = 0;
+        void onImage(const PlcSnapshot &s)
+        {
+            const Clock::time_point answeredAt = s.receivedAt;
+            const Clock::time_point sentAt = answeredAt
+                - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(s.stats.rttLastMs));
+            std::lock_guard lock(mutex);
+            ++f.reads;
+            f.worstRttMs = std::max(f.worstRttMs, s.stats.rttLastMs);
+            if (!havePlcTime || s.plcTimeMs != plcTime) {
+                havePlcTime = true;
+                plcTime = s.plcTimeMs;
+                broughtAt = answeredAt;
+                repeats = 0;
+                return;
+            }
+            ++repeats;
+            f.worstRepeats = std::max(f.worstRepeats, repeats);
+            f.worstBoundMs = std::max(f.worstBoundMs, msBetween(broughtAt, sentAt));
+            f.worstAnswerSpanMs = std::max(f.worstAnswerSpanMs, msBetween(broughtAt, answeredAt));
+        }
+        void onLink(PlcLinkState link, const QString &reason)
+        {
+            std::lock_guard lock(mutex);
+            havePlcTime = false; // a new session starts from a new image
+            if (link == PlcLinkState::Lost) {
+                ++f.losses;
+                f.lossReasons << reason;
+            }
+        }
+    };
+
+    std::shared_ptr<State> m_state = std::make_shared<State>();
     QMetaObject::Connection m_image, m_link;
 };
 
@@ -681,12 +686,14 @@ void TstPlcClient::linkLossDetectedAndReconnects()
 
 void TstPlcClient::slowReadIsNotAStaleImage()
 {
-    // An independent Modbus server whose PLC_TIME_MS stands still for four reads (about 40 ms at
-    // 100 Hz, well inside the ICD's 100 ms) and whose answer to the fourth reaches the client 70 ms
-    // late (inside the 100 ms response timeout). Answer to answer, PLC_TIME_MS is then unchanged for
-    // about 110 ms, and the former rule declared the link lost ("stale image") although the PLC
-    // never stood still for 100 ms. What is proven is the time from the answer that brought the
-    // value to the sending of the last read that repeated it: about 40 ms.
+    // An independent Modbus server whose image (PLC_TIME_MS and HEARTBEAT_ECHO) stands still for
+    // four reads (about 40 ms at 100 Hz, well inside the ICD's 100 ms) and whose answer to the
+    // fourth reaches the client 70 ms late (inside the 100 ms response timeout). Answer to answer,
+    // PLC_TIME_MS is then unchanged for about 110 ms, and the former rule declared the link lost
+    // ("stale image") although the PLC never stood still for 100 ms; measured to the answer, the
+    // echo lag (WATCHDOG_MS 200: limit 100 ms) would have done the same. What is proven is the time
+    // from the answer that brought the image to the sending of the last read that repeated it:
+    // about 40 ms.
     ScriptedPlc plc;
     PlcSettings s;
     s.endpoint = {QStringLiteral("127.0.0.1"), plc.port()};
@@ -1050,12 +1057,18 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
         if (!rig.run(rig.client->enable()).ok())
             failure = QStringLiteral("enable refused");
         while (failure.isEmpty() && Clock::now() < end) {
-            if (const PlcError e = rig.run(rig.client->home(7)); !e.ok()) {
+            const PlcTicket home = rig.client->home(7);
+            if (const PlcError e = rig.run(home); !e.ok()) {
                 failure = QStringLiteral("HOME: %1").arg(e.describe());
                 break;
             }
-            if (!rig.waitFor([](const PlcSnapshot &s) { return (s.homed && !s.busy && !s.homing) || s.fault || s.link != PlcLinkState::Connected; }, 20000ms)
-                || !rig.client->latest().homed) {
+            // The confirmation comes before the image that carries it is published: wait for that
+            // image, then for the end of the homing.
+            const auto seq = static_cast<std::uint16_t>(home.id);
+            const auto settled = [seq](const PlcSnapshot &s) {
+                return s.fault || s.link != PlcLinkState::Connected || (s.cmdAck == seq && s.homed && !s.busy && !s.homing);
+            };
+            if (!rig.waitFor(settled, 20000ms) || !rig.client->latest().homed) {
                 failure = QStringLiteral("homing did not finish: %1").arg(rig.client->latest().describeFault());
                 break;
             }
