@@ -109,10 +109,13 @@ public:
         std::uint64_t reads = 0;
         int losses = 0;
         QStringList lossReasons;
+        std::vector<Clock::time_point> lossTimes;
         int worstRepeats = 0;           ///< consecutive reads that repeated PLC_TIME_MS
         double worstBoundMs = 0.0;      ///< longest proven stand-still (the client's rule)
         double worstAnswerSpanMs = 0.0; ///< longest answer-to-answer span (the former rule)
         double worstRttMs = 0.0;
+        int standStillsOver50Ms = 0;    ///< proven stand-stills longer than 50 ms
+        int formerRuleOnly = 0;         ///< stand-stills the former rule took for a lost link
     };
 
     explicit LinkWatch(PlcClient *client)
@@ -143,6 +146,7 @@ private:
         std::uint32_t plcTime = 0;
         Clock::time_point broughtAt{};
         int repeats = 0;
+        double boundMs = 0.0, spanMs = 0.0; ///< of the current stand-still
 
         void onImage(const PlcSnapshot &s)
         {
@@ -153,16 +157,24 @@ private:
             ++f.reads;
             f.worstRttMs = std::max(f.worstRttMs, s.stats.rttLastMs);
             if (!havePlcTime || s.plcTimeMs != plcTime) {
+                // A stand-still that ended without a loss: the client's rule let it pass.
+                if (havePlcTime && spanMs > 100.0)
+                    ++f.formerRuleOnly;
+                if (havePlcTime && boundMs > 50.0)
+                    ++f.standStillsOver50Ms;
                 havePlcTime = true;
                 plcTime = s.plcTimeMs;
                 broughtAt = answeredAt;
                 repeats = 0;
+                boundMs = spanMs = 0.0;
                 return;
             }
             ++repeats;
+            boundMs = msBetween(broughtAt, sentAt);
+            spanMs = msBetween(broughtAt, answeredAt);
             f.worstRepeats = std::max(f.worstRepeats, repeats);
-            f.worstBoundMs = std::max(f.worstBoundMs, msBetween(broughtAt, sentAt));
-            f.worstAnswerSpanMs = std::max(f.worstAnswerSpanMs, msBetween(broughtAt, answeredAt));
+            f.worstBoundMs = std::max(f.worstBoundMs, boundMs);
+            f.worstAnswerSpanMs = std::max(f.worstAnswerSpanMs, spanMs);
         }
         void onLink(PlcLinkState link, const QString &reason)
         {
@@ -171,6 +183,7 @@ private:
             if (link == PlcLinkState::Lost) {
                 ++f.losses;
                 f.lossReasons << reason;
+                f.lossTimes.push_back(Clock::now());
             }
         }
     };
@@ -307,6 +320,72 @@ private:
     int m_hiccupDelayMs = 0;
     bool m_hiccupDone = false;
     std::atomic<bool> m_running{true};
+    std::thread m_thread;
+};
+
+/// Samples the simulator's motion-cycle counter every millisecond from a thread of its own and
+/// keeps the intervals during which it provably did not move (two samples that read the same
+/// count): the simulated PLC's own clock standing still, independently of what the client saw.
+class MotionWatch {
+public:
+    struct Stall {
+        Clock::time_point from, to;
+        double ms() const { return msBetween(from, to); }
+    };
+
+    explicit MotionWatch(const PlcSimulator &sim) : m_thread([this, &sim] { run(sim); }) {}
+    ~MotionWatch()
+    {
+        m_run = false;
+        m_thread.join();
+    }
+    double worstMs() const
+    {
+        std::lock_guard lock(m_mutex);
+        return m_worstMs;
+    }
+    std::vector<Stall> stalls() const
+    {
+        std::lock_guard lock(m_mutex);
+        return m_stalls;
+    }
+    /// True when the motion task stood still for more than 100 ms around `t`: a stall that began
+    /// before it and was seen ending no more than 200 ms after it (the watch runs late at times).
+    bool explains(Clock::time_point t) const
+    {
+        std::lock_guard lock(m_mutex);
+        for (const Stall &s : m_stalls)
+            if (s.ms() > 100.0 && s.from <= t && t <= s.to + 200ms)
+                return true;
+        return false;
+    }
+
+private:
+    void run(const PlcSimulator &sim)
+    {
+        std::uint64_t count = sim.cycles();
+        Clock::time_point first = Clock::now(), last = first;
+        while (m_run) {
+            std::this_thread::sleep_for(1ms);
+            const auto now = Clock::now();
+            const std::uint64_t c = sim.cycles();
+            std::lock_guard lock(m_mutex);
+            if (c == count) {
+                last = now;
+                m_worstMs = std::max(m_worstMs, msBetween(first, last));
+                continue;
+            }
+            if (last - first > 50ms)
+                m_stalls.push_back({first, last});
+            count = c;
+            first = last = now;
+        }
+    }
+
+    mutable std::mutex m_mutex;
+    double m_worstMs = 0.0;
+    std::vector<Stall> m_stalls;
+    std::atomic<bool> m_run{true};
     std::thread m_thread;
 };
 
@@ -1038,29 +1117,49 @@ void TstPlcClient::sustains500Hz()
 void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
 {
     // Homing cycles at the console's 100 Hz while two threads at normal priority keep both cores of
-    // the development machine busy: whatever the scheduler does to the client and to the
-    // simulator, no link loss and no PLC fault. SURGEON_SOAK_S sets the duration (default 20 s;
-    // for long runs raise QTEST_FUNCTION_TIMEOUT [ms] above it).
+    // the development machine busy. A link loss is spurious unless the simulated PLC really stood
+    // still: its motion task, watched on a thread of its own, did not run for more than 100 ms at
+    // that moment (on a loaded virtual machine that happens now and then, and then losing the link
+    // is the right answer). There must be no spurious loss; after a real one the session resumes.
+    // SURGEON_SOAK_S sets the duration (default 20 s; for long runs raise QTEST_FUNCTION_TIMEOUT
+    // [ms] above it).
     const int seconds = qEnvironmentVariableIsSet("SURGEON_SOAK_S") ? qEnvironmentVariableIntValue("SURGEON_SOAK_S") : 20;
     QVERIFY(seconds > 0);
     Rig rig(PlcSimOptions{}, 100, 200);
     LinkWatch watch(rig.client.get());
+    MotionWatch motion(*rig.sim);
     QVERIFY(rig.connect());
     const auto cycles0 = rig.client->latest().stats.cycles;
-    const auto overruns0 = rig.client->latest().stats.overruns;
     int homings = 0;
     QString failure;
     const auto start = Clock::now();
     {
         CpuHog hog(2);
         const auto end = start + std::chrono::seconds(seconds);
-        if (!rig.run(rig.client->enable()).ok())
-            failure = QStringLiteral("enable refused");
+        const auto lost = [&rig] { return rig.client->linkState() != PlcLinkState::Connected; };
+        bool enabled = false;
         while (failure.isEmpty() && Clock::now() < end) {
+            if (!enabled) {
+                if (!rig.waitFor([](const PlcSnapshot &s) { return s.link == PlcLinkState::Connected && s.valid; }, 10000ms)) {
+                    failure = QStringLiteral("no reconnection: %1").arg(rig.client->latest().linkReason);
+                    break;
+                }
+                if (rig.client->latest().fault) // the PLC's watchdog while the link was down
+                    (void)rig.run(rig.client->reset());
+                if (const PlcError e = rig.run(rig.client->enable()); !e.ok()) {
+                    if (!lost())
+                        failure = QStringLiteral("ENABLE: %1").arg(e.describe());
+                    continue;
+                }
+                enabled = true;
+            }
             const PlcTicket home = rig.client->home(7);
             if (const PlcError e = rig.run(home); !e.ok()) {
-                failure = QStringLiteral("HOME: %1").arg(e.describe());
-                break;
+                if (lost() || e.kind == PlcErrorKind::LinkLost)
+                    enabled = false;
+                else
+                    failure = QStringLiteral("HOME: %1").arg(e.describe());
+                continue;
             }
             // The confirmation comes before the image that carries it is published: wait for that
             // image, then for the end of the homing.
@@ -1068,7 +1167,12 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
             const auto settled = [seq](const PlcSnapshot &s) {
                 return s.fault || s.link != PlcLinkState::Connected || (s.cmdAck == seq && s.homed && !s.busy && !s.homing);
             };
-            if (!rig.waitFor(settled, 20000ms) || !rig.client->latest().homed) {
+            const bool done = rig.waitFor(settled, 20000ms);
+            if (lost()) {
+                enabled = false;
+                continue;
+            }
+            if (!done || !rig.client->latest().homed) {
                 failure = QStringLiteral("homing did not finish: %1").arg(rig.client->latest().describeFault());
                 break;
             }
@@ -1079,18 +1183,29 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
     const PlcSnapshot last = rig.client->latest();
     rig.client->stop();
     const LinkWatch::Figures f = watch.figures();
-    qInfo("soak %.0f s under 2 busy threads: %d homings, %llu reads (%llu overruns), %d link losses, "
-          "worst RTT %.1f ms, PLC_TIME_MS repeated by up to %d reads, proven stand-still %.1f ms, "
-          "answer to answer %.1f ms%s%s",
-          elapsed, homings, static_cast<unsigned long long>(last.stats.cycles - cycles0),
-          static_cast<unsigned long long>(last.stats.overruns - overruns0), f.losses, f.worstRttMs,
-          f.worstRepeats, f.worstBoundMs, f.worstAnswerSpanMs, f.losses ? ": " : "",
+    QStringList spurious;
+    for (std::size_t i = 0; i < f.lossTimes.size(); ++i)
+        if (!f.lossReasons[static_cast<int>(i)].contains(QLatin1String("(stale image)")) || !motion.explains(f.lossTimes[i]))
+            spurious << f.lossReasons[static_cast<int>(i)];
+    QStringList stalls;
+    for (const MotionWatch::Stall &st : motion.stalls())
+        if (st.ms() > 100.0)
+            stalls << QStringLiteral("%1 ms at %2 s").arg(std::llround(st.ms())).arg(msBetween(start, st.from) / 1000.0, 0, 'f', 1);
+    qInfo("soak %.0f s under 2 busy threads: %d homings, %llu reads, %d link losses (%lld spurious), worst RTT %.1f ms; "
+          "PLC_TIME_MS repeated by up to %d reads, proven stand-still up to %.1f ms (%d over 50 ms), answer to answer "
+          "up to %.1f ms (%d the former rule would have taken for a loss); simulator motion task stood still up to %.1f ms%s%s%s%s",
+          elapsed, homings, static_cast<unsigned long long>(last.stats.cycles - cycles0), f.losses,
+          static_cast<long long>(spurious.size()), f.worstRttMs, f.worstRepeats, f.worstBoundMs, f.standStillsOver50Ms,
+          f.worstAnswerSpanMs, f.formerRuleOnly, motion.worstMs(), stalls.isEmpty() ? "" : ", over 100 ms: ",
+          qPrintable(stalls.join(QStringLiteral(", "))), f.losses ? "; losses: " : "",
           qPrintable(f.lossReasons.join(QStringLiteral("; "))));
     QVERIFY2(failure.isEmpty(), qPrintable(failure));
-    QVERIFY2(f.losses == 0, qPrintable(f.lossReasons.join(QStringLiteral("; "))));
-    QCOMPARE(last.link, PlcLinkState::Connected);
-    QVERIFY2(!last.fault, qPrintable(last.describeFault()));
+    QVERIFY2(spurious.isEmpty(), qPrintable(spurious.join(QStringLiteral("; "))));
     QVERIFY(homings >= 1);
+    if (f.losses == 0) {
+        QCOMPARE(last.link, PlcLinkState::Connected);
+        QVERIFY2(!last.fault, qPrintable(last.describeFault()));
+    }
 }
 
 QTEST_GUILESS_MAIN(TstPlcClient)

@@ -8,6 +8,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
 namespace sc::drivers {
 
 namespace {
@@ -69,6 +73,42 @@ struct ControlLoop::Shared {
     std::atomic<std::uint64_t> eventsDropped{0};
     std::atomic<bool> wakePending{false};
     std::atomic<bool> reporterPending{false};
+    /// Wakes the loop between its deadlines (a new input sample, an E-stop): a write never
+    /// blocks the waker and takes no lock; the loop waits on it with ppoll until its deadline
+    /// (precise to the scheduler, unlike a timed semaphore wait).
+    int wakeFd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    ~Shared()
+    {
+        if (wakeFd >= 0)
+            ::close(wakeFd);
+    }
+    void wake()
+    {
+        if (!wakePending.exchange(true)) {
+            const std::uint64_t one = 1;
+            [[maybe_unused]] const auto n = ::write(wakeFd, &one, sizeof one);
+        }
+    }
+    /// Waits until \a deadline or a wake; true when woken.
+    bool waitUntil(std::chrono::steady_clock::time_point deadline)
+    {
+        const auto left = deadline - std::chrono::steady_clock::now();
+        timespec ts{};
+        if (left > std::chrono::steady_clock::duration::zero()) {
+            const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(left).count();
+            ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+            ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+        }
+        pollfd p{wakeFd, POLLIN, 0};
+        const int rc = ::ppoll(&p, 1, &ts, nullptr);
+        wakePending.store(false);
+        if (rc > 0 && (p.revents & POLLIN)) {
+            std::uint64_t count = 0;
+            [[maybe_unused]] const auto n = ::read(wakeFd, &count, sizeof count);
+            return true;
+        }
+        return false;
+    }
 
     // Published by the loop with try-lock; read by latest() on any thread.
     mutable std::mutex snapMutex;
@@ -128,7 +168,7 @@ void ControlLoop::stop()
 {
     if (!m_running.exchange(false))
         return;
-    m_wake.release();
+    m_shared->wake();
     if (m_thread.joinable())
         m_thread.join();
     m_reporterWake.release();
@@ -143,8 +183,8 @@ void ControlLoop::setInput(InputSource *input)
     if (input) {
         // Direct: runs on the input's thread and only wakes the loop (never waits).
         m_inputConnection = connect(input, &InputSource::sampleReceived, input, [this](const InputSample &) {
-            if (m_teleopActive.load() && !m_shared->wakePending.exchange(true))
-                m_wake.release();
+            if (m_teleopActive.load())
+                m_shared->wake();
         }, Qt::DirectConnection);
     }
 }
@@ -202,8 +242,7 @@ void ControlLoop::emergencyStop(const QString &origin)
     q.request = core::Request::EStop;
     q.origin.assign(origin.toStdString());
     enqueue(q);
-    if (!m_shared->wakePending.exchange(true))
-        m_wake.release();
+    m_shared->wake();
 }
 
 std::uint32_t ControlLoop::requestMove(const MoveRequest &move, QString *error, const QString &origin)
@@ -369,8 +408,7 @@ void ControlLoop::run()
     auto lastScheduled = deadline;
     deadline += period;
     while (m_running.load()) {
-        const bool woken = m_wake.try_acquire_until(deadline);
-        sh.wakePending.store(false);
+        const bool woken = sh.waitUntil(deadline);
         if (!m_running.load())
             break;
         const auto now = Clock::now();

@@ -2,6 +2,7 @@
 #include "sc/drivers/plc_client.h"
 
 #include "sc/core/stats.h"
+#include "sc/drivers/realtime.h"
 
 #include <modbus.h>
 
@@ -192,6 +193,7 @@ struct PlcClient::Impl {
     std::uint16_t nextSeq = 0;
     bool acceptCommands = false; ///< connected and ICD_VERSION == 1
     bool versionMismatch = false;
+    RealtimeResult realtime; ///< SCHED_FIFO on the worker (where permitted)
 
     // Levels (any thread).
     std::atomic<bool> enableLevel{false}, streamLevel{false}, stopLevel{false}, estopLevel{false};
@@ -323,6 +325,8 @@ struct PlcClient::Impl {
 
     void run()
     {
+        // Just below the control loop: the link's reads and writes are the loop's timing too.
+        realtime = makeThreadRealtime(kPlcLinkPriority);
         auto backoff = 100ms;
         while (true) {
             {

@@ -1,5 +1,6 @@
 // PlcSimulator: Modbus TCP server thread (select loop) + motion task thread (1 ms), ICD-PLC v1.
 #include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/realtime.h"
 
 #include "sc/core/motion_law.h"
 
@@ -998,8 +999,17 @@ bool PlcSimulator::start(QString *error)
     modbus_set_slave(d->ctx, icd::kUnitId);
     d->initState();
     d->running = true;
-    d->motionThread = std::thread([this] { d->motionLoop(); });
-    d->serverThread = std::thread([this] { d->serverLoop(); });
+    // The simulator stands for a PLC with a CPU of its own: where permitted its threads run
+    // SCHED_FIFO below the console's loop and link, so that the console's other load (camera,
+    // recording, GUI) on the same cores does not freeze the simulated PLC.
+    d->motionThread = std::thread([this] {
+        (void)makeThreadRealtime(kSimulatedPlcPriority);
+        d->motionLoop();
+    });
+    d->serverThread = std::thread([this] {
+        (void)makeThreadRealtime(kSimulatedPlcPriority);
+        d->serverLoop();
+    });
     d->log(QStringLiteral("listening on %1:%2 (ICD_VERSION %3)").arg(d->opt.bindAddress).arg(d->boundPort).arg(d->opt.icdVersion));
     return true;
 }

@@ -170,8 +170,8 @@ private:
 
     std::atomic<InputSource *> m_input{nullptr};
     QMetaObject::Connection m_inputConnection;
-    // A new input sample during teleoperation runs a cycle at once (between the scheduled ones).
-    std::binary_semaphore m_wake{0};
+    // A new input sample during teleoperation runs a cycle at once (between the scheduled ones):
+    // Shared::wake() / waitUntil().
     std::atomic<bool> m_teleopActive{false};
     std::atomic<bool> m_running{false};
     std::thread m_thread;

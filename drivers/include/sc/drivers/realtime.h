@@ -11,6 +11,8 @@ namespace sc::drivers {
 /// SCHED_FIFO priorities: the loop above the PLC link, both above everything else of the console.
 inline constexpr int kLoopPriority = 40;
 inline constexpr int kPlcLinkPriority = 39;
+/// The in-process simulated PLC (a device with its own CPU in reality): below the console's two.
+inline constexpr int kSimulatedPlcPriority = 30;
 
 struct RealtimeResult {
     bool scheduling = false;   ///< SCHED_FIFO in force on the calling thread
