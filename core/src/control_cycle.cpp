@@ -278,6 +278,13 @@ void ControlCycle::apply(const Decision &d, const CycleRequest *request, double 
         }
         if (d.transition->to == SystemState::Moving && request)
             m_snap.lastMoveRequestId = request->id;
+    } else if (!request && d.command == Command::None && d.reason && *d.reason) {
+        // The supervisor's word without a state change (a reset the device did not confirm).
+        CycleEvent e;
+        e.kind = CycleEventKind::Notice;
+        e.t = t;
+        e.text = d.reason;
+        event(out, e);
     }
     issue(d.command, request, t, why, out);
 }

@@ -119,7 +119,7 @@ struct ControlLoop::Shared {
     // Loop thread only.
     std::unique_ptr<core::ControlCycle> cycle;
     core::CycleOutputs out;
-    std::array<core::CycleRequest, 8> requestBuffer{};
+    std::array<core::CycleRequest, core::kMaxRequestsPerCycle> requestBuffer{};
     core::StaticVector<core::CommandOutcome, 64> outcomes;     // for this cycle
     core::StaticVector<core::CommandOutcome, 64> nextOutcomes; // results of this cycle's ops
     Clock::time_point start{};
@@ -534,6 +534,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
             sh.scratch[i] = std::abs(sh.periods[i] - nominal);
         sh.local.jitterP99Us = quantile(sh.scratch.data(), n, 0.99);
     }
+    sh.local.outputOverflow = snap.eventOverflow;
     if (counter)
         sh.local.allocations += counter() - allocationsBefore;
     if (std::unique_lock lock(sh.snapMutex, std::try_to_lock); lock.owns_lock()) {
@@ -599,7 +600,7 @@ void ControlLoop::report()
     // the loop thread), emits the Qt signals and publishes the snapshot at ≤ 60 Hz.
     Shared &sh = *m_shared;
     bool toldRealtime = false;
-    std::uint64_t toldDropped = 0;
+    std::uint64_t toldDropped = 0, toldOverflow = 0;
     auto lastPublish = Clock::now();
     auto drain = [&] {
         core::CycleEvent e;
@@ -624,6 +625,12 @@ void ControlLoop::report()
                 m_log->log(EventKind::Fault, QStringLiteral("control"),
                            QStringLiteral("%1 loop events were lost: the event writer fell behind").arg(st.eventsDropped - toldDropped));
             toldDropped = st.eventsDropped;
+        }
+        if (st.outputOverflow != toldOverflow) {
+            if (m_log)
+                m_log->log(EventKind::Fault, QStringLiteral("control"),
+                           QStringLiteral("%1 loop events or commands did not fit a cycle").arg(st.outputOverflow - toldOverflow));
+            toldOverflow = st.outputOverflow;
         }
         const auto now = Clock::now();
         if (now - lastPublish >= std::chrono::microseconds(16'600)) {

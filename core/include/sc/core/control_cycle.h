@@ -230,9 +230,12 @@ struct CycleInputs {
 
 /// What one cycle decides. The thread executes robot then wrist ops, in order.
 struct CycleOutputs {
-    StaticVector<RobotOp, 24> robot;
-    StaticVector<WristOp, 12> wrist;
-    StaticVector<CycleEvent, 24> events;
+    // Sized for the worst cycle: 8 requests of at most 3 robot ops each, the supervisor's own
+    // command and a stream target; an op that did not fit would be a lost command, so the
+    // thread never passes more than 8 requests per cycle.
+    StaticVector<RobotOp, 48> robot;
+    StaticVector<WristOp, 24> wrist;
+    StaticVector<CycleEvent, 128> events;
     void clear()
     {
         robot.clear();
@@ -266,8 +269,11 @@ struct CycleSnapshot {
     std::uint32_t streamRefusals = 0;    ///< consecutive refused stream targets
     std::uint32_t wristRefusals = 0;     ///< consecutive refused wrist targets
     std::uint64_t commandFailures = 0;   ///< refused or failed commands since start
-    std::uint64_t eventOverflow = 0;     ///< events that did not fit a cycle's outputs
+    std::uint64_t eventOverflow = 0;     ///< events or ops that did not fit a cycle's outputs
 };
+
+/// At most this many requests per cycle (the rest wait in the queue for the next cycle).
+inline constexpr std::size_t kMaxRequestsPerCycle = 8;
 
 /// The control cycle. Not thread-safe: owned by the loop thread. Holds the supervisor and the
 /// teleoperation mapper it composes.

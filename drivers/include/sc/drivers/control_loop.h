@@ -101,6 +101,7 @@ struct LoopStats {
     double periodP50Us = 0.0, periodP99Us = 0.0, jitterP99Us = 0.0;
     std::uint64_t requestsDropped = 0; ///< requests refused because the queue was full
     std::uint64_t eventsDropped = 0;   ///< events lost because the reporter fell behind
+    std::uint64_t outputOverflow = 0;  ///< events or commands that did not fit a cycle's outputs
     std::uint64_t allocations = 0;     ///< heap allocations counted on the loop thread (when counted)
     bool realtime = false;             ///< SCHED_FIFO in force on the loop thread
     bool memoryLocked = false;         ///< mlockall in force

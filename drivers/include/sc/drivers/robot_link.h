@@ -19,8 +19,10 @@
 /// after WATCHDOG_MS, the Pico stops its motors when the session ends).
 ///
 /// Rules for the loop-facing calls (status(), execute(), nextOutcome()): thread-safe, never block
-/// on the network, never wait for the GUI, and allocate nothing on success. A command's result is
-/// [[nodiscard]]: the loop feeds every refusal back into its cycle.
+/// on the network, never wait for the GUI. status(), nextOutcome() and the per-cycle commands
+/// (levels, stream targets) allocate nothing; a queued command (ENABLE, HOME, MOVE, RESET, a Pico
+/// command) may allocate in the client's queue — rare, operator-paced, never per cycle. A
+/// command's result is [[nodiscard]]: the loop feeds every refusal back into its cycle.
 
 #include "sc/core/control_cycle.h"
 
@@ -81,7 +83,7 @@ public:
     /// The newest decoded status, with its age at \a now. Allocation-free.
     virtual core::RobotLinkStatus status(std::chrono::steady_clock::time_point now) const = 0;
     /// Executes one command: levels at once, commands queued (their answer comes later through
-    /// nextOutcome()). Allocation-free when accepted.
+    /// nextOutcome()).
     [[nodiscard]] virtual LinkResult execute(const core::RobotOp &op) = 0;
     /// The next late answer of a command (a PLC CMD_RESULT, a timeout, a lost link): false when
     /// there is none. Allocation-free.
