@@ -5,6 +5,7 @@
 
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_simulator.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
@@ -218,17 +219,18 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
     }
     if (cmd == QLatin1String("home")) {
         step.op = ScenarioOp::Home;
-        if (!p.count(0, 3, "home [all | q1 q2 q3]"))
+        if (!p.count(0, 4, "home [all | q1 q2 q3 wrist]"))
             return done(false);
         if (t.size() == 1 || (t.size() == 2 && t[1] == QLatin1String("all"))) {
-            step.mask = 0x7;
+            step.mask = core::kHomeAll;
             return true;
         }
         step.mask = 0;
         for (int i = 1; i < t.size(); ++i) {
-            const int j = t[i] == QLatin1String("q1") ? 0 : t[i] == QLatin1String("q2") ? 1 : t[i] == QLatin1String("q3") ? 2 : -1;
+            const int j = t[i] == QLatin1String("q1") ? 0 : t[i] == QLatin1String("q2") ? 1 : t[i] == QLatin1String("q3") ? 2
+                        : t[i] == QLatin1String("wrist") ? 3 : -1;
             if (j < 0) {
-                error = QStringLiteral("home: unknown axis '%1' (expected all, q1, q2 or q3)").arg(t[i]);
+                error = QStringLiteral("home: unknown axis '%1' (expected all, q1, q2, q3 or wrist)").arg(t[i]);
                 return false;
             }
             if (step.mask & (1u << j)) {
@@ -238,6 +240,55 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             step.mask |= static_cast<std::uint8_t>(1u << j);
         }
         return true;
+    }
+    if (cmd == QLatin1String("tool")) {
+        step.op = ScenarioOp::Tool;
+        if (!p.count(1, 1, "tool endoscope|instrument"))
+            return done(false);
+        if (t[1] != QLatin1String("endoscope") && t[1] != QLatin1String("instrument")) {
+            error = QStringLiteral("tool: unknown profile '%1' (expected endoscope or instrument)").arg(t[1]);
+            return false;
+        }
+        step.word = t[1];
+        return true;
+    }
+    if (cmd == QLatin1String("sim")) {
+        // sim pico restart | sim pico stall on|off | sim pico overcurrent roll|pitch|yaw|grip
+        // sim pico refuse_sets on|off | sim pico drop
+        step.op = ScenarioOp::Sim;
+        if (!p.count(2, 3, "sim pico restart|drop|stall on|off|refuse_sets on|off|overcurrent AXIS"))
+            return done(false);
+        if (t[1] != QLatin1String("pico")) {
+            error = QStringLiteral("sim: unknown device '%1' (expected pico)").arg(t[1]);
+            return false;
+        }
+        const QString what = t[2];
+        step.word = what;
+        if (what == QLatin1String("restart") || what == QLatin1String("drop"))
+            return done(p.count(2, 2, "sim pico restart|drop"));
+        if (what == QLatin1String("stall") || what == QLatin1String("refuse_sets")) {
+            if (!p.count(3, 3, "sim pico stall|refuse_sets on|off"))
+                return done(false);
+            const auto on = p.onOff(3);
+            if (!on)
+                return done(false);
+            step.on = *on;
+            return true;
+        }
+        if (what == QLatin1String("overcurrent")) {
+            if (!p.count(3, 3, "sim pico overcurrent roll|pitch|yaw|grip"))
+                return done(false);
+            const QStringList axes{QStringLiteral("roll"), QStringLiteral("pitch"), QStringLiteral("yaw"), QStringLiteral("grip")};
+            const int axis = static_cast<int>(axes.indexOf(t[3]));
+            if (axis < 0) {
+                error = QStringLiteral("sim pico overcurrent: unknown axis '%1' (expected roll, pitch, yaw or grip)").arg(t[3]);
+                return false;
+            }
+            step.mask = static_cast<std::uint8_t>(axis);
+            return true;
+        }
+        error = QStringLiteral("sim pico: unknown injection '%1' (expected restart, drop, stall, refuse_sets, overcurrent)").arg(what);
+        return false;
     }
     if (cmd == QLatin1String("move_to")) {
         step.op = ScenarioOp::MoveTo;
@@ -392,6 +443,10 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             }
             return true;
         }
+        if (what == QLatin1String("wrist_homed")) {
+            step.op = ScenarioOp::ExpectWristHomed;
+            return done(p.count(1, 1, "expect wrist_homed"));
+        }
         if (what == QLatin1String("within_limits")) {
             step.op = ScenarioOp::ExpectWithinLimits;
             return done(p.count(1, 1, "expect within_limits"));
@@ -436,7 +491,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             }
             return true;
         }
-        error = QStringLiteral("unknown expectation '%1' (expected state, tip, moved, stayed, within_limits, fault, refused, near_limit, plc_bit)").arg(what);
+        error = QStringLiteral("unknown expectation '%1' (expected state, tip, moved, stayed, within_limits, wrist_homed, fault, refused, near_limit, plc_bit)").arg(what);
         return false;
     }
     error = QStringLiteral("unknown command '%1'").arg(cmd);
@@ -931,6 +986,39 @@ std::optional<QString> Runner::execute(std::size_t index)
         m_note = QStringLiteral("seen %1").arg(seen);
         return std::nullopt;
     }
+    case ScenarioOp::ExpectWristHomed: {
+        const drivers::ControlSnapshot s = loop()->latest();
+        if (s.pico.health == drivers::LinkHealth::Unused)
+            return QStringLiteral("expected the wrist homed, but the tool profile has no wrist");
+        if (!(s.picoFlags & drivers::pico::kFlagHomed))
+            return QStringLiteral("expected the wrist homed, the instrument reports flags 0x%1").arg(s.picoFlags, 2, 16, QLatin1Char('0'));
+        return std::nullopt;
+    }
+    case ScenarioOp::Tool: {
+        QString error;
+        const core::ToolKind tool = step.word == QLatin1String("instrument") ? core::ToolKind::Instrument : core::ToolKind::Endoscope;
+        if (!m_system.setTool(tool, &error))
+            return QStringLiteral("tool %1 refused: %2").arg(step.word, error);
+        m_note = QStringLiteral("tool profile %1").arg(step.word);
+        return std::nullopt;
+    }
+    case ScenarioOp::Sim: {
+        drivers::PicoSimulator *sim = m_system.picoSimulator();
+        if (!sim)
+            return QStringLiteral("sim: the simulated Pico runs only with --simulate");
+        if (step.word == QLatin1String("restart"))
+            sim->powerCycle();
+        else if (step.word == QLatin1String("drop"))
+            sim->dropConnection();
+        else if (step.word == QLatin1String("stall"))
+            sim->setTelemetryStalled(step.on);
+        else if (step.word == QLatin1String("refuse_sets"))
+            sim->setRefuseSets(step.on);
+        else if (step.word == QLatin1String("overcurrent"))
+            sim->injectOvercurrent(static_cast<drivers::pico::Axis>(step.mask));
+        m_note = QStringLiteral("injected into the simulated Pico");
+        return std::nullopt;
+    }
     case ScenarioOp::ExpectWithinLimits:
         if (m_seen.limitExcessJoint >= 0) {
             const int j = m_seen.limitExcessJoint;
@@ -1012,14 +1100,21 @@ void Runner::leaveSafe()
 
 int Runner::run()
 {
-    const QMetaObject::Connection c = QObject::connect(
-        loop(), &drivers::ControlLoop::requestDecided, loop(),
-        [this](core::Request r, bool accepted, const QString &reason) {
-            const std::uint64_t cycles = loop()->latest().cycles;
-            std::lock_guard lock(m_decidedMutex);
-            m_decided.push_back({r, accepted, reason, cycles});
-        },
-        Qt::DirectConnection);
+    // The decisions of the loop, also of a loop recreated by `tool` (a new configuration).
+    QMetaObject::Connection c;
+    auto follow = [this, &c] {
+        QObject::disconnect(c);
+        c = QObject::connect(
+            loop(), &drivers::ControlLoop::requestDecided, loop(),
+            [this](core::Request r, bool accepted, const QString &reason) {
+                const std::uint64_t cycles = loop()->latest().cycles;
+                std::lock_guard lock(m_decidedMutex);
+                m_decided.push_back({r, accepted, reason, cycles});
+            },
+            Qt::DirectConnection);
+    };
+    follow();
+    const QMetaObject::Connection recreated = QObject::connect(&m_system, &ConsoleSystem::loopRecreated, &m_system, follow);
     m_clock.start();
     if (m_system.eventLog())
         m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
@@ -1046,6 +1141,7 @@ int Runner::run()
               << Qt::endl;
     }
     leaveSafe();
+    QObject::disconnect(recreated);
     QObject::disconnect(c);
     if (code == 0) {
         m_out << QStringLiteral("scenario %1: every expectation held (%2 steps, %3 s)")

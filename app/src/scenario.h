@@ -8,6 +8,7 @@
 #include "console_options.h"
 
 #include "sc/core/kinematics.h"
+#include "sc/core/control_cycle.h"
 #include "sc/core/supervisor.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/keyboard_jog_input.h"
@@ -38,7 +39,9 @@ enum class ScenarioOp {
     Wait, WaitState, Mark, Screenshot,
     // expectations
     ExpectState, ExpectTip, ExpectMoved, ExpectFault, ExpectRefused, ExpectPlcBit, ExpectNearLimit,
-    ExpectStayed, ExpectWithinLimits,
+    ExpectStayed, ExpectWithinLimits, ExpectWristHomed,
+    // the tool profile (drives off) and the simulated devices (with --simulate only)
+    Tool, Sim,
 };
 
 /// What `expect moved` and `expect stayed` measure.
@@ -54,7 +57,7 @@ struct ScenarioStep {
     int line = 0;                      ///< 1-based source line (first line of an input block)
     QString text;                      ///< the source line, trimmed, without its comment
     core::SystemState state = core::SystemState::Disconnected; ///< wait_state, expect state
-    std::uint8_t mask = 0x7;           ///< home: b0 q1, b1 q2, b2 q3
+    std::uint8_t mask = core::kHomeAll; ///< home: b0 q1, b1 q2, b2 q3, b3 the wrist
     Eigen::Vector3d point = Eigen::Vector3d::Zero(); ///< move_to, expect tip [m]
     double value = 0.0;                ///< scale; tolerance [m]; lower bound [SI]
     std::optional<double> upper;       ///< upper bound [SI] (expect moved, expect stayed)

@@ -92,9 +92,12 @@ SupervisorInputs ControlCycle::observe(const CycleInputs &in)
     s.plcLinkUp = r.link == LinkState::Up && r.valid;
     s.picoRequired = m_params.wristRequired;
     s.picoLinkUp = in.wrist.link == LinkState::Up;
-    s.drivesEnabled = r.enabled;
-    s.allHomed = r.homed;
-    s.homing = r.homing;
+    // With a wrist, "drives on" and "homed" mean the robot's and the instrument's (STAT flags):
+    // a Pico that comes back unhomed keeps the console out of Ready until the wrist is homed.
+    const bool wrist = m_params.wristRequired;
+    s.drivesEnabled = r.enabled && (!wrist || in.wrist.enabled);
+    s.allHomed = r.homed && (!wrist || in.wrist.homed);
+    s.homing = r.homing || (wrist && in.wrist.homing);
     s.busy = r.busy;
     s.inPosition = r.inPosition;
     s.streaming = r.streaming;
@@ -102,7 +105,11 @@ SupervisorInputs ControlCycle::observe(const CycleInputs &in)
     s.plcFault = r.fault && !s.plcEStop;
     s.plcFaultCode = r.faultCode;
     s.plcAxisFault = r.axisFault;
-    s.picoFault = m_params.wristRequired && in.wrist.hasTelemetry && in.wrist.fault;
+    s.picoFault = wrist && in.wrist.hasTelemetry && in.wrist.fault;
+    s.picoAxisFaults = in.wrist.axisFaults;
+    s.picoFlags = in.wrist.flagBits;
+    s.picoTelemetryLost = wrist && in.wrist.link == LinkState::Up && in.wrist.hasTelemetry
+                       && !(in.wrist.telemetryAgeS <= m_params.wristLostAgeS);
     if (r.valid && r.enabled) {
         for (int j = 0; j < 3; ++j)
             if (!(std::abs(r.setpoint[j] - r.actual[j]) <= m_params.maxFollowingError[static_cast<std::size_t>(j)]))
@@ -138,7 +145,9 @@ void ControlCycle::feedback(const CycleInputs &in, CycleOutputs &out, Supervisor
         bool fatal = false;
         if (o.wrist) {
             if (o.wristOp == WristOpKind::Set)
-                fatal = ++m_snap.wristRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit);
+                // ERR STATE (not enabled, not homed, fault) at once, in the Pico's own words; any
+                // other refusal when it repeats.
+                fatal = ++m_snap.wristRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit) || o.stateRefusal;
             else
                 fatal = o.wristOp == WristOpKind::Enable || o.wristOp == WristOpKind::Home;
         } else {
@@ -205,11 +214,15 @@ void ControlCycle::issue(Command c, const CycleRequest *request, double t, const
         wrist(WristOpKind::Disable);
         break;
     case Command::Home: {
-        RobotOp op;
-        op.kind = RobotOpKind::Home;
-        op.mask = request && (request->homeMask & 0x7) ? static_cast<std::uint8_t>(request->homeMask & 0x7) : 0x7;
-        out.robot.push(op);
-        wrist(WristOpKind::Home);
+        const std::uint8_t mask = request && (request->homeMask & kHomeAll) ? static_cast<std::uint8_t>(request->homeMask & kHomeAll) : kHomeAll;
+        if (mask & kHomeRobot) {
+            RobotOp op;
+            op.kind = RobotOpKind::Home;
+            op.mask = static_cast<std::uint8_t>(mask & kHomeRobot);
+            out.robot.push(op);
+        }
+        if (mask & kHomeWrist)
+            wrist(WristOpKind::Home);
         break;
     }
     case Command::StartStreaming: {
@@ -265,6 +278,7 @@ void ControlCycle::apply(const Decision &d, const CycleRequest *request, double 
         e.text = d.transition->cause;
         if (d.transition->to == SystemState::Fault) {
             e.fault = m_supervisor.fault().reason;
+            e.faultInfo = m_supervisor.fault();
             if (e.fault == FaultReason::CommandRefused)
                 e.detail = m_refusal;
         }
@@ -366,7 +380,15 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     w.motionScale = m_teleop.params().motionScale;
     w.nearLimits = 0;
     w.slowdown = 1.0;
-    if (m_supervisor.streamingAllowed()) {
+    // Stale device data is a safety input: teleoperation holds (no target, no wrist SET; the PLC
+    // keeps the last target) until it is fresh again; the supervisor faults beyond the ICD's limits.
+    w.holdReason = "";
+    if (m_params.wristRequired && (!in.wrist.hasTelemetry || !(in.wrist.telemetryAgeS <= m_params.wristHoldAgeS)))
+        w.holdReason = "instrument telemetry stale: holding";
+    else if (!(in.robot.ageS <= m_params.robotHoldAgeS))
+        w.holdReason = "PLC status image stale: holding";
+    const bool holding = *w.holdReason != '\0';
+    if (m_supervisor.streamingAllowed() && !holding) {
         TeleopInput ti;
         ti.axes = in.input.axes;
         ti.clutch = w.clutch && !w.inputStale;
@@ -389,7 +411,7 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
             op.target = t.wrist;
             out.wrist.push(op);
         }
-    } else {
+    } else if (!m_supervisor.streamingAllowed()) {
         w.targetQ = in.robot.setpoint;
     }
 

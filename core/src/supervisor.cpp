@@ -68,6 +68,7 @@ const char *describe(FaultReason r)
     case FaultReason::EnableTimeout: return "PLC did not power the drives";
     case FaultReason::EmergencyStop: return "emergency stop";
     case FaultReason::CommandRefused: return "a command was refused";
+    case FaultReason::PicoTelemetryLost: return "instrument telemetry lost";
     }
     return "?";
 }
@@ -88,6 +89,7 @@ const char *clearHint(FaultReason r)
     case FaultReason::EnableTimeout: return "check the drive power, then Reset fault";
     case FaultReason::EmergencyStop: return "release every E-stop, then Reset E-stop";
     case FaultReason::CommandRefused: return "remove the cause the refusal names, then Reset fault";
+    case FaultReason::PicoTelemetryLost: return "check the instrument cable and controller, then Reset fault";
     }
     return "";
 }
@@ -250,7 +252,8 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
 
     if (m_state == SystemState::Fault) {
         const bool linksUp = in.plcLinkUp && (!in.picoRequired || in.picoLinkUp);
-        if (m_resetPending && linksUp && !in.plcFault && !in.picoFault && !in.followingErrorExceeded) {
+        if (m_resetPending && linksUp && !in.plcFault && !in.picoFault && !in.followingErrorExceeded
+            && !(in.picoRequired && in.picoTelemetryLost)) {
             m_resetPending = false;
             m_fault = FaultInfo{};
             return enter(SystemState::Connected, now, "fault cleared", Command::None);
@@ -277,8 +280,14 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
     }
     if (in.plcFault)
         return enterFault(FaultReason::PlcFault, in.plcFaultCode, now, Command::Hold, in.plcAxisFault);
-    if (in.picoFault)
-        return enterFault(FaultReason::PicoFault, 0, now, Command::Hold);
+    if (in.picoFault) {
+        const Decision d = enterFault(FaultReason::PicoFault, 0, now, Command::Hold);
+        m_fault.wristAxes = in.picoAxisFaults;
+        m_fault.wristFlags = in.picoFlags;
+        return d;
+    }
+    if (powered && in.picoRequired && in.picoTelemetryLost)
+        return enterFault(FaultReason::PicoTelemetryLost, 0, now, Command::Hold);
     if (powered && in.followingErrorExceeded)
         return enterFault(FaultReason::FollowingError, 0, now, Command::Hold, in.followingErrorAxes);
     if (in.commandRefused && (powered || m_enablePending))

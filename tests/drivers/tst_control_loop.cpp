@@ -307,6 +307,98 @@ private slots:
         feeder.join();
     }
 
+    // ICD-PICO: STAT at 50 Hz. Older than 3 periods (60 ms): teleoperation holds, no wrist SET
+    // and no new target; older than the Pico's watchdog (250 ms): Fault "instrument telemetry
+    // lost", with no SET sent after the hold began.
+    void stalledWristTelemetryHoldsThenFaults()
+    {
+        auto r = makeRig(true);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        std::atomic<bool> feeding{true};
+        std::thread feeder([&] {
+            while (feeding) {
+                r->input.set({0.0, 0.6, 0, 0.5, 0, 0}, kClutch);
+                std::this_thread::sleep_for(5ms);
+            }
+        });
+        QTest::qWait(300);
+        QVERIFY2(r->loop->latest().holdReason.isEmpty(), qPrintable(r->loop->latest().holdReason));
+        QElapsedTimer t;
+        t.start();
+        r->picoSim->setTelemetryStalled(true);
+        QTRY_VERIFY_WITH_TIMEOUT(!r->loop->latest().holdReason.isEmpty(), 500);
+        const qint64 holdMs = t.elapsed();
+        const std::uint64_t commandsAtHold = r->picoSim->state().commands;
+        const auto targetsAtHold = wireTargets(*r->plcSim);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 1000);
+        const qint64 faultMs = t.elapsed();
+        feeding = false;
+        feeder.join();
+        const drivers::ControlSnapshot s = r->loop->latest();
+        qInfo("telemetry stalled: hold after %lld ms, Fault after %lld ms: %s", holdMs, faultMs, qPrintable(s.faultText));
+        QCOMPARE(s.fault.reason, core::FaultReason::PicoTelemetryLost);
+        QVERIFY2(s.faultText.contains(QStringLiteral("instrument telemetry lost")), qPrintable(s.faultText));
+        QVERIFY(holdMs < 60 + 100);   // 60 ms and the loop's and the check's periods
+        QVERIFY(faultMs < 250 + 150);
+        QCOMPARE(wireTargets(*r->plcSim), targetsAtHold); // the robot held its last target
+        // Commands after the hold: PINGs (the client's keep-alive) and the Fault's STOP, never a SET:
+        // the simulator's target did not change.
+        const auto target = r->picoSim->state().target;
+        QTest::qWait(200);
+        QCOMPARE(r->picoSim->state().target, target);
+        QVERIFY(r->picoSim->state().commands >= commandsAtHold);
+        r->picoSim->setTelemetryStalled(false);
+    }
+
+    // A fault in the Pico's words: what, where, what to do — the same text on the status panel
+    // and in the event log.
+    void wristFaultNamesTheAxis()
+    {
+        auto r = makeRig(true);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        r->input.set({0.0, 0.0, 0, 0.8, 0.5, 0}, kClutch);
+        r->picoSim->injectOvercurrent(drivers::pico::kAxisPitch);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 2000);
+        const QString text = r->loop->latest().faultText;
+        qInfo("%s", qPrintable(text));
+        QVERIFY2(text.startsWith(QStringLiteral("instrument: overcurrent on pitch — motors stopped; DISABLE then ENABLE")), qPrintable(text));
+        bool logged = false;
+        QTRY_VERIFY_WITH_TIMEOUT([&] {
+            for (const drivers::Event &e : r->log.recent())
+                logged = logged || (e.kind == drivers::EventKind::Fault && e.message.contains(text));
+            return logged;
+        }(), 2000);
+    }
+
+    // A Pico that loses power mid-teleoperation comes back unhomed: the console faults (link
+    // lost), and after the reset and enable it stays Enabled — asking for wrist homing — until
+    // the wrist is homed; only then Ready.
+    void restartedPicoNeedsWristHoming()
+    {
+        auto r = makeRig(true);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        r->picoSim->powerCycle();
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 2000);
+        QCOMPARE(r->loop->latest().fault.reason, core::FaultReason::PicoLinkLost);
+        QTRY_COMPARE_WITH_TIMEOUT(r->loop->latest().pico.health, drivers::LinkHealth::Up, 5000);
+        r->loop->request(core::Request::ResetFault);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Connected, 3000);
+        r->loop->request(core::Request::Enable);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Enabled, 3000);
+        QTest::qWait(1500); // stays there: the PLC is homed, the wrist is not
+        QCOMPARE(r->state(), core::SystemState::Enabled);
+        QVERIFY(!(r->loop->latest().picoFlags & drivers::pico::kFlagHomed));
+        r->loop->request(core::Request::EngageTeleop);
+        QTRY_VERIFY_WITH_TIMEOUT(!r->loop->latest().lastRefusal.isEmpty(), 2000);
+        QCOMPARE(r->state(), core::SystemState::Enabled);
+        r->loop->requestHome(core::kHomeWrist, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Ready, 5000);
+        QVERIFY(r->loop->latest().picoFlags & drivers::pico::kFlagHomed);
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

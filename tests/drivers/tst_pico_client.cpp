@@ -173,6 +173,7 @@ private slots:
     void gripForceLimit();
     void delayedAnswersTimeOut();
     void commandsFromOtherThreads();
+    void stopHasItsOwnLane();
 
 private:
     bool startClient(PicoClient &client);
@@ -677,6 +678,38 @@ void TestPicoClient::commandsFromOtherThreads()
     QVERIFY(accepted.load() > 20);
     QCOMPARE(oks, accepted.load());
     QVERIFY(client.latest().authenticated);
+}
+
+// ICD-PICO allows 4 unanswered commands and answers a fifth ERR BUSY. The client keeps the
+// fourth slot for STOP: with the window full of ordinary commands (the Pico answering slowly),
+// a further command is refused by the client, and STOP is still sent and answered OK.
+void TestPicoClient::stopHasItsOwnLane()
+{
+    PicoClient client(settingsFor(m_sim->port())); // commandTimeoutMs = 100
+    QVERIFY(startClient(client));
+    m_sim->setAnswerDelay(60);
+    QTest::qWait(30);
+    int accepted = 0;
+    PicoCommandTicket refused;
+    for (int i = 0; i < 10; ++i) {
+        const PicoCommandTicket t = client.ping();
+        if (!t) {
+            refused = t;
+            break;
+        }
+        ++accepted;
+    }
+    QVERIFY2(!refused.error.isEmpty(), "the window never filled");
+    QVERIFY2(refused.error.contains(QStringLiteral("3 commands already unanswered")), qPrintable(refused.error));
+    QVERIFY(accepted <= PicoClient::kMaxOutstandingNonStop);
+    const PicoCommandTicket stop = client.stop();
+    QVERIFY2(stop, qPrintable(stop.error));
+    const auto o = waitOutcome(stop.seq);
+    QVERIFY(o);
+    QVERIFY(o->type == pc::CommandType::Stop);
+    QCOMPARE(o->result, PicoResult::Ok);
+    QVERIFY(client.latest().authenticated);
+    m_sim->setAnswerDelay(0);
 }
 
 QTEST_GUILESS_MAIN(TestPicoClient)

@@ -354,6 +354,16 @@ public:
         std::lock_guard lock(m_mutex);
         return m_stalls;
     }
+    /// True when the motion task stood still for more than 100 ms after `t` (the process's other
+    /// threads at normal scheduling, the client's among them, were then most likely held up too).
+    bool stalledSince(Clock::time_point t) const
+    {
+        std::lock_guard lock(m_mutex);
+        for (const Stall &s : m_stalls)
+            if (s.ms() > 100.0 && s.to >= t)
+                return true;
+        return false;
+    }
     /// True when the motion task stood still for more than 100 ms around `t`: a stall that began
     /// before it and was seen ending no more than 200 ms after it (the watch runs late at times).
     bool explains(Clock::time_point t) const
@@ -1131,8 +1141,9 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
     // run for more than 100 ms at that moment (on a loaded virtual machine that happens now and
     // then, and then losing the link is the right answer). Any other loss but a response timeout
     // is spurious too. A response timeout (no answer within 100 ms) is reported, not failed: the
-    // ICD demands that loss, and no rule in the client can make it go away. After a real loss the
-    // session resumes.
+    // ICD demands that loss, and no rule in the client can make it go away. After a real loss, or a
+    // PLC fault that follows a measured stall (the PLC's watchdog when the client was held up for
+    // longer than WATCHDOG_MS), the session resumes: RESET, ENABLE, home again.
     // SURGEON_SOAK_S sets the duration (default 20 s; for long runs raise QTEST_FUNCTION_TIMEOUT
     // [ms] above it).
     const int seconds = qEnvironmentVariableIsSet("SURGEON_SOAK_S") ? qEnvironmentVariableIntValue("SURGEON_SOAK_S") : 20;
@@ -1153,7 +1164,7 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
     MotionWatch motion(*rig.sim);
     QVERIFY(rig.connect());
     const auto cycles0 = rig.client->latest().stats.cycles;
-    int homings = 0;
+    int homings = 0, recoveries = 0;
     QString failure;
     const auto start = Clock::now();
     {
@@ -1167,7 +1178,7 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
                     failure = QStringLiteral("no reconnection: %1").arg(rig.client->latest().linkReason);
                     break;
                 }
-                if (rig.client->latest().fault) // the PLC's watchdog while the link was down
+                if (rig.client->latest().fault) // the PLC's watchdog: the link was down or the client held up
                     (void)rig.run(rig.client->reset());
                 if (const PlcError e = rig.run(rig.client->enable()); !e.ok()) {
                     if (!lost())
@@ -1176,11 +1187,20 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
                 }
                 enabled = true;
             }
+            const auto attempt = Clock::now() - 1s;
+            const auto recover = [&] {
+                const bool stalled = motion.stalledSince(attempt);
+                if (stalled) {
+                    ++recoveries;
+                    enabled = false;
+                }
+                return stalled;
+            };
             const PlcTicket home = rig.client->home(7);
             if (const PlcError e = rig.run(home); !e.ok()) {
                 if (lost() || e.kind == PlcErrorKind::LinkLost)
                     enabled = false;
-                else
+                else if (!recover())
                     failure = QStringLiteral("HOME: %1").arg(e.describe());
                 continue;
             }
@@ -1196,8 +1216,9 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
                 continue;
             }
             if (!done || !rig.client->latest().homed) {
-                failure = QStringLiteral("homing did not finish: %1").arg(rig.client->latest().describeFault());
-                break;
+                if (!recover())
+                    failure = QStringLiteral("homing did not finish: %1").arg(rig.client->latest().describeFault());
+                continue;
             }
             ++homings;
         }
@@ -1219,10 +1240,10 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
     for (const MotionWatch::Stall &st : motion.stalls())
         if (st.ms() > 100.0)
             stalls << QStringLiteral("%1 ms at %2 s").arg(std::llround(st.ms())).arg(msBetween(start, st.from) / 1000.0, 0, 'f', 1);
-    qInfo("soak %.0f s, normal scheduling, 2 busy threads: %d homings, %llu reads, %d link losses (%d response timeouts, %lld spurious), worst RTT %.1f ms; "
+    qInfo("soak %.0f s, normal scheduling, 2 busy threads: %d homings (%d resumed after a stall), %llu reads, %d link losses (%d response timeouts, %lld spurious), worst RTT %.1f ms; "
           "PLC_TIME_MS repeated by up to %d reads, proven stand-still up to %.1f ms (%d over 50 ms), answer to answer "
           "up to %.1f ms (%d the former rule would have taken for a loss); simulator motion task stood still up to %.1f ms%s%s%s%s",
-          elapsed, homings, static_cast<unsigned long long>(last.stats.cycles - cycles0), f.losses, timeouts,
+          elapsed, homings, recoveries, static_cast<unsigned long long>(last.stats.cycles - cycles0), f.losses, timeouts,
           static_cast<long long>(spurious.size()), f.worstRttMs, f.worstRepeats, f.worstBoundMs, f.standStillsOver50Ms,
           f.worstAnswerSpanMs, f.formerRuleOnly, motion.worstMs(), stalls.isEmpty() ? "" : ", over 100 ms: ",
           qPrintable(stalls.join(QStringLiteral(", "))), f.losses ? "; losses: " : "",
@@ -1230,7 +1251,7 @@ void TstPlcClient::soakUnderCpuLoadWithoutSpuriousLoss()
     QVERIFY2(failure.isEmpty(), qPrintable(failure));
     QVERIFY2(spurious.isEmpty(), qPrintable(spurious.join(QStringLiteral("; "))));
     QVERIFY(homings >= 1);
-    if (f.losses == 0) {
+    if (f.losses == 0 && recoveries == 0) {
         QCOMPARE(last.link, PlcLinkState::Connected);
         QVERIFY2(!last.fault, qPrintable(last.describeFault()));
     }

@@ -98,6 +98,12 @@ public:
         return static_cast<int>(d);
     }
 
+    /// An integer that files written before it existed may lack: \a fallback when absent.
+    int integerOr(const QString &key, int min, int max, int fallback) const
+    {
+        return m_object.contains(key) ? integer(key, min, max) : fallback;
+    }
+
     bool boolean(const QString &key) const
     {
         const QJsonValue v = value(key);
@@ -322,7 +328,8 @@ Config parse(const QJsonObject &root)
     c.teleop.slowdownZoneAngle = tel.positive(QStringLiteral("slowdown_zone_deg"), 45.0) * kDeg;
     c.teleop.slowdownZoneLength = tel.positive(QStringLiteral("slowdown_zone_mm"), 100.0) * kMm;
     c.teleop.staleInputMs = tel.integer(QStringLiteral("stale_input_ms"), 10, 1000);
-    tel.rejectUnknown({QStringLiteral("loop_hz"), QStringLiteral("motion_scale"), QStringLiteral("max_tip_speed_mm_s"),
+    c.teleop.refusalLimit = tel.integerOr(QStringLiteral("refusal_limit"), 1, 50, 5);
+    tel.rejectUnknown({QStringLiteral("refusal_limit"), QStringLiteral("loop_hz"), QStringLiteral("motion_scale"), QStringLiteral("max_tip_speed_mm_s"),
                        QStringLiteral("max_wrist_rate_deg_s"), QStringLiteral("grip_rate_permille_s"),
                        QStringLiteral("slowdown_zone_deg"), QStringLiteral("slowdown_zone_mm"), QStringLiteral("stale_input_ms")});
 
@@ -513,7 +520,8 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                {QStringLiteral("grip_rate_permille_s"), c.teleop.gripRate * 1000.0},
                                                {QStringLiteral("slowdown_zone_deg"), c.teleop.slowdownZoneAngle / kDeg},
                                                {QStringLiteral("slowdown_zone_mm"), c.teleop.slowdownZoneLength / kMm},
-                                               {QStringLiteral("stale_input_ms"), c.teleop.staleInputMs}}},
+                                               {QStringLiteral("stale_input_ms"), c.teleop.staleInputMs},
+                                               {QStringLiteral("refusal_limit"), c.teleop.refusalLimit}}},
         {QStringLiteral("validation"), QJsonObject{
             {QStringLiteral("from_mm"), vec(c.validation.from, kMm)},
             {QStringLiteral("to_mm"), vec(c.validation.to, kMm)},

@@ -1,6 +1,8 @@
 #include "sc/drivers/control_loop.h"
 
 #include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_codec.h"
+#include "sc/drivers/plc_icd.h"
 #include "sc/drivers/realtime.h"
 
 #include <QJsonObject>
@@ -36,6 +38,8 @@ core::CycleParams cycleParams(const Config &c)
     p.estopButton = c.input.estopButton;
     p.staleInputS = c.teleop.staleInputMs / 1000.0;
     p.wristRequired = c.robot.activeTool == core::ToolKind::Instrument;
+    p.refusalLimit = c.teleop.refusalLimit;
+    p.robotHoldAgeS = std::max(0.030, 3.0 / std::max(1, c.plc.cycleHz)); // 3 read periods
     return p;
 }
 
@@ -57,6 +61,15 @@ double quantile(double *scratch, std::size_t n, double p)
     const auto k = static_cast<std::size_t>(std::clamp(std::ceil(p * static_cast<double>(n)) - 1.0, 0.0, static_cast<double>(n - 1)));
     std::nth_element(scratch, scratch + k, scratch + n);
     return scratch[k];
+}
+
+QString axisList(std::uint8_t bits, const char *const *names, int count)
+{
+    QStringList out;
+    for (int j = 0; j < count; ++j)
+        if (bits & (1u << j))
+            out << QLatin1String(names[j]);
+    return out.join(QStringLiteral(", "));
 }
 
 QString originOf(const core::OriginText &o)
@@ -134,6 +147,39 @@ struct ControlLoop::Shared {
 void ControlLoop::setAllocationCounter(std::uint64_t (*counter)())
 {
     g_allocationCounter.store(counter);
+}
+
+QString describeFault(const core::FaultInfo &f, const core::ReasonText &detail)
+{
+    static constexpr const char *kJoints[] = {"q1", "q2", "q3"};
+    static constexpr const char *kWrist[] = {"roll", "pitch", "yaw", "grip"};
+    const QString hint = QString::fromLatin1(core::clearHint(f.reason));
+    switch (f.reason) {
+    case core::FaultReason::None: return {};
+    case core::FaultReason::PlcFault: {
+        QString what = QStringLiteral("PLC: %1").arg(icd::describe(static_cast<icd::FaultCode>(f.plcFaultCode)));
+        if (f.axes)
+            what += QStringLiteral(" on %1").arg(axisList(f.axes, kJoints, 3));
+        return QStringLiteral("%1 — axes stopped; %2").arg(what, hint);
+    }
+    case core::FaultReason::PicoFault: {
+        QString what = QStringLiteral("instrument: %1")
+                           .arg(f.wristFlags & pico::kFlagOvercurrent ? QStringLiteral("overcurrent")
+                                : f.wristFlags & pico::kFlagWatchdog  ? QStringLiteral("watchdog (no command answered for 250 ms)")
+                                                                      : QStringLiteral("fault"));
+        if (f.wristAxes)
+            what += QStringLiteral(" on %1").arg(axisList(f.wristAxes, kWrist, 4));
+        return QStringLiteral("%1 — motors stopped; DISABLE then ENABLE to clear (Reset fault, then Enable)").arg(what);
+    }
+    case core::FaultReason::FollowingError:
+        return QStringLiteral("following error beyond the configured limit%1 — axes stopped; %2")
+            .arg(f.axes ? QStringLiteral(" on ") + axisList(f.axes, kJoints, 3) : QString(), hint);
+    default: break;
+    }
+    QString text = QString::fromLatin1(core::describe(f.reason));
+    if (!detail.empty())
+        text += QStringLiteral(": ") + QString::fromUtf8(detail.c_str());
+    return text;
 }
 
 ControlLoop::ControlLoop(const Config &config, RobotLink *robot, WristLink *wrist, EventLog *log, QObject *parent)
@@ -276,7 +322,7 @@ std::uint32_t ControlLoop::requestHome(std::uint8_t mask, const QString &origin)
     core::CycleRequest q;
     q.request = core::Request::Home;
     q.origin.assign(origin.toStdString());
-    q.homeMask = (mask & 0x7) ? static_cast<std::uint8_t>(mask & 0x7) : 0x7;
+    q.homeMask = (mask & core::kHomeAll) ? static_cast<std::uint8_t>(mask & core::kHomeAll) : core::kHomeAll;
     return enqueue(q);
 }
 
@@ -313,20 +359,7 @@ ControlSnapshot ControlLoop::latest() const
     w.fault = c.fault;
     w.tool = m_config.robot.activeTool;
     const LinkDetail robot = m_robot ? m_robot->detail() : LinkDetail{};
-    if (c.fault.reason != core::FaultReason::None) {
-        w.faultText = QString::fromLatin1(core::describe(c.fault.reason));
-        if (c.fault.reason == core::FaultReason::PlcFault && c.fault.plcFaultCode && !robot.faultText.isEmpty())
-            w.faultText += QStringLiteral(": ") + robot.faultText;
-        if (!c.faultDetail.empty())
-            w.faultText += QStringLiteral(": ") + QString::fromUtf8(c.faultDetail.c_str());
-        if (c.fault.axes) {
-            QStringList axes;
-            for (int j = 0; j < 3; ++j)
-                if (c.fault.axes & (1u << j))
-                    axes << QStringLiteral("q%1").arg(j + 1);
-            w.faultText += QStringLiteral(" (%1)").arg(axes.join(QStringLiteral(", ")));
-        }
-    }
+    w.faultText = describeFault(c.fault, c.faultDetail);
     w.clearHint = QString::fromLatin1(core::clearHint(c.fault.reason));
     w.lastRefusal = QString::fromUtf8(c.lastRefusal.c_str());
 
@@ -379,7 +412,9 @@ ControlSnapshot ControlLoop::latest() const
     w.inputStale = c.inputStale;
     w.nearLimits = c.nearLimits;
     w.nearLimitText = c.inputStale ? QStringLiteral("3D mouse input stale: holding")
-                                   : QString::fromLatin1(core::describeNearLimit(c.nearLimits));
+                    : *c.holdReason ? QString::fromLatin1(c.holdReason)
+                                    : QString::fromLatin1(core::describeNearLimit(c.nearLimits));
+    w.holdReason = QString::fromLatin1(c.holdReason);
     w.slowdown = c.slowdown;
     w.motionScale = c.motionScale;
 
@@ -553,7 +588,9 @@ void ControlLoop::logEvent(const core::CycleEvent &e)
         const QString from = QString::fromLatin1(core::describe(e.from));
         const QString to = QString::fromLatin1(core::describe(e.to));
         QString cause = text;
-        if (!e.detail.empty())
+        if (e.to == core::SystemState::Fault)
+            cause = describeFault(e.faultInfo, e.detail); // the status panel's words
+        else if (!e.detail.empty())
             cause += QStringLiteral(": ") + QString::fromUtf8(e.detail.c_str());
         if (m_log)
             m_log->log(e.to == core::SystemState::Fault ? EventKind::Fault : EventKind::Transition, QStringLiteral("supervisor"),

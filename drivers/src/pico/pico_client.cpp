@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <deque>
 #include <optional>
+#include <vector>
 
 namespace sc::drivers {
 
@@ -71,6 +72,7 @@ const char *toString(PicoResult result)
     case PicoResult::Unknown: return "UNKNOWN";
     case PicoResult::Timeout: return "timeout";
     case PicoResult::LinkLost: return "link lost";
+    case PicoResult::Cancelled: return "cancelled by STOP";
     }
     return "?";
 }
@@ -454,7 +456,7 @@ void PicoClient::Worker::updateRate(Clock::time_point now)
 bool PicoClient::Worker::enqueuePing()
 {
     QMutexLocker lock(&m_shared->mutex);
-    if (m_shared->outstanding >= kMaxOutstanding)
+    if (m_shared->outstanding >= kMaxOutstandingNonStop)
         return false;
     ++m_shared->outstanding;
     m_shared->queue.push_back(pico::Command{pico::CommandType::Ping, ++m_shared->lastSeq, {}});
@@ -707,6 +709,17 @@ void PicoClient::setClientName(const QString &name)
 PicoCommandTicket PicoClient::submit(pico::CommandType type, const pico::Counts &target)
 {
     PicoCommandTicket ticket;
+    std::vector<std::uint32_t> cancelled;
+    struct Report { // after the lock: the cancelled SETs' outcomes
+        PicoClient *client;
+        std::vector<std::uint32_t> &seqs;
+        ~Report()
+        {
+            for (std::uint32_t seq : seqs)
+                emit client->commandFinished(seq, pico::CommandType::Set, PicoResult::Cancelled,
+                                             QStringLiteral("superseded by STOP before it was sent"));
+        }
+    } report{this, cancelled};
     if (type == pico::CommandType::Set) {
         if (auto e = pico::checkTargets(target)) {
             ticket.error = QStringLiteral("SET refused: %1").arg(QString::fromStdString(e->text));
@@ -719,9 +732,23 @@ PicoCommandTicket PicoClient::submit(pico::CommandType type, const pico::Counts 
             ticket.error = QStringLiteral("%1 refused: not connected to the Pico").arg(QString::fromLatin1(pico::toString(type)));
             return ticket;
         }
-        if (m_shared->outstanding >= kMaxOutstanding) {
+        if (type == pico::CommandType::Stop) {
+            // STOP's lane: queued SETs never go out after it.
+            for (std::size_t i = 0; i < m_shared->queue.size();) {
+                if (m_shared->queue[i].type == pico::CommandType::Set && !m_shared->queueInternal[i]) {
+                    cancelled.push_back(m_shared->queue[i].seq);
+                    m_shared->queue.erase(m_shared->queue.begin() + static_cast<std::ptrdiff_t>(i));
+                    m_shared->queueInternal.erase(m_shared->queueInternal.begin() + static_cast<std::ptrdiff_t>(i));
+                    --m_shared->outstanding;
+                } else {
+                    ++i;
+                }
+            }
+        }
+        const int limit = type == pico::CommandType::Stop ? kMaxOutstanding : kMaxOutstandingNonStop;
+        if (m_shared->outstanding >= limit) {
             ticket.error = QStringLiteral("%1 refused: %2 commands already unanswered")
-                               .arg(QString::fromLatin1(pico::toString(type))).arg(kMaxOutstanding);
+                               .arg(QString::fromLatin1(pico::toString(type))).arg(m_shared->outstanding);
             return ticket;
         }
         if (m_shared->lastSeq == 0xFFFFFFFFu) {

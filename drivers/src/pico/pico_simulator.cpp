@@ -54,6 +54,18 @@ public:
     void injectOvercurrent(int axis) { m_overcurrentArmed[std::size_t(axis)] = true; log(QStringLiteral("fault injected: overcurrent on axis %1").arg(axis)); }
     void setTelemetryStalled(bool on) { m_statStalled = on; log(on ? QStringLiteral("fault injected: telemetry stalled") : QStringLiteral("telemetry resumed")); }
     void dropNow() { if (m_session) closeSession(QStringLiteral("connection dropped (fault injection)"), true); }
+    /// A power loss: the session ends, the drivers are unpowered and homing is lost (ICD: homing
+    /// is lost only when the Pico itself loses power); the next session starts unhomed.
+    void powerCycle()
+    {
+        if (m_session)
+            closeSession(QStringLiteral("power lost (fault injection)"), true);
+        m_enabled = m_homed = m_homing = false;
+        m_fault = m_watchdog = m_overcurrent = m_gripLimited = false;
+        m_axisFaults = 0;
+        m_target = {};
+        log(QStringLiteral("fault injected: power cycle, homing lost"));
+    }
     void dropAfter(int ms)
     {
         m_dropAfterMs = ms;
@@ -61,10 +73,12 @@ public:
             m_dropAt = Clock::now() + Ms(ms);
         log(QStringLiteral("fault injected: drop the connection %1 ms into the session").arg(ms));
     }
+    void setRefuseSets(bool on) { m_refuseSets = on; log(QStringLiteral("fault injected: SET answered ERR STATE: %1").arg(on ? "on" : "off")); }
     void setDelay(int ms) { m_answerDelayMs = std::max(0, ms); log(QStringLiteral("answer delay %1 ms").arg(m_answerDelayMs)); }
     void clearInjections()
     {
         m_overcurrentArmed = {};
+        m_refuseSets = false;
         m_statStalled = false;
         m_dropAfterMs.reset();
         m_dropAt.reset();
@@ -133,6 +147,7 @@ private:
 
     // Injections
     std::array<bool, 4> m_overcurrentArmed{};
+    bool m_refuseSets = false;
     bool m_statStalled = false;
     std::optional<int> m_dropAfterMs;
     std::optional<Clock::time_point> m_dropAt;
@@ -384,6 +399,8 @@ std::optional<pico::Err> PicoSimulator::Server::execute(const pico::Command &cmd
             return refuse("fault: DISABLE then ENABLE");
         if (!m_homed || m_homing)
             return refuse("not homed");
+        if (m_refuseSets)
+            return refuse("targets refused (fault injection)");
         m_target = {double(cmd.target.rollMdeg), double(cmd.target.pitchMdeg), double(cmd.target.yawMdeg),
                     double(cmd.target.gripPermille)};
         return std::nullopt;
@@ -681,6 +698,18 @@ void PicoSimulator::dropConnection()
 {
     Server *s = m_server;
     QMetaObject::invokeMethod(s, [s] { s->dropNow(); }, Qt::QueuedConnection);
+}
+
+void PicoSimulator::powerCycle()
+{
+    Server *s = m_server;
+    QMetaObject::invokeMethod(s, [s] { s->powerCycle(); }, Qt::BlockingQueuedConnection);
+}
+
+void PicoSimulator::setRefuseSets(bool refuse)
+{
+    Server *s = m_server;
+    QMetaObject::invokeMethod(s, [s, refuse] { s->setRefuseSets(refuse); }, Qt::QueuedConnection);
 }
 
 void PicoSimulator::dropConnectionAfter(int ms)

@@ -88,8 +88,11 @@ LinkResult PicoClient::activate()
                     o.wristOp = *op;
                     o.ok = result == PicoResult::Ok;
                     o.code = static_cast<std::uint16_t>(result);
+                    o.stateRefusal = result == PicoResult::State;
                     if (!o.ok)
-                        o.reason.assign(QStringLiteral("%1 %2").arg(QString::fromLatin1(toString(result)), text).toStdString());
+                        o.reason.assign(QStringLiteral("instrument answered %1 %2: %3")
+                                            .arg(QString::fromLatin1(pico::toString(type)), QString::fromLatin1(toString(result)), text)
+                                            .toStdString());
                     side->outcomes.push(o);
                 }, Qt::DirectConnection);
     }
@@ -121,6 +124,7 @@ core::WristLinkStatus PicoClient::status(Clock::time_point now) const
     s.telemetryAgeS = p.hasTelemetry ? std::chrono::duration<double>(now - p.receivedAt).count() : 0.0;
     s.enabled = p.flags.enabled;
     s.homed = p.flags.homed;
+    s.homing = p.flags.homing;
     s.fault = p.flags.fault;
     s.axisFaults = p.axisFaultBits;
     s.position = p.position;

@@ -112,7 +112,7 @@ struct WristLinkStatus {
     LinkState link = LinkState::Unused;
     bool hasTelemetry = false; ///< a STAT arrived in this session
     double telemetryAgeS = 0.0;
-    bool enabled = false, homed = false, fault = false;
+    bool enabled = false, homed = false, homing = false, fault = false;
     std::uint8_t axisFaults = 0; ///< b0 roll, b1 pitch, b2 yaw, b3 grip
     WristPose position;
     std::uint8_t flagBits = 0;                ///< raw STAT flags (display)
@@ -129,6 +129,11 @@ struct OperatorInput {
     bool nonFinite = false;       ///< a raw axis was NaN or infinite
 };
 
+/// Request::Home masks: the robot's axes and the instrument's wrist.
+inline constexpr std::uint8_t kHomeRobot = 0x7;
+inline constexpr std::uint8_t kHomeWrist = 0x8;
+inline constexpr std::uint8_t kHomeAll = kHomeRobot | kHomeWrist;
+
 /// A planned point-to-point move, executed by the PLC's MOVE.
 struct PlannedMove {
     Eigen::Vector3d target = Eigen::Vector3d::Zero(); ///< [rad, m, m]
@@ -142,7 +147,7 @@ struct CycleRequest {
     Request request = Request::Enable;
     OriginText origin;          ///< "surgeon", "technician", "scenario", "validation", …
     std::uint32_t id = 0;       ///< given by the loop: matches the request to its decision
-    std::uint8_t homeMask = 0x7; ///< Request::Home
+    std::uint8_t homeMask = kHomeAll; ///< Request::Home: b0 q1, b1 q2, b2 q3, b3 the wrist
     PlannedMove move;           ///< Request::StartMove
 };
 
@@ -179,6 +184,7 @@ struct CommandOutcome {
     bool ok = true;
     std::uint16_t code = 0;                     ///< CMD_RESULT, Modbus exception, ICD-PICO error code
     std::uint32_t requestId = 0;                ///< Move: the request it executed
+    bool stateRefusal = false;                  ///< the device refused it in its present state (Pico ERR STATE)
     ReasonText reason;                          ///< in words, when !ok
 };
 
@@ -201,6 +207,7 @@ struct CycleEvent {
     OriginText origin;
     Command command = Command::None;
     FaultReason fault = FaultReason::None;
+    FaultInfo faultInfo;   ///< Transition into Fault: what, where
     const char *text = ""; ///< static text
     ReasonText detail;     ///< text made at run time (a link's reason)
 };
@@ -214,6 +221,9 @@ struct CycleParams {
     double wristSendPeriodS = 0.02;  ///< wrist SET at ≤ 50 Hz
     bool wristRequired = false;      ///< the tool has a wrist: the Pico is required
     int refusalLimit = 5;            ///< consecutive refused stream/wrist targets that make a fault
+    double wristHoldAgeS = 0.060;    ///< STAT older than this (3 periods): hold, nothing streamed
+    double wristLostAgeS = 0.250;    ///< STAT older than this (the ICD watchdog): Fault
+    double robotHoldAgeS = 0.030;    ///< PLC image older than this (3 read periods): hold
 };
 
 /// Everything one cycle needs.
@@ -257,6 +267,7 @@ struct CycleSnapshot {
     OperatorInput input;
     bool clutch = false;
     bool inputStale = false;
+    const char *holdReason = ""; ///< why teleoperation holds this cycle ("" when it does not)
     Eigen::Vector3d targetQ = Eigen::Vector3d::Zero(); ///< what the console streams
     Eigen::Vector3d tip = Eigen::Vector3d::Zero();     ///< FGM of the measured joints [m]
     bool tipValid = false;

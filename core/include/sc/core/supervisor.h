@@ -39,7 +39,7 @@ const char *describe(Command command);
 
 enum class FaultReason : std::uint8_t {
     None, PlcLinkLost, PicoLinkLost, PlcFault, PicoFault, FollowingError, NonFiniteValue, HomingFailed,
-    MoveFailed, StreamingLost, EnableTimeout, EmergencyStop, CommandRefused,
+    MoveFailed, StreamingLost, EnableTimeout, EmergencyStop, CommandRefused, PicoTelemetryLost,
 };
 const char *describe(FaultReason reason);
 /// What the operator must do to clear a fault, in plain words.
@@ -60,6 +60,9 @@ struct SupervisorInputs {
     std::uint16_t plcFaultCode = 0;
     bool plcEStop = false;       ///< PLC STATUS.ESTOP or FAULT_CODE 5
     bool picoFault = false;
+    std::uint8_t picoAxisFaults = 0; ///< STAT axis_faults: b0 roll, b1 pitch, b2 yaw, b3 grip
+    std::uint8_t picoFlags = 0;      ///< STAT flags when the fault was seen (overcurrent, watchdog)
+    bool picoTelemetryLost = false;  ///< the instrument's STAT is older than the ICD watchdog (250 ms)
     bool followingErrorExceeded = false; ///< measured by the console against the configured limit
     std::uint8_t followingErrorAxes = 0; ///< the axes beyond it (b0 q1, b1 q2, b2 q3)
     std::uint8_t plcAxisFault = 0;       ///< PLC AXIS_FAULT: the axes that caused a PLC fault
@@ -87,6 +90,8 @@ struct FaultInfo {
     std::uint16_t plcFaultCode = 0;
     double since = 0.0; ///< [s]
     std::uint8_t axes = 0; ///< the axes concerned, when known (b0 q1, b1 q2, b2 q3)
+    std::uint8_t wristAxes = 0; ///< instrument axes concerned (b0 roll, b1 pitch, b2 yaw, b3 grip)
+    std::uint8_t wristFlags = 0; ///< the instrument's STAT flags at the fault
 };
 
 /// The guarded state machine. Not thread-safe: owned by the control loop thread.

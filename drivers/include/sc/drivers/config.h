@@ -72,6 +72,7 @@ struct TeleopSettings {
     double slowdownZoneAngle = 0.0872665; ///< q1 slow-down zone before a limit [rad]
     double slowdownZoneLength = 0.010;    ///< q2/q3/insertion slow-down zone [m]
     int staleInputMs = 100;           ///< clutch held and no sample for longer → hold
+    int refusalLimit = 5;             ///< consecutive refused stream/wrist targets → Fault, 1..50
 };
 
 struct ValidationSettings {

@@ -31,6 +31,11 @@ namespace sc::drivers {
 
 class EventLog;
 
+/// A fault in plain words: what, where, what to do ("instrument: overcurrent on pitch — motors
+/// stopped; DISABLE then ENABLE to clear …"). The status panel, the event log and the scenario
+/// runner's `expect fault` all see this text.
+QString describeFault(const core::FaultInfo &fault, const core::ReasonText &detail = {});
+
 /// Health of one link, as the status panel shows it: the control layer's one LinkState.
 using LinkHealth = core::LinkState;
 inline const char *toString(LinkHealth health) { return core::describe(health); }
@@ -77,6 +82,7 @@ struct ControlSnapshot {
     bool inputStale = false;
     std::uint32_t nearLimits = 0;
     QString nearLimitText;
+    QString holdReason;       ///< why teleoperation holds (stale device data), "" when it does not
     double slowdown = 1.0;
     double motionScale = 0.2;
 
@@ -131,7 +137,8 @@ public:
     /// loop. Returns the request id (see ControlSnapshot::lastMoveRequestId), 0 when refused.
     std::uint32_t requestMove(const MoveRequest &move, QString *error = nullptr,
                               const QString &origin = QStringLiteral("planner"));
-    /// Homes the axes in \a mask (b0 q1, b1 q2, b2 q3); the same guards as Request::Home.
+    /// Homes the axes in \a mask (b0 q1, b1 q2, b2 q3, b3 the instrument's wrist; 0: all); the
+    /// same guards as Request::Home.
     std::uint32_t requestHome(std::uint8_t mask, const QString &origin = QStringLiteral("operator"));
     void setMotionScale(double scale);
 

@@ -48,6 +48,7 @@ enum class PicoResult {
     Syntax, Range, State, Seq, Busy, Auth, Version, Unknown, ///< answered ERR <code>
     Timeout,  ///< no answer within commandTimeoutMs (the link is then dropped)
     LinkLost, ///< the link went down before the answer
+    Cancelled, ///< a SET not yet sent when STOP was asked for: superseded, never sent
 };
 
 const char *toString(PicoLinkState state);
@@ -141,7 +142,10 @@ struct [[nodiscard]] PicoCommandTicket {
 class PicoClient final : public QObject, public WristLink {
     Q_OBJECT
 public:
-    static constexpr int kMaxOutstanding = 4;   ///< commands sent or queued but unanswered
+    static constexpr int kMaxOutstanding = 4;   ///< commands sent or queued but unanswered (ICD)
+    /// Every command but STOP may use only kMaxOutstanding − 1 of the window: one slot is always
+    /// free for STOP, which the Pico would otherwise answer ERR BUSY.
+    static constexpr int kMaxOutstandingNonStop = kMaxOutstanding - 1;
     static constexpr int kMinPingHz = 20;
     static constexpr int kStaleTelemetryMs = 100;
 
@@ -170,6 +174,9 @@ public:
     /// New targets in wire units [mdeg, permille]; refused if outside the ICD ranges.
     PicoCommandTicket setCounts(const core::WristCounts &target);
     /// STOP: stop all motors at once and hold position (the link stays open; see shutdown()).
+    /// Its own lane: the window always keeps a slot for it, and SETs queued but not yet sent are
+    /// cancelled (PicoResult::Cancelled) so that nothing moves the motors after the STOP. Refused
+    /// only when not connected.
     PicoCommandTicket stop();
     /// PING (the client already pings at pingHz by itself; for tests and diagnostics).
     PicoCommandTicket ping();

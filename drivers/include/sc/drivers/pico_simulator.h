@@ -93,8 +93,13 @@ public:
     void setTelemetryStalled(bool stalled);
     /// Closes the current session now (the motors stop, as on a cable loss).
     void dropConnection();
+    /// A power loss of the Pico: closes the session, unpowers the drivers, clears the faults and
+    /// loses homing; the next session starts unhomed (blocks until done).
+    void powerCycle();
     /// Closes the session \a ms after it is authenticated (the current one, or the next), once.
     void dropConnectionAfter(int ms);
+    /// Answers every SET `ERR <seq> STATE` (an ERR storm) while on; STAT stays normal.
+    void setRefuseSets(bool refuse);
     /// Holds every answer for \a ms before sending it (0: answer at once).
     void setAnswerDelay(int ms);
     /// Removes every injected fault (not the latched Pico faults: DISABLE clears those).
