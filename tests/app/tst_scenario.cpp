@@ -103,6 +103,19 @@ private slots:
         QVERIFY2(m.captured(1).toDouble() < 155.0, qPrintable(m.captured(0)));
     }
 
+    // The instrument's rules end to end on pico-sim: a restart comes back unhomed and needs
+    // `home wrist`, stalled telemetry faults, an overcurrent names its axis, an ERR storm faults.
+    void instrumentFaultsExamplePasses()
+    {
+        const Run r = run(example("instrument-faults.scn"));
+        QVERIFY2(r.code == 0, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(r.out.contains(QStringLiteral("expect state Enabled — ok")), qPrintable(r.out));
+        QVERIFY2(r.out.contains(QStringLiteral("expect fault telemetry lost — ok")), qPrintable(r.out));
+        QVERIFY2(r.out.contains(QStringLiteral("expect fault overcurrent on pitch — ok")), qPrintable(r.out));
+        QVERIFY2(r.out.contains(QStringLiteral("expect fault refused — ok")), qPrintable(r.out));
+        QVERIFY(!r.out.contains(QStringLiteral("FAILED")));
+    }
+
     void failureExampleExitsOneAtItsLine()
     {
         const QString file = example("expect-fails.scn");
