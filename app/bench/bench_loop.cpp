@@ -12,6 +12,7 @@
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
 #include "sc/drivers/camera_source.h"
+#include "sc/drivers/realtime.h"
 #include "sc/drivers/recorder.h"
 
 #include <QImage>
@@ -19,6 +20,9 @@
 #include <QTemporaryDir>
 
 #include <opencv2/core.hpp>
+
+#include <pthread.h>
+#include <sched.h>
 
 #include <atomic>
 #include <cstdlib>
@@ -217,6 +221,16 @@ bool measure(int hz, Figures &f)
         std::fprintf(stderr, "loop: teleoperation did not engage (%s)\n", sc::core::describe(state()));
         return false;
     }
+    // This thread stands for the 3D mouse's reader (SpaceMouseInput runs it SCHED_FIFO 38), for
+    // this measurement only: threads it creates later would inherit the policy.
+    (void)sc::drivers::makeThreadRealtime(sc::drivers::kInputPriority);
+    struct Normal {
+        ~Normal()
+        {
+            sched_param p{};
+            pthread_setschedparam(pthread_self(), SCHED_OTHER, &p);
+        }
+    } normalAfterwards;
     input.set({}, 1, Clock::now()); // clutch held, at rest
     // Full speed (50 mm/s): a target crosses the 1 µm/µrad wire resolution within 20 µs of
     // loop time; at low speed the first visible change waits for enough integrated motion.

@@ -144,10 +144,16 @@ void ControlCycle::feedback(const CycleInputs &in, CycleOutputs &out, Supervisor
         e.detail = o.reason;
         bool fatal = false;
         if (o.wrist) {
-            if (o.wristOp == WristOpKind::Set)
-                // ERR STATE (not enabled, not homed, fault) at once, in the Pico's own words; any
-                // other refusal when it repeats.
-                fatal = ++m_snap.wristRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit) || o.stateRefusal;
+            if (o.wristOp == WristOpKind::Set) {
+                // Any refusal when it repeats. ERR STATE (not enabled, not homed, fault) holds the
+                // wrist at once and faults one STAT period later in the Pico's own words, unless
+                // the STAT that explains it (a fault with its axis) arrives first.
+                fatal = ++m_snap.wristRefusals >= static_cast<std::uint32_t>(m_params.refusalLimit);
+                if (o.stateRefusal && m_stateRefusalSince < 0.0) {
+                    m_stateRefusalSince = in.t;
+                    m_stateRefusal = o.reason;
+                }
+            }
             else
                 fatal = o.wristOp == WristOpKind::Enable || o.wristOp == WristOpKind::Home;
         } else {
@@ -171,6 +177,13 @@ void ControlCycle::feedback(const CycleInputs &in, CycleOutputs &out, Supervisor
         }
         event(out, e);
     }
+    if (m_stateRefusalSince >= 0.0 && !sin.picoFault && in.t - m_stateRefusalSince >= m_params.wristStateRefusalGraceS
+        && !sin.commandRefused) {
+        sin.commandRefused = true;
+        m_refusal = m_stateRefusal;
+    }
+    if (sin.picoFault || m_supervisor.state() == SystemState::Fault || m_supervisor.state() == SystemState::EStop)
+        m_stateRefusalSince = -1.0;
 }
 
 void ControlCycle::issue(Command c, const CycleRequest *request, double t, const char *why, CycleOutputs &out)
@@ -385,6 +398,8 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     w.holdReason = "";
     if (m_params.wristRequired && (!in.wrist.hasTelemetry || !(in.wrist.telemetryAgeS <= m_params.wristHoldAgeS)))
         w.holdReason = "instrument telemetry stale: holding";
+    else if (m_stateRefusalSince >= 0.0)
+        w.holdReason = "instrument refused a target: holding";
     else if (!(in.robot.ageS <= m_params.robotHoldAgeS))
         w.holdReason = "PLC status image stale: holding";
     const bool holding = *w.holdReason != '\0';

@@ -297,7 +297,7 @@ private slots:
         QCOMPARE(spy.at(0).at(0).value<quint8>(), quint8(0x1));
         QCOMPARE(spy.at(1).at(0).value<quint8>(), quint8(0x2));
         QCOMPARE(spy.at(2).at(0).value<quint8>(), quint8(0x4));
-        QCOMPARE(spy.at(3).at(0).value<quint8>(), quint8(0x7));
+        QCOMPARE(spy.at(3).at(0).value<quint8>(), quint8(0xF));
 
         // A homing run: busy, then homed.
         s.state = sc::core::SystemState::Homing;

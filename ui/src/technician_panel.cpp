@@ -1,5 +1,6 @@
 #include "sc/ui/technician_panel.h"
 
+#include "sc/drivers/pico_codec.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/joint_plot.h"
 
@@ -369,7 +370,8 @@ QWidget *TechnicianPanel::buildHomingPage()
     m_homeAllButton = new QPushButton(tr("Home &all"), page);
     m_homeAllButton->setObjectName(QStringLiteral("homeAllButton"));
     buttons->addWidget(m_homeAllButton);
-    connect(m_homeAllButton, &QPushButton::clicked, this, [this] { requestHome(0x7); });
+    // All: the three axes and, with the instrument, its wrist (bit 3; ignored for the endoscope).
+    connect(m_homeAllButton, &QPushButton::clicked, this, [this] { requestHome(0xF); });
     buttons->addStretch();
     layout->addLayout(buttons);
 
@@ -437,11 +439,14 @@ void TechnicianPanel::trackHoming(const drivers::ControlSnapshot &s)
         m_homingActive = false;
         if (s.state == SystemState::Fault || s.state == SystemState::EStop || s.state == SystemState::Disconnected) {
             m_homingResult->setText(tr("Homing FAILED: %1").arg(s.faultText.isEmpty() ? QString::fromLatin1(core::describe(s.state)) : s.faultText));
-        } else if ((s.homedMask & m_homeMaskRequested) == m_homeMaskRequested) {
+        } else if ((s.homedMask & m_homeMaskRequested & 0x7) == (m_homeMaskRequested & 0x7)
+                   && (!(m_homeMaskRequested & 0x8) || s.tool == core::ToolKind::Endoscope
+                       || (s.picoFlags & drivers::pico::kFlagHomed))) {
             m_homingResult->setText(tr("Homed: %1 (all homed: %2)").arg(maskText(m_homeMaskRequested), maskText(s.homedMask)));
         } else {
-            m_homingResult->setText(tr("Homing ended without homing %1 (homed: %2)")
-                                        .arg(maskText(m_homeMaskRequested & ~s.homedMask), maskText(s.homedMask)));
+            const quint8 missing = m_homeMaskRequested & 0x7 & ~s.homedMask;
+            const QString what = missing ? maskText(missing) : tr("the instrument's wrist");
+            m_homingResult->setText(tr("Homing ended without homing %1 (homed: %2)").arg(what, maskText(s.homedMask)));
         }
     }
     m_prevState = s.state;

@@ -537,7 +537,9 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         if (!m_wrist)
             break;
         const LinkResult r = m_wrist->execute(op);
-        if (!r.ok || op.kind == core::WristOpKind::Set) {
+        // Only refusals here: the Pico's own answers (OK or ERR) come back through nextOutcome(),
+        // so a queued SET does not count as accepted before the Pico said so.
+        if (!r.ok) {
             core::CommandOutcome x;
             x.wrist = true;
             x.wristOp = op.kind;

@@ -1,4 +1,5 @@
 #include "sc/drivers/spacemouse_input.h"
+#include "sc/drivers/realtime.h"
 
 #include "spnav_client.h"
 
@@ -175,6 +176,8 @@ void SpaceMouseInput::onButton(int button, bool pressed)
 
 void SpaceMouseInput::run()
 {
+    // The 3D mouse's samples start the loop's extra cycle: their reader is part of input → wire.
+    (void)makeThreadRealtime(kInputPriority);
     using detail::SpnavClient;
     using detail::SpnavEvent;
 

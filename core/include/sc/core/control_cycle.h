@@ -224,6 +224,7 @@ struct CycleParams {
     double wristHoldAgeS = 0.060;    ///< STAT older than this (3 periods): hold, nothing streamed
     double wristLostAgeS = 0.250;    ///< STAT older than this (the ICD watchdog): Fault
     double robotHoldAgeS = 0.030;    ///< PLC image older than this (3 read periods): hold
+    double wristStateRefusalGraceS = 0.045; ///< ERR STATE on a SET: hold, Fault after this unless STAT explains it
 };
 
 /// Everything one cycle needs.
@@ -313,8 +314,9 @@ private:
     CycleSnapshot m_snap;
     std::uint32_t m_lastButtons = 0;
     double m_lastWristSend = -1e9;
-    bool m_refusedInPower = false; ///< a refused command this cycle makes a fault
     ReasonText m_refusal;
+    double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
+    ReasonText m_stateRefusal;
 };
 
 /// Whether \a op may be sent when the supervisor is in \a state after the cycle that issued it:

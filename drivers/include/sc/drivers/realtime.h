@@ -11,6 +11,8 @@ namespace sc::drivers {
 /// SCHED_FIFO priorities: the loop above the PLC link, both above everything else of the console.
 inline constexpr int kLoopPriority = 40;
 inline constexpr int kPlcLinkPriority = 39;
+/// The 3D mouse's reader thread: its samples wake the loop (input → wire).
+inline constexpr int kInputPriority = 38;
 /// The in-process simulated PLC (a device with its own CPU in reality): below the console's two.
 inline constexpr int kSimulatedPlcPriority = 30;
 
