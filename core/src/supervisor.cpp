@@ -65,7 +65,7 @@ const char *describe(FaultReason r)
     case FaultReason::HomingFailed: return "homing did not complete";
     case FaultReason::MoveFailed: return "move did not reach its target";
     case FaultReason::StreamingLost: return "PLC left or refused teleoperation streaming";
-    case FaultReason::EnableTimeout: return "PLC did not power the drives";
+    case FaultReason::EnableTimeout: return "the drives did not power up (PLC, or the instrument with a wrist tool)";
     case FaultReason::EmergencyStop: return "emergency stop";
     case FaultReason::CommandRefused: return "a command was refused";
     case FaultReason::PicoTelemetryLost: return "instrument telemetry lost";
@@ -307,7 +307,7 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
     case SystemState::Enabled:
     case SystemState::Ready:
         if (!in.drivesEnabled && inState > kConfirmTimeoutS)
-            return enter(SystemState::Connected, now, "the PLC powered the drives off", Command::None);
+            return enter(SystemState::Connected, now, in.picoRequired ? "the drives were powered off (PLC or instrument)" : "the PLC powered the drives off", Command::None);
         if (m_state == SystemState::Enabled && in.allHomed)
             return enter(SystemState::Ready, now, "all axes homed", Command::None);
         if (m_state == SystemState::Ready && !in.allHomed && inState > kConfirmTimeoutS)

@@ -337,8 +337,11 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 10000);
         constexpr int kEstopBit = 6;
         QVERIFY(!(system.plcSimulator()->holdingRegisters()[0] & (1u << kEstopBit)));
+        // The E-stop acts on the press (not on the release): from the press to the moment the
+        // simulated PLC received the write with the ESTOP bit.
         const auto pressed = std::chrono::steady_clock::now();
-        QTest::mouseClick(console.window()->estopButton(), Qt::LeftButton);
+        QTest::mousePress(console.window()->estopButton(), Qt::LeftButton);
+        QTest::mouseRelease(console.window()->estopButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(system.plcSimulator()->holdingRegisters()[0] & (1u << kEstopBit), 1000);
         const auto onWire = system.plcSimulator()->commandBitSetAt(kEstopBit);
         const double latencyMs = std::chrono::duration<double, std::milli>(onWire - pressed).count();

@@ -34,8 +34,10 @@ private slots:
         w.show();
         QVERIFY(QTest::qWaitForWindowExposed(&w));
         QSignalSpy spy(&w, &sc::ui::MainWindow::estopRequested);
-        QTest::mouseClick(w.estopButton(), Qt::LeftButton);
-        QCOMPARE(spy.count(), 1);
+        QTest::mousePress(w.estopButton(), Qt::LeftButton);
+        QCOMPARE(spy.count(), 1); // on the press, before any release
+        QTest::mouseRelease(w.estopButton(), Qt::LeftButton);
+        QCOMPARE(spy.count(), 1); // and only once
         w.activateWindow();
         QTest::keyClick(&w, Qt::Key_F12);
         QCOMPARE(spy.count(), 2);

@@ -79,7 +79,8 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
     grid->setRowStretch(0, 1);
     setCentralWidget(central);
 
-    connect(m_estopButton, &QPushButton::clicked, this, &MainWindow::estopRequested);
+    // On the press: an emergency stop does not wait for the button to be released.
+    connect(m_estopButton, &QPushButton::pressed, this, &MainWindow::estopRequested);
     // E-stop on the keyboard too: F12 and Pause, application-wide.
     for (const QKeySequence &key : {QKeySequence(Qt::Key_F12), QKeySequence(Qt::Key_Pause)}) {
         auto *sc = new QShortcut(key, this);
