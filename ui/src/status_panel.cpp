@@ -126,6 +126,7 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     layout->addWidget(m_limit);
     layout->addStretch(1);
     m_loop = value(this, QStringLiteral("loopStats"));
+    m_loop->setToolTip(tr("Control loop period, p50 / p99; real-time: SCHED_FIFO in force on the loop thread"));
     m_loop->setStyleSheet(QStringLiteral("font-size: 11pt; color: #90a4ae;"));
     layout->addWidget(m_loop);
 
@@ -198,7 +199,11 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
     m_limit->setText(s.nearLimitText.isEmpty() ? QString()
                                                : QStringLiteral("<span style='color:#ffca28'>⚠ %1</span>").arg(s.nearLimitText.toHtmlEscaped()));
     m_loop->setText(s.periodP50Us > 0.0
-                        ? tr("loop %1 µs p50 · %2 µs p99 · scale %3").arg(s.periodP50Us, 0, 'f', 0).arg(s.periodP99Us, 0, 'f', 0).arg(s.motionScale, 0, 'f', 2)
+                        ? tr("loop %1 / %2 ms · %3 · scale %4")
+                              .arg(s.periodP50Us / 1000.0, 0, 'f', 2)
+                              .arg(s.periodP99Us / 1000.0, 0, 'f', 2)
+                              .arg(s.realtime ? tr("real-time") : tr("normal"))
+                              .arg(s.motionScale, 0, 'f', 2)
                         : tr("loop starting · scale %1").arg(s.motionScale, 0, 'f', 2));
 }
 
