@@ -1028,7 +1028,12 @@ void TstPlcClient::parameterWritesAndWatchdogChange()
 {
     Rig rig;
     QVERIFY(rig.connect());
-    QSignalSpy spy(rig.client.get(), &PlcClient::parametersFinished);
+    // Counted on this thread (queued): a QSignalSpy would be appended to from the PLC worker while
+    // this thread reads it — and destroyed under it at the end, since waitFor() returns before the
+    // worker has finished emitting parametersFinished (Qt 6.4's QSignalSpy is not thread-safe).
+    int finished = 0;
+    QObject receiver;
+    connect(rig.client.get(), &PlcClient::parametersFinished, &receiver, [&finished] { ++finished; }, Qt::QueuedConnection);
     PlcParameters p = rig.client->parameters();
     p.axes[1].maxVelocity = 0.040;
     p.axes[2].softMax = 0.250;
@@ -1041,7 +1046,7 @@ void TstPlcClient::parameterWritesAndWatchdogChange()
     QCOMPARE(icd::getI32(&h[icd::hr::Vmax + 2]), 40000);
     QCOMPARE(icd::getI32(&h[icd::hr::SoftMax + 4]), 250000);
     QCOMPARE(h[icd::hr::WatchdogMs], 300);
-    QTRY_VERIFY(!spy.isEmpty());
+    QTRY_VERIFY(finished > 0);
     // Changing WATCHDOG_MS while ENABLED: exception 06; the same value is accepted.
     QVERIFY(rig.run(rig.client->enable()).ok());
     QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.enabled; }));
