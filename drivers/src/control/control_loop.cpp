@@ -217,7 +217,9 @@ void ControlLoop::stop()
     m_shared->wake();
     if (m_thread.joinable())
         m_thread.join();
-    m_reporterWake.release();
+    // A binary semaphore may not be released twice: the same pending flag as the loop's wakes.
+    if (!m_shared->reporterPending.exchange(true))
+        m_reporterWake.release();
     if (m_reporter.joinable())
         m_reporter.join();
 }
