@@ -232,8 +232,6 @@ public:
     /// Moves the robot through \a ctx's loop, analyses, writes the outputs.
     int run(const ValidationContext &ctx);
     QString lastMessage() const { return m_message; }
-    /// The injected fault, when any (prepare() reads it).
-    const std::optional<SimulatedFault> &fault() const { return m_fault; }
 
 private:
     int fail(const QString &message)
@@ -247,9 +245,10 @@ private:
     bool waitFor(const std::function<bool(const drivers::ControlSnapshot &)> &done, std::chrono::milliseconds timeout,
                  const QString &what, QString *error);
     /// A planned MOVE through the loop: accepted by the supervisor, sent, completed (Moving →
-    /// Ready). Returns its CMD_SEQ (0 on failure, reason in \a error).
-    std::uint16_t moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
-                         std::chrono::milliseconds timeout, QString *error);
+    /// Ready). Returns true when completed (reason in \a error otherwise); \a sentSeq is its
+    /// CMD_SEQ once this move is on the wire (0 when it never was), also when it was then stopped.
+    bool moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
+                std::chrono::milliseconds timeout, QString *error, std::uint16_t *sentSeq = nullptr);
     Execution execute(const core::JointPlan &plan, core::ProfileKind kind);
     RunResult analyse(const QString &name, const core::JointPlan &plan, core::ProfileKind kind, Execution &exec);
     bool writeOutputs(const RunResult &result, const ValidationSeries &series, const std::vector<double> &t,
@@ -316,9 +315,11 @@ bool Validation::waitFor(const std::function<bool(const drivers::ControlSnapshot
     }
 }
 
-std::uint16_t Validation::moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
-                                 std::chrono::milliseconds timeout, QString *error)
+bool Validation::moveTo(const std::array<double, 3> &q, std::uint8_t mask, core::ProfileKind kind, bool sync,
+                        std::chrono::milliseconds timeout, QString *error, std::uint16_t *sentSeq)
 {
+    if (sentSeq)
+        *sentSeq = 0;
     drivers::MoveRequest move;
     move.target = Eigen::Vector3d(q[0], q[1], q[2]);
     move.mask = mask;
@@ -328,17 +329,19 @@ std::uint16_t Validation::moveTo(const std::array<double, 3> &q, std::uint8_t ma
     const std::uint32_t id = m_ctx->loop->requestMove(move, &why, QStringLiteral("validation"));
     if (!id) {
         *error = QStringLiteral("MOVE refused: %1").arg(why);
-        return 0;
+        return false;
     }
-    if (!waitFor([id](const drivers::ControlSnapshot &s) { return s.lastMoveRequestId == id; }, std::chrono::seconds(2),
-                 QStringLiteral("MOVE"), error))
-        return 0;
-    if (!waitFor([id](const drivers::ControlSnapshot &s) {
-                     return s.lastMoveWireRequestId == id && s.state == core::SystemState::Ready;
-                 },
-                 timeout, QStringLiteral("MOVE"), error))
-        return 0;
-    return static_cast<std::uint16_t>(m_ctx->loop->latest().lastMoveWireId);
+    const bool done = waitFor([id](const drivers::ControlSnapshot &s) { return s.lastMoveRequestId == id; },
+                              std::chrono::seconds(2), QStringLiteral("MOVE"), error)
+                   && waitFor([id](const drivers::ControlSnapshot &s) {
+                          return s.lastMoveWireRequestId == id && s.state == core::SystemState::Ready;
+                      },
+                      timeout, QStringLiteral("MOVE"), error);
+    // This move's CMD_SEQ, if it reached the wire (matched by its request id, never a previous move's).
+    const drivers::ControlSnapshot s = m_ctx->loop->latest();
+    if (sentSeq && s.lastMoveWireRequestId == id)
+        *sentSeq = static_cast<std::uint16_t>(s.lastMoveWireId);
+    return done;
 }
 
 Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kind)
@@ -356,15 +359,11 @@ Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kin
         const bool sync = std::popcount(step.move.mask) > 1;
         const auto timeout = std::chrono::milliseconds(static_cast<int>(step.move.duration * 2000.0) + 5000);
         QString error;
-        const std::uint16_t seq = moveTo(step.to, step.move.mask, kind, sync, timeout, &error);
-        const drivers::ControlSnapshot s = m_ctx->loop->latest();
-        if (s.lastMoveWireRequestId != 0 && s.lastMoveRequestId == s.lastMoveWireRequestId && seq == 0
-            && s.lastMoveWireId != 0) {
-            // Sent, then stopped: the step is on the record up to the stop.
-            x.sent = true;
-            x.seq = static_cast<std::uint16_t>(s.lastMoveWireId);
-        }
-        if (seq == 0) {
+        std::uint16_t seq = 0;
+        const bool done = moveTo(step.to, step.move.mask, kind, sync, timeout, &error, &seq);
+        x.sent = seq != 0; // sent, then possibly stopped: the step is on the record up to the stop
+        x.seq = seq;
+        if (!done) {
             exec.abortReason = QStringLiteral("step %1 (%2): %3").arg(exec.steps.size() + 1).arg(maskJoints(step.move.mask), error);
             for (int j = 0; j < 3; ++j)
                 if (m_faultAxes & (1u << j))
@@ -372,8 +371,6 @@ Execution Validation::execute(const core::JointPlan &plan, core::ProfileKind kin
             exec.steps.push_back(x);
             break;
         }
-        x.sent = true;
-        x.seq = seq;
         exec.steps.push_back(x);
         // Let the plant settle before the next step, as an operator would; the settle time is part
         // of the measured duration, the gap is rest in both curves.
