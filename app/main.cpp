@@ -3,6 +3,7 @@
 #include "console_system.h"
 #include "console_window.h"
 #include "scenario.h"
+#include "set_pin.h"
 #include "startup.h"
 #include "validation_run.h"
 
@@ -32,6 +33,12 @@ int main(int argc, char *argv[])
     if (!parsed.options) {
         std::fprintf(parsed.exitCode == 0 ? stdout : stderr, "%s\n", qPrintable(parsed.text));
         return parsed.exitCode;
+    }
+    if (parsed.options->setPin) {
+        QCoreApplication app(argc, argv);
+        QCoreApplication::setApplicationName(QStringLiteral("surgeon-console"));
+        QTextStream err(stderr);
+        return sc::app::runSetPin(parsed.options->configPath, sc::app::dataDirectory(), stdin, err);
     }
     const auto resolved = sc::app::resolveConfig(*parsed.options);
     if (const auto *err = std::get_if<QString>(&resolved)) {

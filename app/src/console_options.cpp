@@ -27,7 +27,9 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     const QCommandLineOption scurve(QStringLiteral("scurve"),
         QStringLiteral("With --validate: also run the simultaneous plan with the jerk-limited S-curve (PROFILE 1)."));
     const QCommandLineOption headless(QStringLiteral("headless"), QStringLiteral("With --scenario: run without a window."));
-    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless});
+    const QCommandLineOption setPin(QStringLiteral("set-pin"),
+        QStringLiteral("With --config FILE: set the technician PIN (read twice from standard input, not echoed), then exit."));
+    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin});
 
     ParseOutcome out;
     if (!p.parse(arguments)) {
@@ -86,6 +88,15 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     if (!o.scenario.isEmpty() && !o.validateDir.isEmpty())
         return fail(QStringLiteral("--scenario and --validate cannot be combined"));
     o.headless = p.isSet(headless);
+    if (o.headless && o.scenario.isEmpty() && o.validateDir.isEmpty())
+        return fail(QStringLiteral("--headless needs --scenario FILE or --validate OUTDIR: without a window there is nothing else to run"));
+    o.setPin = p.isSet(setPin);
+    if (o.setPin) {
+        if (o.configPath.isEmpty())
+            return fail(QStringLiteral("--set-pin needs --config FILE: the PIN is stored in the configuration file"));
+        if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty())
+            return fail(QStringLiteral("--set-pin takes only --config FILE"));
+    }
     out.options = o;
     return out;
 }

@@ -23,6 +23,7 @@ struct ConsoleOptions {
     QString validateFrom, validateTo;     ///< "X,Y,Z" in mm, as given
     bool validateSCurve = false;          ///< --scurve: third run, simultaneous with PROFILE 1
     bool headless = false;
+    bool setPin = false;                  ///< --set-pin: set the technician PIN in configPath, then exit
 };
 
 /// What parsing decided: run, or exit now with a code and a text (help, version, error).

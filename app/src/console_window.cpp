@@ -47,7 +47,8 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
 
     auto *tech = new ui::TechnicianPanel(system.eventLog());
     tech->setConfig(system.config(), system.configPath());
-    tech->setAuth(system.config().technician);
+    // The wrong-entry count and the lock-out outlive the process: they are kept in the data directory.
+    tech->setAuth(system.config().technician, QDir(dataDirectory()).filePath(QStringLiteral("technician-access.json")));
     m_window->setTechnicianWidget(tech);
     m_technician = tech;
     // 3D-mouse settings and the on-screen jog pad live beside the technician pages.
@@ -119,6 +120,13 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
                                          result.ok() ? tr("parameters applied to the PLC and verified")
                                                      : tr("parameters not applied: %1").arg(result.describe()));
             });
+    connect(tech, &ui::TechnicianPanel::pinChangeFinished, this, [this, tech](bool ok, const QString &) {
+        if (!ok)
+            return;
+        drivers::Config shown = m_system.config(); // the security warning follows the new PIN at once
+        shown.technician = tech->config().technician;
+        m_status->setConfig(shown);
+    });
     connect(tech, &ui::TechnicianPanel::configSaved, this, [this](const drivers::Config &cfg) {
         QString error;
         if (!m_system.applyConfig(cfg, &error))

@@ -1,4 +1,7 @@
 // The surgeon-console command line, run as a user runs it.
+#include <QDir>
+#include <QFile>
+#include <QFileInfo>
 #include <QProcess>
 #include <QTemporaryDir>
 #include <QTest>
@@ -10,12 +13,19 @@ struct Run {
     QString err;
 };
 
-Run run(const QStringList &args)
+Run run(const QStringList &args, const QByteArray &input = {}, const QString &dataDir = {})
 {
     QProcess p;
     p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
     p.setArguments(args);
+    if (!dataDir.isEmpty()) {
+        QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+        env.insert(QStringLiteral("SURGEON_DATA_DIR"), dataDir);
+        p.setProcessEnvironment(env);
+    }
     p.start();
+    p.write(input);
+    p.closeWriteChannel();
     if (!p.waitForFinished(20000)) {
         p.kill();
         p.waitForFinished();
@@ -52,6 +62,11 @@ private slots:
         QTest::newRow("positional") << QStringList{"extra"} << "unexpected argument 'extra'";
         QTest::newRow("simulate with plc") << QStringList{"--simulate", "--plc", "h:1"} << "cannot be combined";
         QTest::newRow("bad config file") << QStringList{"--config", "/nonexistent.json"} << "cannot read /nonexistent.json";
+        QTest::newRow("endless config file") << QStringList{"--config", "/dev/zero"} << "/dev/zero: a character device, not a regular file";
+        QTest::newRow("config is a directory") << QStringList{"--config", "/"} << "a directory, not a regular file";
+        QTest::newRow("headless alone") << QStringList{"--headless", "--simulate"} << "--headless needs --scenario FILE or --validate OUTDIR";
+        QTest::newRow("set-pin without config") << QStringList{"--set-pin"} << "--set-pin needs --config FILE";
+        QTest::newRow("set-pin with more") << QStringList{"--set-pin", "--config", "x.json", "--simulate"} << "--set-pin takes only --config FILE";
     }
     void badArgument()
     {
@@ -72,6 +87,80 @@ private slots:
         const Run r = run({QStringLiteral("--config"), path});
         QCOMPARE(r.code, 2);
         QVERIFY2(r.err.contains(QStringLiteral("robot: missing key")), qPrintable(r.err));
+    }
+
+    void setPinFromStandardInput_data()
+    {
+        QTest::addColumn<QByteArray>("input");
+        QTest::addColumn<int>("code");
+        QTest::addColumn<QString>("message");
+        QTest::newRow("ok") << QByteArray("975310\n975310\n") << 0 << "Technician PIN set in";
+        QTest::newRow("ok, CRLF") << QByteArray("975310\r\n975310\r\n") << 0 << "Technician PIN set in";
+        QTest::newRow("differ") << QByteArray("975310\n975311\n") << 2 << "the two PINs differ";
+        QTest::newRow("too short") << QByteArray("97531\n97531\n") << 2 << "at least 6 digits";
+        QTest::newRow("letters") << QByteArray("97531x\n97531x\n") << 2 << "digits only";
+        QTest::newRow("the default") << QByteArray("246810\n246810\n") << 2 << "not be the default PIN";
+        QTest::newRow("once only") << QByteArray("975310\n") << 2 << "typed twice";
+        QTest::newRow("nothing") << QByteArray() << 2 << "typed twice";
+        QTest::newRow("a huge line") << QByteArray(1 << 20, '7') + "\n" << 2 << "at most 12 digits";
+    }
+    void setPinFromStandardInput()
+    {
+        QFETCH(QByteArray, input);
+        QFETCH(int, code);
+        QFETCH(QString, message);
+        QTemporaryDir dir;
+        const QString path = dir.filePath(QStringLiteral("robot.json"));
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::WriteOnly));
+        QFile defaults(QStringLiteral(SURGEON_SOURCE_DIR "/resources/config/default-config.json"));
+        QVERIFY(defaults.open(QIODevice::ReadOnly));
+        const QByteArray before = defaults.readAll();
+        f.write(before);
+        f.close();
+        // A lock-out in force is cleared by a successful --set-pin (the way back in).
+        const QString state = dir.filePath(QStringLiteral("data/technician-access.json"));
+        QVERIFY(QDir().mkpath(dir.filePath(QStringLiteral("data"))));
+        QFile s(state);
+        QVERIFY(s.open(QIODevice::WriteOnly));
+        s.write(R"({"wrong":0,"lockouts":3,"locked_for_s":2400,"locked_until_ms":9000000000000})");
+        s.close();
+
+        const Run r = run({QStringLiteral("--config"), path, QStringLiteral("--set-pin")}, input, dir.filePath(QStringLiteral("data")));
+        QCOMPARE(r.code, code);
+        QVERIFY2(r.err.contains(message), qPrintable(r.err.left(400)));
+        QVERIFY(!r.err.contains(QStringLiteral("975310")) && !r.out.contains(QStringLiteral("975310"))); // never echoed
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        const QByteArray after = f.readAll();
+        f.close();
+        QVERIFY(s.open(QIODevice::ReadOnly));
+        const QByteArray stateAfter = s.readAll();
+        s.close();
+        if (code != 0) {
+            QCOMPARE(after, before); // nothing changed
+            QVERIFY(stateAfter.contains("\"lockouts\":3"));
+            return;
+        }
+        QVERIFY(after.contains("$argon2id$v=19$m=262144,t=3,p=1$"));
+        QVERIFY(!after.contains("975310"));
+        QVERIFY(after.contains("\"revision\": 2"));
+        QCOMPARE(QFileInfo(path).permissions() & (QFileDevice::ReadGroup | QFileDevice::ReadOther), QFileDevice::Permissions{});
+        QVERIFY2(stateAfter.contains("\"lockouts\":0") && stateAfter.contains("\"locked_until_ms\":0"), stateAfter.constData());
+        // The change is in the event log, the PIN is not.
+        const QStringList logs = QDir(dir.filePath(QStringLiteral("data"))).entryList({QStringLiteral("events-*.jsonl")});
+        QCOMPARE(logs.size(), 1);
+        QFile log(QDir(dir.filePath(QStringLiteral("data"))).filePath(logs.first()));
+        QVERIFY(log.open(QIODevice::ReadOnly));
+        const QByteArray events = log.readAll();
+        QVERIFY(events.contains("technician PIN changed with --set-pin"));
+        QVERIFY(!events.contains("975310"));
+    }
+
+    void setPinRefusesABadConfiguration()
+    {
+        const Run r = run({QStringLiteral("--config"), QStringLiteral("/dev/zero"), QStringLiteral("--set-pin")}, "975310\n975310\n");
+        QCOMPARE(r.code, 2);
+        QVERIFY2(r.err.contains(QStringLiteral("not a regular file")), qPrintable(r.err));
     }
 };
 

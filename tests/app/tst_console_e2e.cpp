@@ -66,6 +66,9 @@ private slots:
 
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 10000);
         QVERIFY(console.status()->linkText(0).contains(QStringLiteral("up")));
+        // The shipped PIN and Pico token are still in use: the status panel says so.
+        QVERIFY2(console.status()->securityText().contains(QStringLiteral("default technician PIN")), qPrintable(console.status()->securityText()));
+        QVERIFY2(console.status()->securityText().contains(QStringLiteral("default Pico token")), qPrintable(console.status()->securityText()));
         save(console.window(), "console_connected");
 
         QTest::mouseClick(console.controls()->enableButton(), Qt::LeftButton);
@@ -77,9 +80,9 @@ private slots:
         auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
         QVERIFY(tech->isVisible());
         QVERIFY(!tech->isUnlocked());
-        tech->pinEdit()->setText(QStringLiteral("2468"));
+        tech->pinEdit()->setText(QStringLiteral("246810"));
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
-        QVERIFY(tech->isUnlocked());
+        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
         QTRY_VERIFY(tech->homeAllButton()->isEnabled());
         QTest::mouseClick(tech->homeAllButton(), Qt::LeftButton);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 5000);

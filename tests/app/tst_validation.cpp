@@ -323,9 +323,9 @@ private slots:
 
         // The screen as the technician sees it.
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
-        tech->pinEdit()->setText(QStringLiteral("2468"));
+        tech->pinEdit()->setText(QStringLiteral("246810"));
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
-        QVERIFY(tech->isUnlocked());
+        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
         tech->tabs()->setCurrentWidget(page);
         QTest::qWait(200);
         QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));

@@ -2,11 +2,15 @@
 // half-applied, saving is atomic and keeps the previous version.
 #include "sc/drivers/config.h"
 
+#include <QElapsedTimer>
+#include <QFile>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QTemporaryDir>
 #include <QTest>
+
+#include <sys/stat.h>
 
 #include <cmath>
 #include <numbers>
@@ -49,7 +53,7 @@ private slots:
     void defaultsHoldTheReferenceParameters()
     {
         const Config c = ConfigStore::defaults();
-        QCOMPARE(c.schemaVersion, 1);
+        QCOMPARE(c.schemaVersion, 2);
         QCOMPARE(c.robot.railRadius, 0.300);
         QCOMPARE(c.robot.endoscope.offsetM, 0.450);
         QCOMPARE(c.robot.rcm, Eigen::Vector3d::Zero().eval());
@@ -92,7 +96,7 @@ private slots:
         QTest::newRow("watchdog out of ICD range") << editedJson("plc.watchdog_ms", 20) << "plc.watchdog_ms" << "out of range";
         QTest::newRow("bad token") << editedJson("pico.token", QStringLiteral("has space")) << "pico.token" << "[A-Za-z0-9_-]";
         QTest::newRow("bad tool") << editedJson("robot.active_tool", QStringLiteral("laser")) << "robot.active_tool" << "endoscope";
-        QTest::newRow("wrong schema") << editedJson("schema_version", 2) << "schema_version" << "unsupported schema version";
+        QTest::newRow("wrong schema") << editedJson("schema_version", 3) << "schema_version" << "unsupported schema version";
         QTest::newRow("unknown key") << editedJson("camera.colour", 1) << "camera.colour" << "unknown key";
         QTest::newRow("vector size") << editedJson("robot.rcm_mm", QJsonArray{0, 0}) << "robot.rcm_mm" << "expected 3 elements";
         QTest::newRow("vector element type") << editedJson("validation.to_mm", QJsonArray{0, QStringLiteral("x"), 0})
@@ -100,7 +104,24 @@ private slots:
         QTest::newRow("motion scale") << editedJson("teleop.motion_scale", 2.0) << "teleop.motion_scale" << "out of range";
         QTest::newRow("duplicate button") << editedJson("input.grip_button", 0) << "input.grip_button" << "already assigned";
         QTest::newRow("bad fourcc") << editedJson("recording.codec", QStringLiteral("MJPEG")) << "recording.codec" << "FOURCC";
-        QTest::newRow("bad pin hash") << editedJson("technician.pin_sha256", QStringLiteral("abc")) << "technician.pin_sha256" << "SHA-256";
+        QTest::newRow("bad pin hash") << editedJson("technician.pin_hash", QStringLiteral("abc")) << "technician.pin_hash" << "Argon2id";
+        QTest::newRow("sha-256 pin in schema 2") << editedJson("technician.pin_hash", QStringLiteral("fc40e31f6b05ae5a87e32b57c0892d13744a4026d2d829db9c0322b76a8b0517"))
+                                                 << "technician.pin_hash" << "Argon2id";
+        QTest::newRow("legacy key in schema 2") << editedJson("technician.pin_sha256", QStringLiteral("ab")) << "technician.pin_sha256" << "unknown key";
+        QTest::newRow("axis map twice the same device axis")
+            << editedJson("input.axis_map", QJsonArray{0, 0, 1, 2, 3, 4}) << "input.axis_map[1]" << "device axis 0 already drives output axis 0";
+        QTest::newRow("axis map permutation with a repeat")
+            << editedJson("input.axis_map", QJsonArray{5, 4, 3, 2, 1, 4}) << "input.axis_map[5]" << "device axis 4 already drives output axis 1";
+        // Duplicate keys: QJsonDocument would keep the last silently.
+        QTest::newRow("duplicate top-level key")
+            << QByteArray(ConfigStore::defaultsJson()).replace("\"revision\":", "\"revision\": 1, \"revision\":")
+            << "revision" << "duplicate key";
+        QTest::newRow("duplicate nested key")
+            << QByteArray(ConfigStore::defaultsJson()).replace("\"watchdog_ms\":", "\"watchdog_ms\": 1000, \"watchdog_ms\":")
+            << "plc.watchdog_ms" << "duplicate key";
+        QTest::newRow("duplicate key spelled with an escape")
+            << QByteArray(ConfigStore::defaultsJson()).replace("\"cycle_hz\":", "\"cycle\\u005fhz\": 10, \"cycle_hz\":")
+            << "plc.cycle_hz" << "duplicate key";
     }
 
     void badFileIsRefused()
@@ -123,6 +144,114 @@ private slots:
         const ConfigError err = std::get<ConfigError>(result);
         QCOMPARE(err.value, QStringLiteral("-5"));
         QCOMPARE(err.message(), QStringLiteral("robot.joints.q2.max_velocity_mm_s = -5: out of range: must be > 0"));
+    }
+
+    void rangeMessagesNameOnlyRealBounds_data()
+    {
+        QTest::addColumn<QByteArray>("json");
+        QTest::addColumn<QString>("message");
+        QTest::newRow("upper bound only") << editedJson("robot.rail_radius_mm", 6000)
+                                          << "robot.rail_radius_mm = 6000: out of range: must be ≤ 5000";
+        QTest::newRow("both bounds") << editedJson("plc.cycle_hz", 5) << "plc.cycle_hz = 5: out of range: must be within [10, 1000]";
+        QTest::newRow("positive") << editedJson("robot.rail_radius_mm", 0) << "robot.rail_radius_mm = 0: out of range: must be > 0";
+    }
+    void rangeMessagesNameOnlyRealBounds()
+    {
+        QFETCH(QByteArray, json);
+        QFETCH(QString, message);
+        const ConfigError err = std::get<ConfigError>(ConfigStore::fromJson(json));
+        QCOMPARE(err.message(), message);
+        QVERIFY(!err.message().contains(QStringLiteral("e+308")));
+    }
+
+    void endlessOrHugeFilesAreRefusedUnread_data()
+    {
+        QTest::addColumn<QString>("path");
+        QTest::addColumn<QString>("reason");
+        QTest::newRow("/dev/zero") << "/dev/zero" << "a character device, not a regular file";
+        QTest::newRow("/dev/urandom") << "/dev/urandom" << "a character device, not a regular file";
+        QTest::newRow("directory") << "/tmp" << "a directory, not a regular file";
+        QTest::newRow("fifo") << "FIFO" << "a FIFO, not a regular file";
+        QTest::newRow("1 MiB + 1") << "BIG" << "larger than 1 MiB";
+    }
+    void endlessOrHugeFilesAreRefusedUnread()
+    {
+        QFETCH(QString, path);
+        QFETCH(QString, reason);
+        QTemporaryDir dir;
+        if (path == QLatin1String("FIFO")) {
+            path = dir.filePath(QStringLiteral("fifo"));
+            QCOMPARE(::mkfifo(path.toLocal8Bit().constData(), 0600), 0); // no writer: opening must not block
+        } else if (path == QLatin1String("BIG")) {
+            path = dir.filePath(QStringLiteral("big.json"));
+            QFile f(path);
+            QVERIFY(f.open(QIODevice::WriteOnly));
+            QVERIFY(f.resize(ConfigStore::kMaxFileBytes + 1));
+        }
+        QElapsedTimer timer;
+        timer.start();
+        const auto result = ConfigStore::load(path);
+        const auto *err = std::get_if<ConfigError>(&result);
+        QVERIFY(err);
+        QVERIFY2(err->message().contains(reason), qPrintable(err->message()));
+        QVERIFY2(err->message().contains(path), qPrintable(err->message()));
+        QVERIFY2(timer.elapsed() < 2000, "the file was read instead of refused");
+    }
+
+    void fileAtTheCapIsRead()
+    {
+        // A valid file padded with white space to exactly 1 MiB is still a configuration.
+        QTemporaryDir dir;
+        const QString path = dir.filePath(QStringLiteral("padded.json"));
+        QByteArray json = ConfigStore::defaultsJson();
+        json.append(QByteArray(ConfigStore::kMaxFileBytes - json.size(), ' '));
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::WriteOnly));
+        QCOMPARE(f.write(json), ConfigStore::kMaxFileBytes);
+        f.close();
+        QVERIFY(std::holds_alternative<Config>(ConfigStore::load(path)));
+    }
+
+    void schemaOneIsReadButItsPinDropped()
+    {
+        // A version 1 file (salted SHA-256 PIN): every other value is kept, the PIN is not trusted.
+        QJsonObject root = defaultsObject();
+        root.insert(QStringLiteral("schema_version"), 1);
+        QJsonObject tech = root.value(QStringLiteral("technician")).toObject();
+        tech.remove(QStringLiteral("pin_hash"));
+        tech.insert(QStringLiteral("pin_salt"), QStringLiteral("4f1c7a9e2b6d8035"));
+        tech.insert(QStringLiteral("pin_sha256"), QStringLiteral("fc40e31f6b05ae5a87e32b57c0892d13744a4026d2d829db9c0322b76a8b0517"));
+        root.insert(QStringLiteral("technician"), tech);
+        root = edited(root, {QStringLiteral("plc"), QStringLiteral("watchdog_ms")}, 321);
+        const auto result = ConfigStore::fromJson(QJsonDocument(root).toJson());
+        const Config *c = std::get_if<Config>(&result);
+        QVERIFY2(c, c ? "" : qPrintable(std::get<ConfigError>(result).message()));
+        QCOMPARE(c->plc.watchdogMs, 321);
+        QVERIFY(c->technician.pinHash.isEmpty());
+        QVERIFY(c->technician.legacyPinDropped);
+        // Saved again it is version 2, and nothing of the old hash remains.
+        const QByteArray saved = ConfigStore::toJson(*c);
+        QVERIFY(saved.contains("\"schema_version\": 2"));
+        QVERIFY(!saved.contains("pin_sha256"));
+    }
+
+    void savedFileIsOwnerOnly()
+    {
+        // It holds the Pico token and the PIN hash: 0600, the previous version too, even when
+        // the file it replaces was world-readable.
+        QTemporaryDir dir;
+        const QString path = dir.filePath(QStringLiteral("robot.json"));
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::WriteOnly));
+        f.write(ConfigStore::defaultsJson());
+        f.close();
+        QVERIFY(QFile::setPermissions(path, QFileDevice::ReadOwner | QFileDevice::WriteOwner | QFileDevice::ReadGroup | QFileDevice::ReadOther));
+        QVERIFY(!ConfigStore::save(path, ConfigStore::defaults()));
+        for (const QString &p : {path, path + QStringLiteral(".prev")}) {
+            struct stat st {};
+            QCOMPARE(::stat(p.toLocal8Bit().constData(), &st), 0);
+            QCOMPARE(st.st_mode & 0777, 0600u);
+        }
     }
 
     void loadOfMissingFileSaysSo()

@@ -5,7 +5,7 @@
 #include "sc/drivers/event_log.h"
 #include "sc/ui/joint_plot.h"
 #include "sc/ui/main_window.h"
-#include "sc/ui/technician_auth.h"
+#include "sc/drivers/technician_access.h"
 #include "sc/ui/technician_panel.h"
 
 #include <QAbstractSpinBox>
@@ -14,6 +14,7 @@
 #include <QCryptographicHash>
 #include <QDoubleSpinBox>
 #include <QFile>
+#include <QFileInfo>
 #include <QLabel>
 #include <QLineEdit>
 #include <QListWidget>
@@ -27,29 +28,29 @@
 #include <chrono>
 
 using namespace std::chrono_literals;
-using sc::ui::TechnicianAuth;
+using sc::drivers::TechnicianAccess;
 using sc::ui::TechnicianPanel;
 
 namespace {
 
-const QString kSalt = QStringLiteral("0a1b2c3d4e5f6071");
-const QString kPin = QStringLiteral("2468");
+const QString kPin = QStringLiteral("135790");
 
 sc::drivers::TechnicianSettings settings()
 {
     sc::drivers::TechnicianSettings s;
-    s.pinSalt = kSalt;
-    s.pinSha256 = TechnicianAuth::hashPin(kSalt, kPin);
+    s.pinHash = *sc::drivers::hashPin(kPin, sc::drivers::PinCost::cheapest());
     s.maxAttempts = 3;
     s.lockoutS = 60;
     return s;
 }
 
+/// Types \a pin and Enter, and waits for the check (a worker thread) to report.
 void typePin(TechnicianPanel &panel, const QString &pin)
 {
     panel.pinEdit()->setFocus();
     QTest::keyClicks(panel.pinEdit(), pin);
     QTest::keyClick(panel.pinEdit(), Qt::Key_Return);
+    QTRY_VERIFY_WITH_TIMEOUT(!panel.pinCheckPending(), 10000);
 }
 
 QString artifact(const char *name) { return QStringLiteral(SURGEON_TEST_ARTIFACTS "/") + QLatin1String(name); }
@@ -65,45 +66,11 @@ private slots:
         qRegisterMetaType<sc::drivers::Config>();
     }
 
-    void hashIsSaltedSha256()
-    {
-        // sha256("ab" + "12") = sha256("ab12"), computed independently.
-        QCOMPARE(TechnicianAuth::hashPin(QStringLiteral("ab"), QStringLiteral("12")),
-                 QStringLiteral("59d937723564937cd1441370c7c7cd9f669f93253dcfab8c50affad3b18d645e"));
-        QVERIFY(TechnicianAuth::hashPin(QStringLiteral("ab"), QStringLiteral("12")) != TechnicianAuth::hashPin(QStringLiteral("ac"), QStringLiteral("12")));
-    }
-
-    void authLocksOutAndRecovers()
-    {
-        TechnicianAuth auth(settings());
-        const auto t0 = TechnicianAuth::Clock::time_point{} + 1000s;
-        auto o = auth.verify(QStringLiteral("1111"), t0);
-        QCOMPARE(o.result, TechnicianAuth::Result::Wrong);
-        QCOMPARE(o.attemptsLeft, 2);
-        QCOMPARE(auth.verify(QStringLiteral("1112"), t0).attemptsLeft, 1);
-        o = auth.verify(QStringLiteral("1113"), t0);
-        QCOMPARE(o.result, TechnicianAuth::Result::Locked);
-        QCOMPARE(o.secondsLeft, 60);
-        // The right PIN is refused while locked.
-        o = auth.verify(kPin, t0 + 59s);
-        QCOMPARE(o.result, TechnicianAuth::Result::Locked);
-        QCOMPARE(o.secondsLeft, 1);
-        QVERIFY(!auth.isUnlocked());
-        // After the lock-out the right PIN works.
-        QCOMPARE(auth.verify(kPin, t0 + 60s).result, TechnicianAuth::Result::Accepted);
-        QVERIFY(auth.isUnlocked());
-        auth.logout();
-        QVERIFY(!auth.isUnlocked());
-        // No hash configured: nothing unlocks, not even an empty PIN.
-        TechnicianAuth none{sc::drivers::TechnicianSettings{}};
-        QCOMPARE(none.verify(QString(), t0).result, TechnicianAuth::Result::NotConfigured);
-    }
-
     void pinGatingOnTheScreen()
     {
         sc::drivers::EventLog log;
         TechnicianPanel panel(&log);
-        auto now = TechnicianAuth::Clock::time_point{} + 5000s;
+        auto now = TechnicianAccess::Clock::time_point{} + 5000s;
         panel.setClock([&now] { return now; });
         panel.setAuth(settings());
         panel.resize(1200, 760);
@@ -118,14 +85,14 @@ private slots:
         QCOMPARE(panel.pinEdit()->text(), QStringLiteral("12"));
         panel.pinEdit()->clear();
 
-        typePin(panel, QStringLiteral("1357"));
+        typePin(panel, QStringLiteral("135791"));
         QVERIFY(!panel.isUnlocked());
         QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("2 attempts left")), qPrintable(panel.pinMessage()->text()));
         QVERIFY(panel.pinEdit()->text().isEmpty());
         QVERIFY(panel.grab().save(artifact("technician_pin.png")));
-        typePin(panel, QStringLiteral("1358"));
+        typePin(panel, QStringLiteral("135792"));
         QVERIFY(panel.pinMessage()->text().contains(QStringLiteral("1 attempt left")));
-        typePin(panel, QStringLiteral("1359"));
+        typePin(panel, QStringLiteral("135793"));
         QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinMessage()->text()));
 
         now += 30s;
@@ -158,6 +125,116 @@ private slots:
         for (const auto &e : log.recent())
             operatorEvents += e.kind == sc::drivers::EventKind::Operator && e.source == QStringLiteral("technician");
         QVERIFY(operatorEvents >= 5);
+    }
+
+    void lockOutSurvivesANewScreen()
+    {
+        // The count and the lock-out are in the state file: a new panel (a restarted console)
+        // with the same file is still locked, and a good entry after it clears the file.
+        QTemporaryDir dir;
+        const QString state = dir.filePath(QStringLiteral("technician-access.json"));
+        auto now = TechnicianAccess::Clock::time_point{} + 9000s;
+        {
+            TechnicianPanel panel(nullptr);
+            panel.setClock([&now] { return now; });
+            panel.setAuth(settings(), state);
+            typePin(panel, QStringLiteral("111111"));
+            typePin(panel, QStringLiteral("111112"));
+        }
+        {
+            TechnicianPanel panel(nullptr);
+            panel.setClock([&now] { return now; });
+            panel.setAuth(settings(), state);
+            typePin(panel, QStringLiteral("111113")); // the third wrong entry, across the restart
+            QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinMessage()->text()));
+        }
+        TechnicianPanel panel(nullptr);
+        panel.setClock([&now] { return now; });
+        now += 10s;
+        panel.setAuth(settings(), state);
+        typePin(panel, kPin);
+        QVERIFY(!panel.isUnlocked());
+        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 50")), qPrintable(panel.pinMessage()->text()));
+        now += 50s;
+        typePin(panel, kPin);
+        QVERIFY(panel.isUnlocked());
+        QCOMPARE(QFileInfo(state).permissions() & (QFileDevice::ReadGroup | QFileDevice::ReadOther), QFileDevice::Permissions{});
+    }
+
+    void changePinOnTheScreen()
+    {
+        QTemporaryDir dir;
+        const QString path = dir.filePath(QStringLiteral("config.json"));
+        sc::drivers::Config config = sc::drivers::ConfigStore::defaults();
+        config.technician = settings();
+        QVERIFY(!sc::drivers::ConfigStore::save(path, config));
+        sc::drivers::EventLog log;
+        TechnicianPanel panel(&log);
+        panel.setPinCost(sc::drivers::PinCost::cheapest());
+        panel.setConfig(config, path);
+        panel.setAuth(config.technician);
+        panel.resize(1200, 760);
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        typePin(panel, kPin);
+        QVERIFY(panel.isUnlocked());
+        QSignalSpy finished(&panel, &TechnicianPanel::pinChangeFinished);
+        auto change = [&](const QString &old, const QString &next, const QString &again) {
+            QTest::mouseClick(panel.changePinButton(), Qt::LeftButton);
+            QVERIFY(panel.changePinPage()->isVisible());
+            panel.changePinEdit(0)->setText(old);
+            panel.changePinEdit(1)->setText(next);
+            panel.changePinEdit(2)->setText(again);
+            QTest::mouseClick(panel.changePinOkButton(), Qt::LeftButton);
+            QTRY_VERIFY_WITH_TIMEOUT(!panel.pinCheckPending(), 10000);
+        };
+        // Refused, each for its reason, and nothing written.
+        const QByteArray before = [&] { QFile f(path); f.open(QIODevice::ReadOnly); return f.readAll(); }();
+        struct Case { QString old, next, again, reason; };
+        const Case refused[] = {
+            {kPin, QStringLiteral("24681"), QStringLiteral("24681"), QStringLiteral("at least 6 digits")},
+            {kPin, QStringLiteral("975310"), QStringLiteral("975311"), QStringLiteral("differ")},
+            {kPin, sc::drivers::PinPolicy::defaultPin(), sc::drivers::PinPolicy::defaultPin(), QStringLiteral("default PIN")},
+            {kPin, kPin, kPin, QStringLiteral("current one")},
+            {QStringLiteral("000000"), QStringLiteral("975310"), QStringLiteral("975310"), QStringLiteral("current PIN is wrong")},
+        };
+        for (const Case &c : refused) {
+            change(c.old, c.next, c.again);
+            QVERIFY2(panel.changePinMessage()->text().contains(c.reason), qPrintable(panel.changePinMessage()->text()));
+            QCOMPARE(finished.takeLast().at(0).toBool(), false);
+        }
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        QCOMPARE(f.readAll(), before);
+        f.close();
+        QVERIFY(panel.grab().save(artifact("technician_change_pin.png")));
+
+        change(kPin, QStringLiteral("975310"), QStringLiteral("975310"));
+        QCOMPARE(finished.takeLast().at(0).toBool(), true);
+        QVERIFY(panel.tabs()->isVisible());
+        // Saved: the file now verifies the new PIN only, is owner-only, and no PIN is in it or in the log.
+        auto reloaded = sc::drivers::ConfigStore::load(path);
+        QVERIFY(std::holds_alternative<sc::drivers::Config>(reloaded));
+        const auto &saved = std::get<sc::drivers::Config>(reloaded);
+        QVERIFY(sc::drivers::verifyPin(saved.technician.pinHash, QStringLiteral("975310")));
+        QVERIFY(!sc::drivers::verifyPin(saved.technician.pinHash, kPin));
+        QCOMPARE(saved.revision, config.revision + 1);
+        QCOMPARE(QFileInfo(path).permissions() & ~(QFileDevice::ReadOwner | QFileDevice::WriteOwner | QFileDevice::ReadUser | QFileDevice::WriteUser),
+                 QFileDevice::Permissions{});
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        QVERIFY(!f.readAll().contains("975310"));
+        bool changedLogged = false;
+        for (const auto &e : log.recent()) {
+            QVERIFY(!e.toJsonLine().contains("975310"));
+            QVERIFY(!e.toJsonLine().contains(kPin.toLatin1()));
+            changedLogged |= e.message == QStringLiteral("technician PIN changed");
+        }
+        QVERIFY(changedLogged);
+        panel.logout();
+        typePin(panel, kPin);
+        QVERIFY(!panel.isUnlocked());
+        typePin(panel, QStringLiteral("975310"));
+        QVERIFY(panel.isUnlocked());
     }
 
     void calibrationRefusesAndSaves_data()

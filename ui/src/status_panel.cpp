@@ -1,5 +1,7 @@
 #include "sc/ui/status_panel.h"
 
+#include "sc/drivers/technician_access.h"
+
 #include <QGridLayout>
 #include <QLabel>
 #include <QProgressBar>
@@ -78,6 +80,10 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_hint->setWordWrap(true);
     layout->addWidget(m_fault);
     layout->addWidget(m_hint);
+    m_security = value(this, QStringLiteral("securityWarning"));
+    m_security->setWordWrap(true);
+    m_security->setStyleSheet(QStringLiteral("color: #ffd54f; font-size: 11pt;"));
+    layout->addWidget(m_security);
 
     layout->addWidget(heading(tr("Links"), this));
     auto *links = new QGridLayout;
@@ -130,12 +136,21 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_loop->setStyleSheet(QStringLiteral("font-size: 11pt; color: #90a4ae;"));
     layout->addWidget(m_loop);
 
+    setConfig(config);
     updateSnapshot(drivers::ControlSnapshot{});
 }
 
 void StatusPanel::setConfig(const drivers::Config &config)
 {
     m_config = config;
+    const QStringList warnings = drivers::securityWarnings(config);
+    m_security->setText(warnings.isEmpty() ? QString() : QStringLiteral("⚠ ") + warnings.join(QStringLiteral("\n⚠ ")));
+    m_security->setVisible(!warnings.isEmpty());
+}
+
+QString StatusPanel::securityText() const
+{
+    return m_security->text();
 }
 
 void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)

@@ -5,6 +5,7 @@
 #include "sc/ui/joint_plot.h"
 
 #include <QComboBox>
+#include <QCoreApplication>
 #include <QDateTime>
 #include <QDoubleSpinBox>
 #include <QFileInfo>
@@ -24,7 +25,9 @@
 #include <QStackedWidget>
 #include <QTabWidget>
 #include <QTableWidget>
+#include <QThreadPool>
 #include <QTimer>
+#include <QPointer>
 #include <QVBoxLayout>
 
 #include <cmath>
@@ -63,7 +66,7 @@ QLabel[lampState="off"] { background: #1c2630; color: #8a98a4; border: 2px solid
 QLabel[lampState="green"] { background: #1b5e20; color: #ffffff; border: 2px solid #66bb6a; }
 QLabel[lampState="amber"] { background: #8a5a00; color: #ffffff; border: 2px solid #ffca28; }
 QLabel[lampState="red"] { background: #8e0000; color: #ffffff; border: 2px solid #ff8a80; }
-QLabel#pinMessage[error="true"], QLabel#calibrationMessage[error="true"] { color: #ff8a80; font-weight: bold; }
+QLabel#pinMessage[error="true"], QLabel#calibrationMessage[error="true"], QLabel#changePinMessage[error="true"] { color: #ff8a80; font-weight: bold; }
 QLabel#calibrationMessage[error="false"] { color: #a5d6a7; }
 )");
 }
@@ -141,6 +144,17 @@ QString maskText(quint16 mask)
     return axes.isEmpty() ? QStringLiteral("none") : axes.join(QStringLiteral(", "));
 }
 
+/// "45 seconds", "1 second", "5 min 0 s", "2 h 0 min".
+QString describeDuration(int seconds)
+{
+    if (seconds >= 3600)
+        return QCoreApplication::translate("TechnicianPanel", "%1 h %2 min").arg(seconds / 3600).arg(seconds % 3600 / 60);
+    if (seconds >= 120)
+        return QCoreApplication::translate("TechnicianPanel", "%1 min %2 s").arg(seconds / 60).arg(seconds % 60);
+    return seconds == 1 ? QCoreApplication::translate("TechnicianPanel", "1 second")
+                        : QCoreApplication::translate("TechnicianPanel", "%1 seconds").arg(seconds);
+}
+
 QString healthText(const drivers::LinkView &link)
 {
     QString text = QString::fromLatin1(drivers::toString(link.health));
@@ -156,10 +170,11 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
 {
     setObjectName(QStringLiteral("technicianPanel"));
     setStyleSheet(panelStyleSheet());
-    m_auth.setSettings(m_config.technician);
+    m_access.setSettings(m_config.technician);
 
     auto *layout = new QVBoxLayout(this);
     layout->setContentsMargins(8, 8, 8, 8);
+    m_pinPool.setMaxThreadCount(1);
     m_stack = new QStackedWidget(this);
     layout->addWidget(m_stack);
 
@@ -174,6 +189,9 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     title->setProperty("role", QStringLiteral("heading"));
     header->addWidget(title);
     header->addStretch();
+    m_changePinButton = new QPushButton(tr("Change &PIN…"), m_unlockedPage);
+    m_changePinButton->setObjectName(QStringLiteral("changePinButton"));
+    header->addWidget(m_changePinButton);
     m_logoutButton = new QPushButton(tr("Log &out"), m_unlockedPage);
     m_logoutButton->setObjectName(QStringLiteral("logoutButton"));
     header->addWidget(m_logoutButton);
@@ -192,9 +210,12 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     m_tabs->addTab(m_logPage, tr("&Event log"));
     unlockedLayout->addWidget(m_tabs, 1);
     m_stack->addWidget(m_unlockedPage);
+    m_changePinPage = buildChangePinPage();
+    m_stack->addWidget(m_changePinPage);
     m_stack->setCurrentWidget(m_pinPage);
 
     connect(m_logoutButton, &QPushButton::clicked, this, &TechnicianPanel::logout);
+    connect(m_changePinButton, &QPushButton::clicked, this, &TechnicianPanel::showChangePin);
     connect(m_tabs, &QTabWidget::currentChanged, this, [this] { refreshVisiblePage(); });
 
     m_refreshTimer = new QTimer(this);
@@ -209,7 +230,10 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     }
 }
 
-TechnicianPanel::~TechnicianPanel() = default;
+TechnicianPanel::~TechnicianPanel()
+{
+    m_pinPool.waitForDone(); // a running check uses m_access
+}
 
 // ---------------------------------------------------------------- PIN
 
@@ -262,12 +286,25 @@ QWidget *TechnicianPanel::buildPinPage()
     return page;
 }
 
-void TechnicianPanel::setAuth(const drivers::TechnicianSettings &settings)
+void TechnicianPanel::setAuth(const drivers::TechnicianSettings &settings, const QString &statePath)
 {
     logout();
-    m_auth.setSettings(settings);
+    m_pinPool.waitForDone();
+    m_checking = false;
+    setChecking(false);
+    m_access = drivers::TechnicianAccess(settings, statePath);
     m_lockTimer->stop();
     m_pinMessage->clear();
+    const QString warning = m_access.load(m_clock());
+    if (!warning.isEmpty()) {
+        m_pinMessage->setProperty("error", true);
+        m_pinMessage->setText(warning);
+        repolish(m_pinMessage);
+        if (m_log)
+            m_log->log(drivers::EventKind::Fault, QStringLiteral("technician"), warning);
+    }
+    if (m_access.secondsLocked(m_clock()) > 0)
+        m_lockTimer->start();
 }
 
 void TechnicianPanel::setClock(std::function<Clock::time_point()> clock)
@@ -277,27 +314,98 @@ void TechnicianPanel::setClock(std::function<Clock::time_point()> clock)
 
 void TechnicianPanel::updatePinMessage()
 {
-    const int left = m_auth.secondsLocked(m_clock());
+    const int left = m_access.secondsLocked(m_clock());
     if (left > 0) {
-        m_pinMessage->setText(tr("Too many wrong entries: locked for %1 more %2.").arg(left).arg(left == 1 ? tr("second") : tr("seconds")));
+        m_pinMessage->setText(tr("Too many wrong entries: locked for %1.").arg(describeDuration(left)));
     } else {
         m_lockTimer->stop();
         m_pinMessage->setText(tr("You may try again."));
     }
 }
 
-TechnicianAuth::Outcome TechnicianPanel::submitPin()
+void TechnicianPanel::setChecking(bool checking)
 {
+    m_checking = checking;
+    for (QWidget *w : {static_cast<QWidget *>(m_pinEdit), static_cast<QWidget *>(m_unlockButton),
+                       static_cast<QWidget *>(m_changePinOk)})
+        w->setEnabled(!checking);
+    for (QLineEdit *e : m_changePinEdits)
+        e->setEnabled(!checking);
+    if (checking) {
+        m_pinMessage->setProperty("error", false);
+        m_pinMessage->setText(tr("Checking the PIN…"));
+        repolish(m_pinMessage);
+    }
+}
+
+void TechnicianPanel::logPinOutcome(const drivers::TechnicianAccess::Outcome &outcome, const QString &what)
+{
+    if (!m_log)
+        return;
+    using R = drivers::TechnicianAccess::Result;
+    // Never the PIN itself: only what happened and what is left.
+    switch (outcome.result) {
+    case R::Accepted: break;
+    case R::Wrong:
+        m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                   QStringLiteral("wrong technician PIN (%1)").arg(what),
+                   QJsonObject{{QStringLiteral("attempts_left"), outcome.attemptsLeft}});
+        break;
+    case R::Locked:
+        if (outcome.lockedNow)
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                       QStringLiteral("wrong technician PIN (%1): technician access locked out for %2 s")
+                           .arg(what).arg(outcome.secondsLeft),
+                       QJsonObject{{QStringLiteral("seconds"), outcome.secondsLeft},
+                                   {QStringLiteral("lockouts"), m_access.lockouts()}});
+        else
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                       QStringLiteral("technician PIN entry refused: locked out for %1 s more").arg(outcome.secondsLeft));
+        break;
+    case R::NotConfigured:
+        m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                   QStringLiteral("technician PIN entry refused: no PIN is configured"));
+        break;
+    }
+    if (!m_access.persistError().isEmpty())
+        m_log->log(drivers::EventKind::Fault, QStringLiteral("technician"),
+                   QStringLiteral("technician lock-out state not saved: %1").arg(m_access.persistError()));
+}
+
+void TechnicianPanel::submitPin()
+{
+    if (m_checking)
+        return;
     const QString pin = m_pinEdit->text();
     m_pinEdit->clear();
-    const auto outcome = m_auth.verify(pin, m_clock());
+    setChecking(true);
+    // The Argon2id check takes about a second and 256 MiB: never on the GUI thread, which must
+    // keep the E-stop button and the camera live. The panel waits for it (one check at a time).
+    QPointer<TechnicianPanel> self(this);
+    auto *access = &m_access;
+    const auto now = m_clock();
+    m_pinPool.start([self, access, pin, now] {
+        const auto outcome = access->verify(pin, now);
+        QMetaObject::invokeMethod(qApp, [self, outcome] {
+            if (self)
+                self->finishPinCheck(outcome);
+        }, Qt::QueuedConnection);
+    });
+}
+
+void TechnicianPanel::finishPinCheck(const drivers::TechnicianAccess::Outcome &outcome)
+{
+    setChecking(false);
     auto showError = [this](const QString &text) {
         m_pinMessage->setProperty("error", true);
         m_pinMessage->setText(text);
         repolish(m_pinMessage);
     };
+    using R = drivers::TechnicianAccess::Result;
+    logPinOutcome(outcome, tr("login"));
     switch (outcome.result) {
-    case TechnicianAuth::Result::Accepted:
+    case R::Accepted:
+        m_unlocked = true;
         m_pinMessage->setProperty("error", false);
         m_pinMessage->clear();
         repolish(m_pinMessage);
@@ -307,35 +415,201 @@ TechnicianAuth::Outcome TechnicianPanel::submitPin()
         m_refreshTimer->start();
         refreshVisiblePage();
         if (m_log)
-            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"), QStringLiteral("technician logged in"));
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"), QStringLiteral("technician logged in"),
+                       QJsonObject{{QStringLiteral("default_pin"), m_access.usesDefaultPin()}});
         emit unlockedChanged(true);
         break;
-    case TechnicianAuth::Result::Wrong:
+    case R::Wrong:
         showError(tr("Wrong PIN: %1 %2 left before a lock-out.").arg(outcome.attemptsLeft).arg(outcome.attemptsLeft == 1 ? tr("attempt") : tr("attempts")));
         break;
-    case TechnicianAuth::Result::Locked:
-        showError(tr("Too many wrong entries: locked for %1 more %2.").arg(outcome.secondsLeft).arg(outcome.secondsLeft == 1 ? tr("second") : tr("seconds")));
-        if (!m_lockTimer->isActive()) {
+    case R::Locked:
+        showError(tr("Too many wrong entries: locked for %1.").arg(describeDuration(outcome.secondsLeft)));
+        if (!m_lockTimer->isActive())
             m_lockTimer->start();
-            if (m_log)
-                m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
-                           QStringLiteral("technician PIN locked out"), QJsonObject{{QStringLiteral("seconds"), outcome.secondsLeft}});
-        }
         break;
-    case TechnicianAuth::Result::NotConfigured:
-        showError(tr("No technician PIN is configured: the screen stays locked."));
+    case R::NotConfigured:
+        showError(tr("No technician PIN is configured: the screen stays locked. Set one with "
+                     "surgeon-console --config FILE --set-pin."));
         break;
     }
-    return outcome;
+    emit pinChecked(outcome);
+}
+
+QWidget *TechnicianPanel::buildChangePinPage()
+{
+    auto *page = new QWidget(this);
+    page->setObjectName(QStringLiteral("changePinPage"));
+    auto *outer = new QVBoxLayout(page);
+    outer->addStretch(1);
+    auto *heading = new QLabel(tr("Change the technician PIN"), page);
+    heading->setProperty("role", QStringLiteral("heading"));
+    heading->setAlignment(Qt::AlignCenter);
+    outer->addWidget(heading);
+    auto *hint = new QLabel(tr("%1 to %2 digits; not the default PIN. The new PIN is saved in the configuration file.")
+                                .arg(drivers::PinPolicy::kMinDigits).arg(drivers::PinPolicy::kMaxDigits), page);
+    hint->setAlignment(Qt::AlignCenter);
+    hint->setWordWrap(true);
+    outer->addWidget(hint);
+    auto *grid = new QGridLayout;
+    const char *names[] = {"currentPinEdit", "newPinEdit", "repeatPinEdit"};
+    const QString labels[] = {tr("&Current PIN:"), tr("&New PIN:"), tr("New PIN &again:")};
+    for (int i = 0; i < 3; ++i) {
+        auto *label = new QLabel(labels[i], page);
+        auto *edit = new QLineEdit(page);
+        edit->setObjectName(QLatin1String(names[i]));
+        edit->setEchoMode(QLineEdit::Password);
+        edit->setMaxLength(drivers::PinPolicy::kMaxDigits);
+        edit->setValidator(new QRegularExpressionValidator(
+            QRegularExpression(QStringLiteral("[0-9]{0,%1}").arg(drivers::PinPolicy::kMaxDigits)), edit));
+        edit->setInputMethodHints(Qt::ImhDigitsOnly | Qt::ImhSensitiveData | Qt::ImhNoPredictiveText);
+        edit->setAccessibleName(labels[i]);
+        edit->setMinimumWidth(240);
+        label->setBuddy(edit);
+        grid->addWidget(label, i, 0, Qt::AlignRight);
+        grid->addWidget(edit, i, 1);
+        m_changePinEdits[static_cast<std::size_t>(i)] = edit;
+        connect(edit, &QLineEdit::returnPressed, this, [this, i] {
+            if (i < 2)
+                m_changePinEdits[static_cast<std::size_t>(i + 1)]->setFocus();
+            else
+                submitPinChange();
+        });
+    }
+    auto *row = new QHBoxLayout;
+    row->addStretch(1);
+    row->addLayout(grid);
+    row->addStretch(1);
+    outer->addLayout(row);
+    auto *buttons = new QHBoxLayout;
+    buttons->addStretch(1);
+    m_changePinOk = new QPushButton(tr("Change PIN"), page);
+    m_changePinOk->setObjectName(QStringLiteral("changePinOkButton"));
+    m_changePinCancel = new QPushButton(tr("Cancel"), page);
+    m_changePinCancel->setObjectName(QStringLiteral("changePinCancelButton"));
+    buttons->addWidget(m_changePinOk);
+    buttons->addWidget(m_changePinCancel);
+    buttons->addStretch(1);
+    outer->addLayout(buttons);
+    m_changePinMessage = new QLabel(page);
+    m_changePinMessage->setObjectName(QStringLiteral("changePinMessage"));
+    m_changePinMessage->setAlignment(Qt::AlignCenter);
+    m_changePinMessage->setWordWrap(true);
+    outer->addWidget(m_changePinMessage);
+    outer->addStretch(2);
+    connect(m_changePinOk, &QPushButton::clicked, this, &TechnicianPanel::submitPinChange);
+    connect(m_changePinCancel, &QPushButton::clicked, this, [this] {
+        if (m_checking)
+            return;
+        for (QLineEdit *e : m_changePinEdits)
+            e->clear();
+        m_stack->setCurrentWidget(m_unlocked ? m_unlockedPage : m_pinPage);
+    });
+    return page;
+}
+
+void TechnicianPanel::showChangePin()
+{
+    if (!m_unlocked)
+        return;
+    for (QLineEdit *e : m_changePinEdits)
+        e->clear();
+    m_changePinMessage->setProperty("error", false);
+    m_changePinMessage->setText(m_configPath.isEmpty()
+                                    ? tr("The console runs on the built-in configuration: start it with --config FILE to change the PIN.")
+                                    : QString());
+    repolish(m_changePinMessage);
+    m_stack->setCurrentWidget(m_changePinPage);
+    m_changePinEdits[0]->setFocus();
+}
+
+void TechnicianPanel::submitPinChange()
+{
+    if (m_checking || !m_unlocked)
+        return;
+    const QString oldPin = m_changePinEdits[0]->text();
+    const QString newPin = m_changePinEdits[1]->text();
+    const QString repeat = m_changePinEdits[2]->text();
+    for (QLineEdit *e : m_changePinEdits)
+        e->clear();
+    if (m_configPath.isEmpty()) {
+        finishPinChange({false, tr("no configuration file: start the console with --config FILE to change the PIN"), {}, {}});
+        return;
+    }
+    setChecking(true);
+    m_changePinMessage->setProperty("error", false);
+    m_changePinMessage->setText(tr("Checking and hashing…"));
+    repolish(m_changePinMessage);
+    QPointer<TechnicianPanel> self(this);
+    auto *access = &m_access;
+    const auto now = m_clock();
+    const drivers::PinCost cost = m_pinCost;
+    m_pinPool.start([self, access, oldPin, newPin, repeat, now, cost] {
+        const auto change = access->changePin(oldPin, newPin, repeat, now, cost);
+        QMetaObject::invokeMethod(qApp, [self, change] {
+            if (self)
+                self->finishPinChange(change);
+        }, Qt::QueuedConnection);
+    });
+}
+
+void TechnicianPanel::finishPinChange(const drivers::TechnicianAccess::PinChange &change)
+{
+    setChecking(false);
+    m_pinMessage->clear();
+    auto fail = [this](const QString &why) {
+        m_changePinMessage->setProperty("error", true);
+        m_changePinMessage->setText(tr("PIN not changed: %1.").arg(why));
+        repolish(m_changePinMessage);
+        if (m_log)
+            m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"),
+                       QStringLiteral("technician PIN not changed: %1").arg(why));
+        emit pinChangeFinished(false, why);
+    };
+    if (change.check.result != drivers::TechnicianAccess::Result::Accepted)
+        logPinOutcome(change.check, tr("PIN change"));
+    if (!change.ok) {
+        fail(change.reason);
+        if (change.check.result == drivers::TechnicianAccess::Result::Locked) {
+            // Locked out by wrong current PINs: back to the PIN page, which counts down.
+            logout();
+            m_pinMessage->setProperty("error", true);
+            m_pinMessage->setText(tr("Too many wrong entries: locked for %1.").arg(describeDuration(change.check.secondsLeft)));
+            repolish(m_pinMessage);
+            m_lockTimer->start();
+        }
+        return;
+    }
+    drivers::Config next = m_config;
+    next.technician.pinHash = change.newHash;
+    next.revision = m_config.revision + 1;
+    if (const auto error = drivers::ConfigStore::save(m_configPath, next)) {
+        fail(error->message());
+        return;
+    }
+    m_config = next;
+    m_access.setSettings(next.technician);
+    m_changePinMessage->setProperty("error", false);
+    m_changePinMessage->setText(tr("PIN changed and saved (revision %1).").arg(next.revision));
+    repolish(m_changePinMessage);
+    loadFields(m_config);
+    if (m_log)
+        m_log->log(drivers::EventKind::Config, QStringLiteral("technician"), QStringLiteral("technician PIN changed"),
+                   QJsonObject{{QStringLiteral("revision"), next.revision}, {QStringLiteral("path"), m_configPath}});
+    emit configSaved(m_config);
+    emit pinChangeFinished(true, QString());
+    m_stack->setCurrentWidget(m_unlockedPage);
 }
 
 void TechnicianPanel::logout()
 {
-    const bool was = m_auth.isUnlocked();
-    m_auth.logout();
+    const bool was = m_unlocked;
+    m_unlocked = false;
     m_refreshTimer->stop();
     m_stack->setCurrentWidget(m_pinPage);
     m_pinEdit->clear();
+    for (QLineEdit *e : m_changePinEdits)
+        if (e)
+            e->clear();
     if (was) {
         if (m_log)
             m_log->log(drivers::EventKind::Operator, QStringLiteral("technician"), QStringLiteral("technician logged out"));
@@ -983,7 +1257,7 @@ void TechnicianPanel::updateSnapshot(const drivers::ControlSnapshot &snapshot)
 
 void TechnicianPanel::refreshVisiblePage()
 {
-    if (!m_auth.isUnlocked())
+    if (!m_unlocked)
         return;
     QWidget *page = m_tabs->currentWidget();
     if (page == m_homingPage)

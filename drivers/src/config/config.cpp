@@ -1,5 +1,8 @@
 #include "sc/drivers/config.h"
 
+#include "sc/drivers/bounded_file.h"
+#include "sc/drivers/technician_access.h"
+
 #include <QDir>
 #include <QFile>
 #include <QJsonArray>
@@ -7,8 +10,14 @@
 #include <QJsonObject>
 #include <QRegularExpression>
 #include <QSaveFile>
+#include <QSet>
 
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <numbers>
 
 namespace sc::drivers {
@@ -34,6 +43,20 @@ QString describe(const QJsonValue &v)
     case QJsonValue::Undefined: return QString();
     }
     return QString();
+}
+
+/// "must be ≤ 5000", "must be ≥ 1", "must be within [10, 1000]": only the bounds that exist.
+QString describeRange(double min, double max)
+{
+    const bool lo = min > -std::numeric_limits<double>::max();
+    const bool hi = max < std::numeric_limits<double>::max();
+    if (lo && hi)
+        return QStringLiteral("must be within [%1, %2]").arg(min).arg(max);
+    if (hi)
+        return QStringLiteral("must be ≤ %1").arg(max);
+    if (lo)
+        return QStringLiteral("must be ≥ %1").arg(min);
+    return QStringLiteral("must be a number");
 }
 
 [[noreturn]] void refuse(const QString &key, const QString &value, const QString &reason)
@@ -76,8 +99,7 @@ public:
         if (!std::isfinite(d))
             refuse(keyPath(key), describe(v), QStringLiteral("not a finite number"));
         if (d < min || d > max)
-            refuse(keyPath(key), describe(v),
-                   QStringLiteral("out of range: must be within [%1, %2]").arg(min).arg(max));
+            refuse(keyPath(key), describe(v), QStringLiteral("out of range: ") + describeRange(min, max));
         return d;
     }
 
@@ -212,9 +234,9 @@ Config parse(const QJsonObject &root)
     const Reader top(root, QString());
     Config c;
     c.schemaVersion = top.integer(QStringLiteral("schema_version"), 0, 1000);
-    if (c.schemaVersion != Config::kSchemaVersion)
+    if (c.schemaVersion != Config::kSchemaVersion && c.schemaVersion != 1)
         refuse(QStringLiteral("schema_version"), QString::number(c.schemaVersion),
-               QStringLiteral("unsupported schema version: this console reads version %1").arg(Config::kSchemaVersion));
+               QStringLiteral("unsupported schema version: this console reads versions 1 and %1").arg(Config::kSchemaVersion));
     c.revision = top.integer(QStringLiteral("revision"), 1, std::numeric_limits<int>::max());
 
     const Reader robot = top.object(QStringLiteral("robot"));
@@ -301,6 +323,11 @@ Config parse(const QJsonObject &root)
         if (map[i].toInt() < 0 || map[i].toInt() > 5)
             refuse(k, describe(map[i]), QStringLiteral("out of range: must be within [0, 5]"));
         c.input.axisMap[i] = map[i].toInt();
+        for (int j = 0; j < i; ++j)
+            if (c.input.axisMap[j] == c.input.axisMap[i])
+                refuse(k, describe(map[i]),
+                       QStringLiteral("device axis %1 already drives output axis %2: each device axis may drive one output")
+                           .arg(c.input.axisMap[i]).arg(j));
         if (!inv[i].isBool())
             refuse(in.keyPath(QStringLiteral("axis_invert[%1]").arg(i)), describe(inv[i]),
                    QStringLiteral("wrong type: expected true or false"));
@@ -351,19 +378,32 @@ Config parse(const QJsonObject &root)
                        QStringLiteral("duration_fraction"), QStringLiteral("duration_slack_ms"), QStringLiteral("tip_tolerance_mm")});
 
     const Reader tech = top.object(QStringLiteral("technician"));
-    static const QRegularExpression hexRe(QStringLiteral("^[0-9a-f]+$"));
-    c.technician.pinSalt = tech.string(QStringLiteral("pin_salt"));
-    if (c.technician.pinSalt.size() < 8 || !hexRe.match(c.technician.pinSalt).hasMatch())
-        refuse(tech.keyPath(QStringLiteral("pin_salt")), describe(c.technician.pinSalt),
-               QStringLiteral("must be at least 8 lower-case hex digits"));
-    c.technician.pinSha256 = tech.string(QStringLiteral("pin_sha256"));
-    if (c.technician.pinSha256.size() != 64 || !hexRe.match(c.technician.pinSha256).hasMatch())
-        refuse(tech.keyPath(QStringLiteral("pin_sha256")), describe(c.technician.pinSha256),
-               QStringLiteral("must be 64 lower-case hex digits (SHA-256)"));
+    if (c.schemaVersion == 1) {
+        // Version 1 kept a salted SHA-256 of the PIN, which falls to brute force: it is read
+        // (so nothing else in the file is lost) but never trusted. No PIN is configured until
+        // one is set with --set-pin, which writes version 2.
+        static const QRegularExpression hexRe(QStringLiteral("^[0-9a-f]+$"));
+        for (const char *k : {"pin_salt", "pin_sha256"}) {
+            const QString v = tech.string(QLatin1String(k));
+            if (v.isEmpty() || !hexRe.match(v).hasMatch())
+                refuse(tech.keyPath(QLatin1String(k)), describe(v), QStringLiteral("must be lower-case hex digits"));
+        }
+        c.technician.pinHash.clear();
+        c.technician.legacyPinDropped = true;
+        c.schemaVersion = Config::kSchemaVersion;
+    } else {
+        c.technician.pinHash = tech.string(QStringLiteral("pin_hash"));
+        if (!c.technician.pinHash.isEmpty() && !isPinHash(c.technician.pinHash))
+            refuse(tech.keyPath(QStringLiteral("pin_hash")), describe(c.technician.pinHash),
+                   QStringLiteral("must be an Argon2id hash string (\"$argon2id$v=19$m=…\") or \"\" for none; "
+                                  "set the PIN with surgeon-console --config FILE --set-pin"));
+    }
     c.technician.maxAttempts = tech.integer(QStringLiteral("max_attempts"), 1, 10);
     c.technician.lockoutS = tech.integer(QStringLiteral("lockout_s"), 1, 3600);
-    tech.rejectUnknown({QStringLiteral("pin_salt"), QStringLiteral("pin_sha256"), QStringLiteral("max_attempts"),
-                        QStringLiteral("lockout_s")});
+    tech.rejectUnknown(c.technician.legacyPinDropped
+                           ? QStringList{QStringLiteral("pin_salt"), QStringLiteral("pin_sha256"), QStringLiteral("max_attempts"),
+                                         QStringLiteral("lockout_s")}
+                           : QStringList{QStringLiteral("pin_hash"), QStringLiteral("max_attempts"), QStringLiteral("lockout_s")});
 
     top.rejectUnknown({QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
                        QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
@@ -371,6 +411,97 @@ Config parse(const QJsonObject &root)
                        QStringLiteral("technician")});
     return c;
 }
+
+/// Finds a key that appears twice in one object of \a json (already known to be valid JSON):
+/// QJsonDocument keeps the last silently, so "max_velocity" twice would hide the first value.
+/// Returns the dotted path of the second occurrence.
+class DuplicateKeyScanner {
+public:
+    explicit DuplicateKeyScanner(const QByteArray &json) : m_s(json) {}
+
+    std::optional<QString> find()
+    {
+        try {
+            value(QString());
+        } catch (const QString &path) {
+            return path;
+        }
+        return std::nullopt;
+    }
+
+private:
+    void skipSpace()
+    {
+        while (m_i < m_s.size() && (m_s[m_i] == ' ' || m_s[m_i] == '\t' || m_s[m_i] == '\n' || m_s[m_i] == '\r'))
+            ++m_i;
+    }
+    QString string()
+    {
+        // m_s[m_i] == '"'; decode enough to compare keys ("a" and "\u0061" are the same key).
+        const qsizetype start = m_i;
+        ++m_i;
+        while (m_i < m_s.size() && m_s[m_i] != '"')
+            m_i += m_s[m_i] == '\\' ? 2 : 1;
+        ++m_i;
+        const QJsonDocument d = QJsonDocument::fromJson("[" + m_s.mid(start, m_i - start) + "]");
+        return d.array().at(0).toString();
+    }
+    void value(const QString &path)
+    {
+        skipSpace();
+        if (m_i >= m_s.size())
+            return;
+        const char c = m_s[m_i];
+        if (c == '{') {
+            ++m_i;
+            QSet<QString> seen;
+            for (;;) {
+                skipSpace();
+                if (m_i >= m_s.size() || m_s[m_i] == '}') {
+                    ++m_i;
+                    return;
+                }
+                if (m_s[m_i] == ',') {
+                    ++m_i;
+                    continue;
+                }
+                const QString key = string();
+                const QString keyPath = path.isEmpty() ? key : path + QLatin1Char('.') + key;
+                if (seen.contains(key))
+                    throw keyPath;
+                seen.insert(key);
+                skipSpace();
+                ++m_i; // ':'
+                value(keyPath);
+            }
+        }
+        if (c == '[') {
+            ++m_i;
+            int index = 0;
+            for (;;) {
+                skipSpace();
+                if (m_i >= m_s.size() || m_s[m_i] == ']') {
+                    ++m_i;
+                    return;
+                }
+                if (m_s[m_i] == ',') {
+                    ++m_i;
+                    continue;
+                }
+                value(path + QStringLiteral("[%1]").arg(index++));
+            }
+        }
+        if (c == '"') {
+            string();
+            return;
+        }
+        while (m_i < m_s.size() && !strchr(",]} \t\r\n", m_s[m_i]))
+            ++m_i; // number, true, false, null
+    }
+
+    const QByteArray &m_s;
+    qsizetype m_i = 0;
+};
 
 QJsonArray vec(const Eigen::Vector3d &v, double unit)
 {
@@ -449,6 +580,8 @@ std::variant<Config, ConfigError> ConfigStore::fromJson(const QByteArray &json)
                            QStringLiteral("not valid JSON: %1 at offset %2").arg(perr.errorString()).arg(perr.offset)};
     if (!doc.isObject())
         return ConfigError{QString(), QString(), QStringLiteral("not valid JSON: the top level must be an object")};
+    if (const auto dup = DuplicateKeyScanner(json).find())
+        return ConfigError{*dup, QString(), QStringLiteral("duplicate key: each key may appear once per object")};
     try {
         return parse(doc.object());
     } catch (const Refused &r) {
@@ -458,10 +591,10 @@ std::variant<Config, ConfigError> ConfigStore::fromJson(const QByteArray &json)
 
 std::variant<Config, ConfigError> ConfigStore::load(const QString &path)
 {
-    QFile f(path);
-    if (!f.open(QIODevice::ReadOnly))
-        return ConfigError{QString(), QString(), QStringLiteral("cannot read %1: %2").arg(path, f.errorString())};
-    return fromJson(f.readAll());
+    auto content = readBoundedFile(path, kMaxFileBytes);
+    if (auto *why = std::get_if<QString>(&content))
+        return ConfigError{QString(), QString(), *why};
+    return fromJson(std::get<QByteArray>(content));
 }
 
 QByteArray ConfigStore::toJson(const Config &c)
@@ -533,8 +666,7 @@ QByteArray ConfigStore::toJson(const Config &c)
             {QStringLiteral("duration_fraction"), c.validation.durationFraction},
             {QStringLiteral("duration_slack_ms"), c.validation.durationSlackS * 1e3},
             {QStringLiteral("tip_tolerance_mm"), c.validation.tipTolerance / kMm}}},
-        {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_salt"), c.technician.pinSalt},
-                                                   {QStringLiteral("pin_sha256"), c.technician.pinSha256},
+        {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_hash"), c.technician.pinHash},
                                                    {QStringLiteral("max_attempts"), c.technician.maxAttempts},
                                                    {QStringLiteral("lockout_s"), c.technician.lockoutS}}},
     };
@@ -555,15 +687,19 @@ std::optional<ConfigError> ConfigStore::save(const QString &path, const Config &
     if (auto err = validate(config))
         return err;
     const QByteArray json = toJson(config);
+    constexpr QFileDevice::Permissions kOwnerOnly = QFileDevice::ReadOwner | QFileDevice::WriteOwner;
     if (QFile::exists(path)) {
         const QString prev = path + QStringLiteral(".prev");
         QFile::remove(prev);
-        if (!QFile::copy(path, prev))
+        if (!QFile::copy(path, prev) || !QFile::setPermissions(prev, kOwnerOnly))
             return ConfigError{QString(), QString(), QStringLiteral("cannot keep the previous version as %1").arg(prev)};
     }
     QSaveFile out(path);
     if (!out.open(QIODevice::WriteOnly))
         return ConfigError{QString(), QString(), QStringLiteral("cannot write %1: %2").arg(path, out.errorString())};
+    // The file holds the Pico token and the PIN hash: owner only, set before a byte is written.
+    if (::fchmod(out.handle(), S_IRUSR | S_IWUSR) != 0)
+        return ConfigError{QString(), QString(), QStringLiteral("cannot restrict %1 to its owner: %2").arg(path, QString::fromLocal8Bit(strerror(errno)))};
     if (out.write(json) != json.size() || !out.commit())
         return ConfigError{QString(), QString(), QStringLiteral("cannot write %1: %2").arg(path, out.errorString())};
     return std::nullopt;

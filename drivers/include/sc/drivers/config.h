@@ -87,14 +87,14 @@ struct ValidationSettings {
 };
 
 struct TechnicianSettings {
-    QString pinSalt;    ///< hex
-    QString pinSha256;  ///< hex SHA-256 of salt bytes (as text) followed by the PIN
-    int maxAttempts = 3;
-    int lockoutS = 60;
+    QString pinHash;    ///< Argon2id hash string (libsodium crypto_pwhash_str); "" = no PIN, nothing unlocks
+    int maxAttempts = 5; ///< wrong entries before a lock-out, 1..10
+    int lockoutS = 300;  ///< first lock-out [s], 1..3600; doubled for each further one
+    bool legacyPinDropped = false; ///< loaded from schema 1, whose SHA-256 PIN was not kept (not saved)
 };
 
 struct Config {
-    static constexpr int kSchemaVersion = 1;
+    static constexpr int kSchemaVersion = 2; ///< 2: Argon2id PIN hash (1 is read, its PIN dropped)
     int schemaVersion = kSchemaVersion;
     int revision = 1;   ///< incremented by every save
     core::RobotParams robot;
@@ -126,12 +126,16 @@ public:
 
     /// Parses and validates a JSON document.
     static std::variant<Config, ConfigError> fromJson(const QByteArray &json);
-    /// Reads and validates a file. A file that cannot be read is a ConfigError with key "".
+    /// The largest configuration file read [bytes]; anything bigger is refused unread.
+    static constexpr qint64 kMaxFileBytes = 1LL << 20;
+    /// Reads and validates a file: a regular file of at most kMaxFileBytes, valid JSON without
+    /// duplicate keys, every field checked. A file that cannot be read is a ConfigError with key "".
     static std::variant<Config, ConfigError> load(const QString &path);
 
     static QByteArray toJson(const Config &config);
-    /// Validates \a config, then writes it atomically (QSaveFile), keeping the previous file as
-    /// PATH.prev. Returns the error, or nothing on success.
+    /// Validates \a config, then writes it atomically (QSaveFile) with mode 0600 (it holds the
+    /// Pico token and the PIN hash), keeping the previous file as PATH.prev (also 0600).
+    /// Returns the error, or nothing on success.
     static std::optional<ConfigError> save(const QString &path, const Config &config);
     /// Validates a Config built in memory (e.g. the calibration screen's edits).
     static std::optional<ConfigError> validate(const Config &config);

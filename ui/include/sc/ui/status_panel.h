@@ -31,12 +31,15 @@ public:
     QString stateText() const;
     QString faultText() const;
     QString linkText(int link) const; ///< 0 PLC, 1 Pico, 2 3D mouse, 3 camera
+    /// The security warnings shown (default PIN or token in use, no PIN); "" when none.
+    QString securityText() const;
 
 private:
     drivers::Config m_config;
     QLabel *m_state = nullptr;
     QLabel *m_fault = nullptr;
     QLabel *m_hint = nullptr;
+    QLabel *m_security = nullptr;
     std::array<QLabel *, 4> m_links{};
     QLabel *m_homed = nullptr;
     std::array<QProgressBar *, 3> m_jointBars{};

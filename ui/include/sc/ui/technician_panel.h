@@ -8,9 +8,10 @@
 #include "sc/drivers/config.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
-#include "sc/ui/technician_auth.h"
+#include "sc/drivers/technician_access.h"
 
 #include <QHash>
+#include <QThreadPool>
 #include <QWidget>
 
 #include <array>
@@ -36,7 +37,7 @@ class JointPlot;
 class TechnicianPanel final : public QWidget {
     Q_OBJECT
 public:
-    using Clock = TechnicianAuth::Clock;
+    using Clock = drivers::TechnicianAccess::Clock;
 
     /// \a log: shown on the Event log page and written on login, lock-out and saves (may be null).
     explicit TechnicianPanel(drivers::EventLog *log, QWidget *parent = nullptr);
@@ -45,17 +46,30 @@ public:
     /// Stores the latest snapshot; the visible page is redrawn at ≤ 10 Hz. Cheap (≤ 60 Hz calls).
     void updateSnapshot(const drivers::ControlSnapshot &snapshot);
 
-    bool isUnlocked() const { return m_auth.isUnlocked(); }
+    bool isUnlocked() const { return m_unlocked; }
     /// Locks the screen and shows the PIN page.
     void logout();
     /// Leaving the technician screen: same as logout().
     void leave() { logout(); }
-    /// PIN hash, salt, attempts and lock-out; logs out and restarts the attempt count.
-    void setAuth(const drivers::TechnicianSettings &settings);
-    /// The time source of the lock-out (tests inject one; default: steady_clock::now).
+    /// PIN hash, attempts and lock-out, and the file that keeps the count and the lock-out across
+    /// restarts (empty: memory only). Logs out and reads the file; a warning is shown and logged.
+    void setAuth(const drivers::TechnicianSettings &settings, const QString &statePath = {});
+    /// The time source of the lock-out (tests inject one; default: system_clock::now, as the
+    /// lock-out outlives the process).
     void setClock(std::function<Clock::time_point()> clock);
-    /// Submits the PIN in the entry field (what Enter and the Unlock button do).
-    TechnicianAuth::Outcome submitPin();
+    /// Submits the PIN in the entry field (what Enter and the Unlock button do). The check (one
+    /// Argon2id verification, ~1 s) runs on a worker thread, so the screen and the E-stop stay
+    /// live; pinChecked() reports the outcome. Ignored while a check is running.
+    void submitPin();
+    /// True while a PIN check or a PIN change is running on the worker thread.
+    bool pinCheckPending() const { return m_checking; }
+    /// Opens the "Change PIN" page (unlocked only).
+    void showChangePin();
+    /// Submits the Change PIN page (current PIN, new PIN twice); pinChangeFinished() reports it.
+    void submitPinChange();
+    const drivers::TechnicianAccess &access() const { return m_access; }
+    /// The Argon2id cost of new PINs (tests lower it; default PinCost::standard()).
+    void setPinCost(drivers::PinCost cost) { m_pinCost = cost; }
 
     /// The configuration the calibration page edits and the file Save writes (atomically).
     void setConfig(const drivers::Config &config, const QString &path);
@@ -80,6 +94,12 @@ public:
     QLabel *pinMessage() const { return m_pinMessage; }          ///< "pinMessage"
     QTabWidget *tabs() const { return m_tabs; }                  ///< "technicianTabs"
     QPushButton *logoutButton() const { return m_logoutButton; } ///< "logoutButton"
+    QPushButton *changePinButton() const { return m_changePinButton; } ///< "changePinButton"
+    QWidget *changePinPage() const { return m_changePinPage; }   ///< "changePinPage"
+    /// 0 current PIN, 1 new PIN, 2 new PIN again ("currentPinEdit", "newPinEdit", "repeatPinEdit").
+    QLineEdit *changePinEdit(int i) const { return m_changePinEdits.at(static_cast<std::size_t>(i)); }
+    QPushButton *changePinOkButton() const { return m_changePinOk; } ///< "changePinOkButton"
+    QLabel *changePinMessage() const { return m_changePinMessage; } ///< "changePinMessage"
     QWidget *homingPage() const { return m_homingPage; }         ///< "homingPage"
     QWidget *calibrationPage() const { return m_calibrationPage; } ///< "calibrationPage"
     QWidget *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
@@ -122,12 +142,18 @@ signals:
     /// \a config was written to configPath() with its new revision.
     void configSaved(const sc::drivers::Config &config);
     void unlockedChanged(bool unlocked);
+    /// A PIN entry was checked.
+    void pinChecked(sc::drivers::TechnicianAccess::Outcome outcome);
+    /// A PIN change finished: \a ok, or \a reason why not. On success the configuration was saved
+    /// (configSaved() was emitted too).
+    void pinChangeFinished(bool ok, const QString &reason);
 
 protected:
     void hideEvent(QHideEvent *event) override;
 
 private:
     QWidget *buildPinPage();
+    QWidget *buildChangePinPage();
     QWidget *buildHomingPage();
     QWidget *buildCalibrationPage();
     QWidget *buildDiagnosticsPage();
@@ -138,6 +164,10 @@ private:
     void clearFieldErrors();
     void showCalibrationMessage(const QString &text, bool error);
     void updatePinMessage();
+    void finishPinCheck(const drivers::TechnicianAccess::Outcome &outcome);
+    void finishPinChange(const drivers::TechnicianAccess::PinChange &change);
+    void setChecking(bool checking);
+    void logPinOutcome(const drivers::TechnicianAccess::Outcome &outcome, const QString &what);
     void requestHome(quint8 mask);
     void trackHoming(const drivers::ControlSnapshot &s);
     void refreshHoming();
@@ -147,7 +177,11 @@ private:
     bool eventMatches(int row) const;
 
     drivers::EventLog *m_log;
-    TechnicianAuth m_auth;
+    drivers::TechnicianAccess m_access;
+    bool m_unlocked = false;
+    bool m_checking = false;
+    QThreadPool m_pinPool; ///< one worker: the PIN checks (waited for before m_access changes or dies)
+    drivers::PinCost m_pinCost = drivers::PinCost::standard();
     std::function<Clock::time_point()> m_clock;
     drivers::Config m_config;
     QString m_configPath;
@@ -166,6 +200,12 @@ private:
     QWidget *m_unlockedPage = nullptr;
     QTabWidget *m_tabs = nullptr;
     QPushButton *m_logoutButton = nullptr;
+    QPushButton *m_changePinButton = nullptr;
+    QWidget *m_changePinPage = nullptr;
+    std::array<QLineEdit *, 3> m_changePinEdits{};
+    QPushButton *m_changePinOk = nullptr;
+    QPushButton *m_changePinCancel = nullptr;
+    QLabel *m_changePinMessage = nullptr;
     QTimer *m_refreshTimer = nullptr;
 
     QWidget *m_homingPage = nullptr;
