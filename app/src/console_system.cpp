@@ -82,6 +82,7 @@ bool ConsoleSystem::start(QString *error)
     if (const drivers::LinkResult r = m_plc->activate(); !r.ok)
         return fail(QStringLiteral("PLC client: ") + QString::fromUtf8(r.reason.c_str()));
     m_pico = std::make_unique<drivers::PicoClient>(m_config.pico);
+    watchLinks();
     if (const drivers::LinkResult r = m_pico->configure(); !r.ok)
         return fail(QStringLiteral("Pico client: ") + QString::fromUtf8(r.reason.c_str()));
     if (m_config.robot.activeTool == core::ToolKind::Instrument) {
@@ -108,6 +109,72 @@ bool ConsoleSystem::start(QString *error)
     createLoop();
     m_started = true;
     return true;
+}
+
+void ConsoleSystem::watchLinks()
+{
+    // Every change of a link's state goes to the event log with the endpoint (a technician
+    // looking for why the instrument never came up finds "refused the token" and where), and
+    // never the Pico token: the detail comes from the other side, which could echo it back.
+    // A link that keeps failing the same way (a wrong token retried every 5 s) is logged when it
+    // starts and then once a minute with the count, so the log stays readable.
+    const auto redact = [this](QString text) {
+        if (!m_config.pico.token.isEmpty())
+            text.replace(m_config.pico.token, QStringLiteral("[token]"));
+        return text;
+    };
+    connect(m_pico.get(), &drivers::PicoClient::linkStateChanged, this,
+            [this, redact](drivers::PicoLinkState state, drivers::PicoLinkReason reason, const QString &detail) {
+                const QString endpoint = m_config.pico.endpoint.toString();
+                const bool refused = state == drivers::PicoLinkState::Lost
+                                     && (reason == drivers::PicoLinkReason::Auth || reason == drivers::PicoLinkReason::Version);
+                if (refused) {
+                    const auto now = std::chrono::steady_clock::now();
+                    ++m_picoRefusals;
+                    if (m_picoRefusals > 1 && now - m_picoRefusalLogged < std::chrono::seconds(60))
+                        return;
+                    m_picoRefusalLogged = now;
+                    m_log->log(drivers::EventKind::Fault, QStringLiteral("pico"),
+                               reason == drivers::PicoLinkReason::Auth
+                                   ? QStringLiteral("the Pico at %1 refused the console's token (AUTH): check pico.token on both sides").arg(endpoint)
+                                   : QStringLiteral("the Pico at %1 refused the protocol version (VERSION)").arg(endpoint),
+                               QJsonObject{{QStringLiteral("endpoint"), endpoint},
+                                           {QStringLiteral("reason"), QString::fromLatin1(drivers::toString(reason))},
+                                           {QStringLiteral("detail"), redact(detail)},
+                                           {QStringLiteral("refusals"), static_cast<double>(m_picoRefusals)}});
+                    return;
+                }
+                if (state == drivers::PicoLinkState::Connected)
+                    m_picoRefusals = 0;
+                if (state == drivers::PicoLinkState::Connecting)
+                    return; // every retry passes through here: only outcomes are logged
+                m_log->log(drivers::EventKind::Link, QStringLiteral("pico"),
+                           QStringLiteral("instrument link %1 (%2)%3")
+                               .arg(QString::fromLatin1(drivers::toString(state)).toLower(), endpoint,
+                                    detail.isEmpty() ? QString() : QStringLiteral(": ") + redact(detail)),
+                           QJsonObject{{QStringLiteral("endpoint"), endpoint},
+                                       {QStringLiteral("reason"), QString::fromLatin1(drivers::toString(reason))}});
+            });
+    connect(m_plc.get(), &drivers::PlcClient::linkStateChanged, this, [this](drivers::PlcLinkState state, const QString &reason) {
+        if (state == drivers::PlcLinkState::Connecting)
+            return;
+        const QString endpoint = m_config.plc.endpoint.toString();
+        const QString text = QStringLiteral("PLC link %1 (%2)%3").arg(drivers::describe(state), endpoint,
+                                                                     reason.isEmpty() ? QString() : QStringLiteral(": ") + reason);
+        // A PLC that stays unreachable fails the same way on every retry: once a minute is enough.
+        const auto now = std::chrono::steady_clock::now();
+        if (text == m_plcLastLinkText && now - m_plcLinkLogged < std::chrono::seconds(60)) {
+            ++m_plcLinkRepeats;
+            return;
+        }
+        QJsonObject data{{QStringLiteral("endpoint"), endpoint}};
+        if (m_plcLinkRepeats > 0 && text == m_plcLastLinkText)
+            data.insert(QStringLiteral("repeats"), static_cast<double>(m_plcLinkRepeats));
+        m_plcLastLinkText = text;
+        m_plcLinkLogged = now;
+        m_plcLinkRepeats = 0;
+        m_log->log(drivers::EventKind::Link, QStringLiteral("plc"), text, data);
+    });
 }
 
 void ConsoleSystem::createLoop()

@@ -11,6 +11,7 @@
 
 #include <QObject>
 
+#include <chrono>
 #include <memory>
 
 namespace sc::drivers {
@@ -71,6 +72,7 @@ signals:
 
 private:
     void createLoop();
+    void watchLinks();
 
     drivers::Config m_config;
     ConsoleOptions m_options;
@@ -88,6 +90,11 @@ private:
     std::unique_ptr<drivers::ControlLoop> m_loop;
     bool m_started = false;
     bool m_motionBusy = false;
+    quint64 m_picoRefusals = 0; ///< consecutive AUTH/VERSION refusals
+    std::chrono::steady_clock::time_point m_picoRefusalLogged{};
+    QString m_plcLastLinkText; ///< the last PLC link change logged, and when
+    std::chrono::steady_clock::time_point m_plcLinkLogged{};
+    quint64 m_plcLinkRepeats = 0;
 };
 
 /// Where the console keeps its files (event log, recordings): $XDG_STATE_HOME-like, or

@@ -270,12 +270,16 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
         if (powered)
             return enterFault(FaultReason::PlcLinkLost, 0, now, Command::Hold);
         m_enablePending = false;
+        if (m_state == SystemState::Disconnected)
+            return Decision{true, "", Command::None, std::nullopt}; // still down: no news every cycle
         return enter(SystemState::Disconnected, now, "PLC link down", Command::None);
     }
     if (in.picoRequired && !in.picoLinkUp) {
         if (powered)
             return enterFault(FaultReason::PicoLinkLost, 0, now, Command::Hold);
         m_enablePending = false;
+        if (m_state == SystemState::Disconnected)
+            return Decision{true, "", Command::None, std::nullopt};
         return enter(SystemState::Disconnected, now, "instrument link down", Command::None);
     }
     if (in.plcFault)

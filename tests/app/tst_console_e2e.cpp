@@ -14,6 +14,7 @@
 #include "sc/ui/camera_view.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/pico_simulator.h"
 
 #include <QDoubleSpinBox>
 #include <QLabel>
@@ -44,6 +45,48 @@ private slots:
         QVERIFY(m_dir.isValid());
         qputenv("SURGEON_DATA_DIR", m_dir.path().toLocal8Bit());
         qputenv("SPNAV_SOCKET", m_dir.filePath(QStringLiteral("no-spacenavd.sock")).toLocal8Bit());
+    }
+
+    void picoAuthFailureIsLoggedWithTheEndpointNotTheToken()
+    {
+        // A Pico that expects another token: the refusal is in the event log with where it came
+        // from, once (not once per 5 s retry), and the console's token appears nowhere in it.
+        drivers::PicoSimulatorOptions picoOptions;
+        picoOptions.token = QStringLiteral("the-picos-own-token");
+        drivers::PicoSimulator pico(picoOptions);
+        drivers::PlcSimulator plc{drivers::PlcSimOptions{}};
+        QString error;
+        QVERIFY2(pico.start(&error), qPrintable(error));
+        QVERIFY2(plc.start(&error), qPrintable(error));
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.robot.activeTool = core::ToolKind::Instrument;
+        config.pico.token = QStringLiteral("consoles-secret-7f3a");
+        app::ConsoleOptions options;
+        options.plc = drivers::Endpoint{QStringLiteral("127.0.0.1"), plc.port()};
+        options.pico = drivers::Endpoint{QStringLiteral("127.0.0.1"), pico.port()};
+        config.plc.endpoint = *options.plc;
+        config.pico.endpoint = *options.pico;
+        app::ConsoleSystem system(config, options);
+        QVERIFY2(system.start(&error), qPrintable(error));
+        const QString endpoint = options.pico->toString();
+        auto refusals = [&] {
+            int n = 0;
+            for (const auto &e : system.eventLog()->recent())
+                n += e.source == QStringLiteral("pico") && e.message.contains(QStringLiteral("refused the console's token"))
+                     && e.message.contains(endpoint) && e.kind == drivers::EventKind::Fault;
+            return n;
+        };
+        QTRY_COMPARE_WITH_TIMEOUT(refusals(), 1, 5000);
+        QTest::qWait(5600); // the client retries after 5 s: refused again, not logged again
+        QCOMPARE(refusals(), 1);
+        system.shutdown();
+        QFile file(system.eventLog()->path());
+        QVERIFY(file.open(QIODevice::ReadOnly));
+        const QByteArray written = file.readAll();
+        QVERIFY(written.contains("refused the console's token"));
+        QVERIFY2(!written.contains("consoles-secret-7f3a"), "the token is in the event log");
+        QVERIFY(written.contains("PLC link"));
     }
 
     void surgeonSession()

@@ -952,6 +952,37 @@ private slots:
         QCOMPARE(rig.plant.s.homed, homed);
     }
 
+    void aLinkThatStaysDownIsReportedOnce_data()
+    {
+        QTest::addColumn<bool>("wrist");
+        QTest::addColumn<bool>("startUp");
+        QTest::newRow("PLC down from the start") << false << false;
+        QTest::newRow("instrument down from the start") << true << false;
+        QTest::newRow("PLC lost while connected") << false << true;
+        QTest::newRow("instrument lost while connected") << true << true;
+    }
+    void aLinkThatStaysDownIsReportedOnce()
+    {
+        // A link that stays down is news once (the transition), not once per cycle: at 500 Hz the
+        // event log would otherwise fill with thousands of lines a second and bury every fault.
+        QFETCH(bool, wrist);
+        QFETCH(bool, startUp);
+        CycleParams p;
+        p.wristRequired = wrist;
+        Rig rig(p);
+        if (startUp)
+            QVERIFY(rig.bringTo(SystemState::Connected));
+        if (wrist)
+            rig.plant.w.link = LinkState::Down;
+        else
+            rig.plant.s.link = LinkState::Down;
+        int events = 0;
+        for (int i = 0; i < 2000; ++i)
+            events += static_cast<int>(rig.step().events.size());
+        QCOMPARE(rig.state(), SystemState::Disconnected);
+        QCOMPARE(events, startUp ? 1 : 0);
+    }
+
     void everyFaultSourceStopsInOneCycle_data()
     {
         QTest::addColumn<SystemState>("from");
