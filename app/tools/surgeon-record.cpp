@@ -1,6 +1,8 @@
 // surgeon-record: records a camera (the synthetic endoscope by default) to a directory until
 // killed, interrupted (SIGINT/SIGTERM: clean stop) or --seconds N have passed. Used by the
 // crash-safety test (SIGKILL) and handy to check a camera and codec on a new machine.
+// Exit code: 0 stopped as asked; 2 a bad argument or a refused configuration (codec, container,
+// directory); 1 a failure at run time (camera, too little disk space, disk full, write error).
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/recorder.h"
 
@@ -30,7 +32,9 @@ int main(int argc, char *argv[])
     QCommandLineParser parser;
     parser.setApplicationDescription(QStringLiteral(
         "Records a camera to DIRECTORY (rec-yyyyMMdd-HHmmss-NNN.<container> + .jsonl sidecar per file)\n"
-        "until killed, interrupted or --seconds have passed."));
+        "until killed, interrupted or --seconds have passed.\n"
+        "Exit code: 0 stopped as asked, 2 bad argument or refused configuration (codec, container,\n"
+        "directory), 1 failure while running (camera, too little disk space, disk full, write error)."));
     parser.addHelpOption();
     const QCommandLineOption camera(QStringLiteral("camera"),
                                     QStringLiteral("Camera source: synthetic, V4L2 index or /dev/videoN, file, rtsp:// URL, "
@@ -112,12 +116,15 @@ int main(int argc, char *argv[])
             app.quit();
         }
     });
-    if (!source.start()) {
-        std::fprintf(stderr, "surgeon-record: %s\n", qPrintable(source.errorString()));
-        return 1;
-    }
+    // The recording first: a refused configuration is reported before the camera opens.
     if (!recorder.start(args.first())) {
         std::fprintf(stderr, "surgeon-record: %s\n", qPrintable(recorder.errorString()));
+        using Refusal = sc::drivers::Recorder::StartRefusal;
+        const Refusal why = recorder.startRefusal();
+        return why == Refusal::Settings || why == Refusal::Directory ? 2 : 1;
+    }
+    if (!source.start()) {
+        std::fprintf(stderr, "surgeon-record: %s\n", qPrintable(source.errorString()));
         return 1;
     }
     std::signal(SIGINT, onSignal);

@@ -1,7 +1,9 @@
 // Recorder: recordings read back with OpenCV and ffprobe (frame count, size, rate), the sidecar
 // lines up with the video frame by frame (the synthetic source burns its frame index into each
-// picture), splitting, pause, a full queue, bad codecs, the disk-space guard, snapshots, and a
-// recording process killed with SIGKILL.
+// picture), splitting, pause, a full queue, bad codecs, unwritable directories, the disk-space
+// guard, a full disk, snapshots, a recording process killed with SIGKILL, and surgeon-record's
+// exit codes. The full-disk and no-mount-table cases run surgeon-record in a private mount
+// namespace (unshare -m; nothing leaks out) and are skipped where mounting is not permitted.
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/recorder.h"
 #include "sc/drivers/synthetic_scene.h"
@@ -13,12 +15,21 @@
 #include <QProcess>
 #include <QRegularExpression>
 #include <QSignalSpy>
-#include <QStorageInfo>
+#include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+
+#include <linux/magic.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+#include <sys/vfs.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 using namespace std::chrono_literals;
 using sc::drivers::CameraFrame;
@@ -159,6 +170,57 @@ QList<std::int64_t> checkFile(const QString &video, qint64 expectedFrames)
         }
     }();
     return sourceFrames;
+}
+
+QString errnoText(int error)
+{
+    return QString::fromLocal8Bit(std::strerror(error));
+}
+
+const QString kTool = QStringLiteral(SURGEON_BIN_DIR "/surgeon-record");
+
+struct Run {
+    int code = -1;
+    QString out;
+    QString err;
+};
+
+Run runProcess(const QString &program, const QStringList &args, int timeoutMs)
+{
+    QProcess p;
+    p.start(program, args);
+    Run r;
+    if (!p.waitForFinished(timeoutMs)) {
+        p.kill();
+        p.waitForFinished();
+        r.err = QStringLiteral("timed out");
+        return r;
+    }
+    r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1;
+    r.out = QString::fromLocal8Bit(p.readAllStandardOutput());
+    r.err = QString::fromLocal8Bit(p.readAllStandardError());
+    return r;
+}
+
+/// Runs `sh -c SCRIPT sh ARGS…` in a private mount namespace, so that what the script mounts
+/// vanishes with it. The script prints "in-namespace" first and exits 77 when a mount is refused.
+/// Returns the run, or an empty optional with \a skipReason where this machine does not allow it.
+std::optional<Run> inMountNamespace(const QString &script, const QStringList &args, int timeoutMs, QString &skipReason)
+{
+    const QString unshare = QStandardPaths::findExecutable(QStringLiteral("unshare"));
+    if (unshare.isEmpty()) {
+        skipReason = QStringLiteral("no unshare(1) (util-linux) on this machine");
+        return std::nullopt;
+    }
+    const Run r = runProcess(unshare,
+                             QStringList{QStringLiteral("--mount"), QStringLiteral("--propagation"), QStringLiteral("private"),
+                                         QStringLiteral("sh"), QStringLiteral("-c"), script, QStringLiteral("sh")} + args,
+                             timeoutMs);
+    if (!r.out.startsWith(QLatin1String("in-namespace")) || r.code == 77) {
+        skipReason = QStringLiteral("no private mount namespace or mount here (needs CAP_SYS_ADMIN): ") + r.err.trimmed();
+        return std::nullopt;
+    }
+    return r;
 }
 
 } // namespace
@@ -362,6 +424,10 @@ private slots:
         QTest::newRow("empty codec") << "" << "mkv" << "not a FOURCC";
         QTest::newRow("unknown container") << "MJPG" << "zzfmt" << "cv::VideoWriter did not open";
         QTest::newRow("bad extension") << "MJPG" << "m/kv" << "not a file extension";
+        // OpenCV would accept it, writing the MJPEG stream under the tag 'mp4v' into a file that a
+        // crash leaves unreadable.
+        QTest::newRow("MJPG into mp4") << "MJPG" << "mp4" << "MP4 is not crash-safe";
+        QTest::newRow("mjpg into MP4") << "mjpg" << "MP4" << "MP4 is not crash-safe";
     }
     void badCodecIsAClearError()
     {
@@ -376,6 +442,7 @@ private slots:
         QVERIFY(cam.start());
         QVERIFY(!rec.start(dir.path()));
         QCOMPARE(rec.state(), Recorder::State::Idle);
+        QCOMPARE(rec.startRefusal(), Recorder::StartRefusal::Settings);
         QVERIFY2(rec.errorString().contains(messagePart), qPrintable(rec.errorString()));
         if (!codec.isEmpty())
             QVERIFY(rec.errorString().contains(codec) || rec.errorString().contains(container));
@@ -384,10 +451,74 @@ private slots:
         QTRY_VERIFY(cam.stats().framesCaptured > 5); // the camera is unaffected
     }
 
+    void mjpgIntoMp4LeavesNoFile()
+    {
+        // The refusal comes before the directory is touched: nothing created, nothing recorded.
+        QTemporaryDir dir;
+        const QString target = dir.filePath(QStringLiteral("new"));
+        Recorder rec(recording(QStringLiteral("MJPG"), QStringLiteral("mp4")));
+        QVERIFY(!rec.start(target));
+        QVERIFY2(rec.errorString().contains(QLatin1String("record MJPG into .mkv")), qPrintable(rec.errorString()));
+        QVERIFY2(rec.errorString().contains(QLatin1String("'mp4v'")), qPrintable(rec.errorString()));
+        QVERIFY(!QFileInfo::exists(target));
+    }
+
+    void unwritableDirectoryIsAClearError_data()
+    {
+        QTest::addColumn<QString>("kind");
+        QTest::addColumn<QString>("messagePart");
+        QTest::newRow("parent is a regular file") << "under-file" << "cannot create the recording directory %1: " + errnoText(ENOTDIR);
+        QTest::newRow("path is a regular file") << "file" << "cannot create the recording directory %1: " + errnoText(ENOTDIR);
+        QTest::newRow("sysfs (root cannot write it either)") << "sysfs" << "recording directory %1 is not writable: ";
+        QTest::newRow("mode 0555 (not as root)") << "chmod" << "recording directory %1 is not writable: " + errnoText(EACCES);
+    }
+    void unwritableDirectoryIsAClearError()
+    {
+        QFETCH(QString, kind);
+        QFETCH(QString, messagePart);
+        QTemporaryDir tmp;
+        QString target;
+        if (kind == QLatin1String("under-file") || kind == QLatin1String("file")) {
+            QFile file(tmp.filePath(QStringLiteral("file")));
+            QVERIFY(file.open(QIODevice::WriteOnly));
+            target = kind == QLatin1String("file") ? file.fileName() : file.fileName() + QStringLiteral("/recordings");
+        } else if (kind == QLatin1String("sysfs")) {
+            struct statfs fs {};
+            if (::statfs("/sys", &fs) != 0 || fs.f_type != SYSFS_MAGIC)
+                QSKIP("/sys is not a sysfs mount here");
+            target = QStringLiteral("/sys");
+        } else {
+            if (::geteuid() == 0)
+                QSKIP("root writes into a mode 0555 directory: covered by the other rows");
+            target = tmp.filePath(QStringLiteral("ro"));
+            QVERIFY(QDir().mkpath(target));
+            QVERIFY(::chmod(QFile::encodeName(target).constData(), 0555) == 0);
+        }
+        CameraSource cam(smallSynthetic());
+        Recorder rec(recording());
+        rec.attach(&cam);
+        QSignalSpy errors(&rec, &Recorder::errorOccurred);
+        QVERIFY(cam.start());
+        QVERIFY(!rec.start(target));
+        QCOMPARE(rec.state(), Recorder::State::Idle);
+        QCOMPARE(rec.startRefusal(), Recorder::StartRefusal::Directory);
+        const QString expected = messagePart.arg(target);
+        QVERIFY2(rec.errorString().startsWith(expected), qPrintable(rec.errorString() + QStringLiteral(" / expected: ") + expected));
+        QVERIFY2(!rec.errorString().endsWith(QLatin1String(": ")) && !rec.errorString().contains(QLatin1String("Unknown error")),
+                 qPrintable(rec.errorString())); // the reason is the system's
+        QCOMPARE(errors.count(), 1);
+        QTRY_VERIFY(cam.stats().framesCaptured > 5); // the camera is unaffected
+        if (kind == QLatin1String("chmod"))
+            QVERIFY(QDir(target).entryList(QDir::Files | QDir::Hidden).isEmpty()); // no probe left over
+    }
+
     void diskSpaceGuard()
     {
         QTemporaryDir dir;
-        const qint64 total = QStorageInfo(dir.path()).bytesTotal();
+        // statvfs, as the recorder: QStorageInfo finds no mount in a chroot or some containers.
+        struct statvfs fs {};
+        QVERIFY2(::statvfs(QFile::encodeName(dir.path()).constData(), &fs) == 0, qPrintable(errnoText(errno)));
+        const qint64 total = qint64(fs.f_blocks) * qint64(fs.f_frsize);
         QVERIFY(total > 0);
         CameraSource cam(smallSynthetic());
         QVERIFY(cam.start());
@@ -399,6 +530,7 @@ private slots:
             rec.attach(&cam);
             QVERIFY(!rec.start(dir.path()));
             QVERIFY2(rec.errorString().contains(QLatin1String("free disk space")), qPrintable(rec.errorString()));
+            QCOMPARE(rec.startRefusal(), Recorder::StartRefusal::DiskSpace);
             QVERIFY(videos(dir.path(), QStringLiteral("mkv")).isEmpty());
         }
         Recorder rec(recording());
@@ -431,6 +563,169 @@ private slots:
         rec.stop();
     }
 
+    void diskSpaceGuardWithoutMountTable()
+    {
+        // As in a chroot: no mount table (here /proc/PID/mountinfo covered with /dev/null for the
+        // one process). The guard must still know the free space and refuse.
+        if (!QFileInfo::exists(kTool))
+            QFAIL("surgeon-record not built");
+        QTemporaryDir dir;
+        QString skip;
+        const auto r = inMountNamespace(QStringLiteral("mount --bind /dev/null /proc/$$/mountinfo || exit 77\n"
+                                                       "echo in-namespace\n"
+                                                       "exec \"$@\""),
+                                        {kTool, QStringLiteral("--width"), QStringLiteral("320"), QStringLiteral("--height"),
+                                         QStringLiteral("240"), QStringLiteral("--seconds"), QStringLiteral("3"),
+                                         QStringLiteral("--min-free-bytes"), QStringLiteral("1e15"), dir.path()},
+                                        30000, skip);
+        if (!r)
+            QSKIP(qPrintable(skip));
+        QVERIFY2(r->code == 1, qPrintable(QStringLiteral("exit %1: %2").arg(r->code).arg(r->err)));
+        QVERIFY2(r->err.contains(QLatin1String("not enough free disk space to record in ") + dir.path()), qPrintable(r->err));
+        QVERIFY(videos(dir.path(), QStringLiteral("mkv")).isEmpty());
+    }
+
+    void diskFullSidecarSaysDiskFull()
+    {
+        // A real ENOSPC without a mount: the second part's sidecar is a symbolic link to /dev/full.
+        // Frames are pushed by hand, so that the link is in place before part 2 opens.
+        if (!QFileInfo(QStringLiteral("/dev/full")).isWritable())
+            QSKIP("no writable /dev/full here");
+        QTemporaryDir dir;
+        RecordingSettings rs = recording();
+        rs.splitSeconds = 1; // part 2 with the 31st frame
+        Recorder rec(rs);
+        rec.setFrameRate(30.0);
+        const SyntheticScene scene(320, 240);
+        const auto t0 = std::chrono::steady_clock::now();
+        auto push = [&](std::int64_t i) {
+            auto f = std::make_shared<CameraFrame>();
+            scene.render(f->image, i, double(i) / 30.0);
+            f->index = i;
+            f->captureTime = t0 + std::chrono::milliseconds(33 * i);
+            rec.pushFrame(f);
+        };
+        QSignalSpy opened(&rec, &Recorder::fileOpened);
+        QSignalSpy errors(&rec, &Recorder::errorOccurred);
+        QSignalSpy stopped(&rec, &Recorder::stopped);
+        QVERIFY(rec.start(dir.path()));
+        for (int i = 0; i < 30; ++i)
+            push(i);
+        QTRY_COMPARE_WITH_TIMEOUT(rec.stats().framesWritten, 30, 10000);
+        QCOMPARE(opened.count(), 1);
+        QString part2 = opened.at(0).at(0).toString();
+        QVERIFY(part2.endsWith(QLatin1String("-001.mkv")));
+        part2.replace(part2.size() - 8, 8, QStringLiteral("-002.mkv"));
+        QVERIFY(QFile::link(QStringLiteral("/dev/full"), sidecarOf(part2)));
+        for (int i = 30; i < 40; ++i)
+            push(i);
+        QTRY_COMPARE_WITH_TIMEOUT(stopped.count(), 1, 10000);
+        QCOMPARE(rec.state(), Recorder::State::Idle);
+        const QString reason = stopped.at(0).at(0).toString();
+        QCOMPARE(reason, QStringLiteral("recording stopped: disk full in %1 (the files recorded so far stay readable)").arg(dir.path()));
+        QCOMPARE(errors.count(), 1);
+        QCOMPARE(errors.at(0).at(0).toString(), reason);
+        // Part 1 is whole; part 2 got the one frame whose sidecar line found no space.
+        const QStringList files = videos(dir.path(), QStringLiteral("mkv"));
+        QCOMPARE(files.size(), 2);
+        QCOMPARE(files.at(1), part2);
+        const QList<std::int64_t> frames = checkFile(files.at(0), 30);
+        if (QTest::currentTestFailed())
+            return;
+        QCOMPARE(frames.first(), 0);
+        QCOMPARE(frames.last(), 29);
+        QCOMPARE(rec.stats().framesWritten, 30);
+        QVERIFY(ffprobe(part2).frames <= 1);
+    }
+
+    void diskFullOnSmallFileSystem()
+    {
+        // A 1 MB tmpfs filled by surgeon-record (no free-space minimum): the disk fills up within
+        // a frame and within a sidecar line (a short write), as on a real disk.
+        if (!QFileInfo::exists(kTool))
+            QFAIL("surgeon-record not built");
+        QTemporaryDir tmp;
+        const QString mnt = tmp.filePath(QStringLiteral("mnt"));
+        const QString out = tmp.filePath(QStringLiteral("out"));
+        QVERIFY(QDir().mkpath(mnt) && QDir().mkpath(out));
+        QString skip;
+        const auto r = inMountNamespace(QStringLiteral("mount -t tmpfs -o size=1m tmpfs \"$1\" || exit 77\n"
+                                                       "echo in-namespace\n"
+                                                       "mnt=$1 out=$2; shift 2\n"
+                                                       "\"$@\" \"$mnt\"; rc=$?\n"
+                                                       "cp -a \"$mnt\"/. \"$out\"/ || exit 99\n"
+                                                       "exit $rc"),
+                                        {mnt, out, kTool, QStringLiteral("--width"), QStringLiteral("320"), QStringLiteral("--height"),
+                                         QStringLiteral("240"), QStringLiteral("--seconds"), QStringLiteral("60"),
+                                         QStringLiteral("--min-free-bytes"), QStringLiteral("0")},
+                                        90000, skip);
+        if (!r)
+            QSKIP(qPrintable(skip));
+        QVERIFY2(r->code == 1, qPrintable(QStringLiteral("exit %1: %2").arg(r->code).arg(r->err)));
+        QVERIFY2(r->err.contains(QStringLiteral("surgeon-record: recording stopped: disk full in %1 (the files recorded so far stay readable)")
+                                     .arg(mnt)),
+                 qPrintable(r->err));
+        const QStringList files = videos(out, QStringLiteral("mkv"));
+        QCOMPARE(files.size(), 1);
+        // The sidecar ends with its last complete line (no cut line), the video reads back, and
+        // every frame in it matches its line; the lines beyond describe frames that found no space.
+        QFile sidecar(sidecarOf(files.first()));
+        QVERIFY(sidecar.open(QIODevice::ReadOnly));
+        const QByteArray all = sidecar.readAll();
+        QVERIFY(all.endsWith('\n'));
+        const auto side = readSidecar(sidecar.fileName());
+        for (const QJsonObject &line : side)
+            QVERIFY(line.contains(QLatin1String("wrist")));
+        const Probe probe = ffprobe(files.first());
+        const ReadBack back = readWithOpenCv(files.first());
+        qInfo("disk full: sidecar %lld lines, ffprobe %lld frames, OpenCV %lld frames", qint64(side.size()), probe.frames,
+              qint64(back.codes.size()));
+        QVERIFY(probe.frames > 20);
+        QVERIFY(probe.frames <= side.size());
+        QVERIFY(std::abs(qint64(back.codes.size()) - probe.frames) <= 1);
+        for (int i = 0; i < back.codes.size(); ++i)
+            QCOMPARE(back.codes[i], side[i].value(QLatin1String("source_frame")).toInteger());
+        QVERIFY2(r->err.contains(QStringLiteral("surgeon-record: %1 frames in 1 file(s)").arg(side.size())), qPrintable(r->err));
+    }
+
+    void surgeonRecordExitCodes_data()
+    {
+        QTest::addColumn<QStringList>("args");
+        QTest::addColumn<int>("code");
+        QTest::addColumn<QString>("message");
+        // %1: a temporary directory, %2: a regular file in it.
+        QTest::newRow("MJPG into mp4") << QStringList{"--codec", "MJPG", "--container", "mp4", "%1"} << 2 << "MP4 is not crash-safe";
+        QTest::newRow("unknown FOURCC") << QStringList{"--codec", "ZZZZ", "%1"} << 2 << "cv::VideoWriter did not open";
+        QTest::newRow("container not an extension") << QStringList{"--container", "m.kv", "%1"} << 2 << "not a file extension";
+        QTest::newRow("directory under a file") << QStringList{"%2/rec"} << 2 << "cannot create the recording directory";
+        QTest::newRow("bad number") << QStringList{"--fps", "0", "%1"} << 2 << "--fps must be a number";
+        QTest::newRow("no directory") << QStringList{} << 2 << "exactly one DIRECTORY";
+        QTest::newRow("too little disk space (runtime)") << QStringList{"--min-free-bytes", "1e15", "%1"} << 1
+                                                         << "not enough free disk space";
+    }
+    void surgeonRecordExitCodes()
+    {
+        QFETCH(QStringList, args);
+        QFETCH(int, code);
+        QFETCH(QString, message);
+        if (!QFileInfo::exists(kTool))
+            QFAIL("surgeon-record not built");
+        QTemporaryDir dir;
+        QFile file(dir.filePath(QStringLiteral("file")));
+        QVERIFY(file.open(QIODevice::WriteOnly));
+        for (QString &a : args)
+            a = a.replace(QLatin1String("%1"), dir.filePath(QStringLiteral("rec"))).replace(QLatin1String("%2"), file.fileName());
+        // --seconds: a configuration wrongly accepted ends the run with 0.
+        const Run r = runProcess(kTool,
+                                 QStringList{QStringLiteral("--width"), QStringLiteral("320"), QStringLiteral("--height"),
+                                             QStringLiteral("240"), QStringLiteral("--seconds"), QStringLiteral("2")} + args,
+                                 30000);
+        QVERIFY2(r.code == code, qPrintable(QStringLiteral("exit %1: %2").arg(r.code).arg(r.err)));
+        QVERIFY2(r.err.contains(message), qPrintable(r.err));
+        QVERIFY2(!r.err.contains(QLatin1String("camera ")), qPrintable(r.err)); // refused before the camera opens
+        QVERIFY(videos(dir.filePath(QStringLiteral("rec")), QStringLiteral("mkv")).isEmpty());
+    }
+
     void snapshotToPng()
     {
         QTemporaryDir dir;
@@ -452,7 +747,7 @@ private slots:
 
     void sigkillLeavesReadableFile()
     {
-        const QString tool = QStringLiteral(SURGEON_BIN_DIR "/surgeon-record");
+        const QString tool = kTool;
         if (!QFileInfo::exists(tool))
             QFAIL("surgeon-record not built");
         QTemporaryDir dir;

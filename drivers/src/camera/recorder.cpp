@@ -5,17 +5,24 @@
 #include <QFile>
 #include <QFileInfo>
 #include <QRegularExpression>
-#include <QStorageInfo>
 #include <QCoreApplication>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <fcntl.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <deque>
+#include <filesystem>
 #include <mutex>
+#include <system_error>
 
 namespace sc::drivers {
 
@@ -71,6 +78,61 @@ void appendString(QByteArray &out, const QString &s)
     out += '"';
 }
 
+QString errnoText(int error)
+{
+    return QString::fromLocal8Bit(std::strerror(error));
+}
+
+/// Free bytes for an unprivileged writer on the file system holding \a dir (statvfs(2):
+/// f_bavail × f_frsize), or -1 when unknown (statvfs failed, or a file system without a size:
+/// ramfs, tmpfs size=0). Not QStorageInfo: that looks the path up in the mount table, which a
+/// chroot or some containers lack (it then knows no size at all).
+qint64 availableBytes(const QString &dir)
+{
+    struct statvfs fs {};
+    if (::statvfs(QFile::encodeName(dir).constData(), &fs) != 0 || fs.f_blocks == 0)
+        return -1;
+    return qint64(fs.f_bavail) * qint64(fs.f_frsize);
+}
+
+/// "disk full" for the errors that mean it, else empty.
+QString diskFullText(int error)
+{
+    if (error == ENOSPC)
+        return QStringLiteral("disk full");
+    if (error == EDQUOT)
+        return QStringLiteral("disk quota exceeded");
+    return {};
+}
+
+QString diskFullReason(const QString &what, const QString &dir)
+{
+    return QStringLiteral("recording stopped: %1 in %2 (the files recorded so far stay readable)").arg(what, dir);
+}
+
+struct WriteResult {
+    int error = 0;         ///< 0, or the errno of the write(2) that failed
+    qsizetype written = 0; ///< bytes written before it failed [B]
+};
+
+/// Writes all of \a data to \a fd (a short write is continued, as write(2) does when the disk
+/// fills up within the data; the next one then fails with the reason).
+WriteResult writeAll(int fd, const QByteArray &data)
+{
+    WriteResult r;
+    while (r.written < data.size()) {
+        const ssize_t n = ::write(fd, data.constData() + r.written, size_t(data.size() - r.written));
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0) {
+            r.error = n < 0 ? errno : EIO;
+            break;
+        }
+        r.written += n;
+    }
+    return r;
+}
+
 std::optional<int> parseFourcc(const QString &codec)
 {
     const QByteArray c = codec.toLatin1();
@@ -102,6 +164,7 @@ struct Recorder::Shared {
     RecordingTelemetry telemetry;
     Stats stats;
     QString error;
+    StartRefusal startRefusal = StartRefusal::None;
     QString directory;
     QDateTime startTime;
     double fps = 30.0;
@@ -204,6 +267,12 @@ QString Recorder::errorString() const
     return m_d->error;
 }
 
+Recorder::StartRefusal Recorder::startRefusal() const
+{
+    std::lock_guard lock(m_d->mutex);
+    return m_d->startRefusal;
+}
+
 Recorder::Stats Recorder::stats() const
 {
     std::lock_guard lock(m_d->mutex);
@@ -240,6 +309,16 @@ void Recorder::fail(const QString &message)
     emit errorOccurred(message);
 }
 
+bool Recorder::refuse(StartRefusal why, const QString &message)
+{
+    {
+        std::lock_guard lock(m_d->mutex);
+        m_d->startRefusal = why;
+    }
+    fail(message);
+    return false;
+}
+
 void Recorder::setState(State state)
 {
     {
@@ -257,39 +336,68 @@ void Recorder::setState(State state)
 
 bool Recorder::start(const QString &directory)
 {
-    if (state() != State::Idle) {
-        fail(QStringLiteral("already recording"));
-        return false;
-    }
+    if (state() != State::Idle)
+        return refuse(StartRefusal::AlreadyRecording, QStringLiteral("already recording"));
     if (m_writer.joinable())
         m_writer.join(); // a writer that stopped itself (low disk, write error)
 
+    // The settings first: they need no directory and create nothing.
     const QString dir = QDir::cleanPath(expandHome(directory.isEmpty() ? m_settings.directory : directory));
-    if (dir.isEmpty() || dir == QLatin1String(".")) {
-        fail(QStringLiteral("no recording directory configured (recording.directory)"));
-        return false;
-    }
-    if (!QDir().mkpath(dir)) {
-        fail(QStringLiteral("cannot create the recording directory %1").arg(dir));
-        return false;
-    }
+    if (dir.isEmpty() || dir == QLatin1String("."))
+        return refuse(StartRefusal::Settings, QStringLiteral("no recording directory configured (recording.directory)"));
     const auto fourcc = parseFourcc(m_settings.codec);
     if (!fourcc) {
-        fail(QStringLiteral("recording codec '%1' is not a FOURCC (four printable characters, e.g. MJPG)")
-                 .arg(m_settings.codec));
-        return false;
+        return refuse(StartRefusal::Settings,
+                      QStringLiteral("recording codec '%1' is not a FOURCC (four printable characters, e.g. MJPG)")
+                          .arg(m_settings.codec));
     }
     static const QRegularExpression extension(QStringLiteral("^[A-Za-z0-9]{1,8}$"));
     if (!extension.match(m_settings.container).hasMatch()) {
-        fail(QStringLiteral("recording container '%1' is not a file extension (e.g. mkv, avi)").arg(m_settings.container));
-        return false;
+        return refuse(StartRefusal::Settings,
+                      QStringLiteral("recording container '%1' is not a file extension (e.g. mkv, avi)")
+                          .arg(m_settings.container));
     }
+    // OpenCV accepts MJPG for .mp4 and silently writes the stream under the tag 'mp4v' (a warning
+    // on stderr only): refused, as MP4 is also the one container a crash leaves unreadable.
+    if (m_settings.codec.compare(QLatin1String("MJPG"), Qt::CaseInsensitive) == 0 &&
+        m_settings.container.compare(QLatin1String("mp4"), Qt::CaseInsensitive) == 0) {
+        return refuse(StartRefusal::Settings,
+                      QStringLiteral("cannot record codec '%1' into .%2 files: MP4 is not crash-safe (its index is written "
+                                     "only when the file is closed, so a crash leaves no readable video) and has no MJPG "
+                                     "tag (OpenCV would silently write 'mp4v'); record MJPG into .mkv")
+                          .arg(m_settings.codec, m_settings.container));
+    }
+
+    std::error_code ec;
+    std::filesystem::create_directories(std::filesystem::path(QFile::encodeName(dir).toStdString()), ec);
+    if (ec) {
+        return refuse(StartRefusal::Directory, QStringLiteral("cannot create the recording directory %1: %2")
+                                                   .arg(dir, QString::fromLocal8Bit(ec.message().c_str())));
+    }
+    // A file really created: access(W_OK) says yes to root on a directory it cannot write
+    // (sysfs, procfs) and knows nothing of a file system that refuses new files.
+    QByteArray writeProbe = QFile::encodeName(dir) + "/.probe-XXXXXX";
+    const int probeFd = ::mkostemp(writeProbe.data(), O_CLOEXEC);
+    if (probeFd < 0) {
+        const int error = errno;
+        if (const QString full = diskFullText(error); !full.isEmpty())
+            return refuse(StartRefusal::DiskSpace, QStringLiteral("cannot record in %1: %2").arg(dir, full));
+        return refuse(StartRefusal::Directory,
+                      QStringLiteral("recording directory %1 is not writable: %2").arg(dir, errnoText(error)));
+    }
+    ::close(probeFd);
+    ::unlink(writeProbe.constData());
+
     const qint64 minFree = m_d->minFreeBytes;
-    const qint64 available = QStorageInfo(dir).bytesAvailable();
-    if (available >= 0 && available < minFree) {
-        fail(QStringLiteral("not enough free disk space to record in %1: %2 free, minimum %3")
-                 .arg(dir, megabytes(available), megabytes(minFree)));
-        return false;
+    const qint64 available = availableBytes(dir);
+    if (available < 0) {
+        qWarning().noquote() << "recorder: the free disk space in" << dir
+                             << "is unknown (statvfs): the disk-space guard is off for this recording";
+    } else if (available == 0) {
+        return refuse(StartRefusal::DiskSpace, QStringLiteral("cannot record in %1: disk full").arg(dir));
+    } else if (available < minFree) {
+        return refuse(StartRefusal::DiskSpace, QStringLiteral("not enough free disk space to record in %1: %2 free, minimum %3")
+                                                   .arg(dir, megabytes(available), megabytes(minFree)));
     }
 
     double fps;
@@ -311,10 +419,10 @@ bool Recorder::start(const QString &directory)
     }
     QFile::remove(probe);
     if (!opened) {
-        fail(QStringLiteral("cannot record codec '%1' into .%2 files: cv::VideoWriter did not open "
-                            "(supported pairs: MJPG/mkv, MJPG/avi, FFV1/mkv, XVID/avi, mp4v/mp4, avc1/mp4)")
-                 .arg(m_settings.codec, m_settings.container));
-        return false;
+        return refuse(StartRefusal::Settings,
+                      QStringLiteral("cannot record codec '%1' into .%2 files: cv::VideoWriter did not open "
+                                     "(supported pairs: MJPG/mkv, MJPG/avi, FFV1/mkv, XVID/avi, mp4v/mp4, avc1/mp4)")
+                          .arg(m_settings.codec, m_settings.container));
     }
 
     QDateTime startTime = QDateTime::currentDateTime();
@@ -331,6 +439,7 @@ bool Recorder::start(const QString &directory)
         m_d->selfStopped = false;
         m_d->stats = Stats{};
         m_d->error.clear();
+        m_d->startRefusal = StartRefusal::None;
         m_d->directory = dir;
         m_d->startTime = startTime;
         m_d->accumulatedS = 0.0;
@@ -374,9 +483,26 @@ void Recorder::stop()
 
 void Recorder::writerLoop()
 {
+    // The sidecar is written with write(2), not QFile: an unbuffered QFile reports a short write
+    // (the disk filled up within the line) without an error ("Unknown error") and loses errno.
+    struct Sidecar {
+        int fd = -1;
+        QString path;
+        qint64 bytes = 0; // complete lines written
+        Sidecar() = default;
+        Sidecar(const Sidecar &) = delete;
+        Sidecar &operator=(const Sidecar &) = delete;
+        ~Sidecar() { close(); }
+        void close()
+        {
+            if (fd >= 0)
+                ::close(fd);
+            fd = -1;
+        }
+    };
     struct Part {
         cv::VideoWriter writer;
-        QFile sidecar;
+        Sidecar sidecar;
         QString video;
         qint64 frames = 0;
         cv::Size size;
@@ -403,7 +529,7 @@ void Recorder::writerLoop()
     auto closePart = [&] {
         if (!part)
             return;
-        part->writer.release(); // finalises the container (cues, index)
+        part->writer.release(); // finalises the container (cues, index); on a full disk what was written stays readable
         part->sidecar.close();
         emit fileClosed(part->video, part->frames);
         part.reset();
@@ -421,12 +547,20 @@ void Recorder::writerLoop()
             qWarning().noquote() << "recorder: OpenCV:" << e.what();
         }
         if (!ok) {
-            stopReason = QStringLiteral("cannot open video file %1 (codec %2)").arg(p->video, settings.codec);
+            // OpenCV gives no errno: a full disk shows in the free space.
+            stopReason = availableBytes(dir) == 0
+                             ? diskFullReason(QStringLiteral("disk full"), dir)
+                             : QStringLiteral("cannot open video file %1 (codec %2)").arg(p->video, settings.codec);
             return false;
         }
-        p->sidecar.setFileName(base + QStringLiteral(".jsonl"));
-        if (!p->sidecar.open(QIODevice::WriteOnly | QIODevice::Truncate | QIODevice::Unbuffered)) {
-            stopReason = QStringLiteral("cannot create sidecar %1: %2").arg(p->sidecar.fileName(), p->sidecar.errorString());
+        p->sidecar.path = base + QStringLiteral(".jsonl");
+        p->sidecar.fd =
+            ::open(QFile::encodeName(p->sidecar.path).constData(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+        if (p->sidecar.fd < 0) {
+            const int error = errno;
+            const QString full = diskFullText(error);
+            stopReason = !full.isEmpty() ? diskFullReason(full, dir)
+                                         : QStringLiteral("cannot create sidecar %1: %2").arg(p->sidecar.path, errnoText(error));
             p->writer.release();
             return false;
         }
@@ -463,8 +597,13 @@ void Recorder::writerLoop()
         if (Clock::now() - lastDiskCheck >= std::chrono::seconds(1)) {
             lastDiskCheck = Clock::now();
             const qint64 minFree = m_d->minFreeBytes;
-            const qint64 available = QStorageInfo(dir).bytesAvailable();
-            if (available >= 0 && available < minFree) {
+            const qint64 available = availableBytes(dir);
+            if (available == 0) {
+                // Also with no minimum: OpenCV does not report a failed video write, the disk does.
+                stopReason = diskFullReason(QStringLiteral("disk full"), dir);
+                break;
+            }
+            if (available > 0 && available < minFree) {
                 stopReason = QStringLiteral("recording stopped: only %1 free in %2 (minimum %3)")
                                  .arg(megabytes(available), dir, megabytes(minFree));
                 break;
@@ -525,10 +664,19 @@ void Recorder::writerLoop()
         line += ",\"grip\":";
         appendNumber(line, t.wrist[3]);
         line += "}}\n";
-        if (part->sidecar.write(line) != line.size()) {
-            stopReason = QStringLiteral("writing sidecar %1 failed: %2").arg(part->sidecar.fileName(), part->sidecar.errorString());
+        if (const WriteResult w = writeAll(part->sidecar.fd, line); w.error != 0) {
+            // Drop the partial line: the sidecar ends with its last complete line.
+            if (w.written > 0 && ::ftruncate(part->sidecar.fd, part->sidecar.bytes) != 0) {
+                qWarning().noquote() << "recorder: cannot cut the partial last line of" << part->sidecar.path << ":"
+                                     << errnoText(errno);
+            }
+            const QString full = diskFullText(w.error);
+            stopReason = !full.isEmpty()
+                             ? diskFullReason(full, dir)
+                             : QStringLiteral("writing sidecar %1 failed: %2").arg(part->sidecar.path, errnoText(w.error));
             break;
         }
+        part->sidecar.bytes += line.size();
         ++part->frames;
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
         {

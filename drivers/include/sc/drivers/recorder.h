@@ -3,7 +3,7 @@
 /// Records the endoscope picture on a writer thread of its own: a bounded queue (full → the
 /// frame is dropped and counted, the capture thread never waits), timestamped and numbered
 /// files split by size or duration, one JSON-lines telemetry sidecar per video file, a free disk
-/// space guard, and PNG snapshots. See docs/camera.md.
+/// space guard (statvfs(2) on the recording directory), and PNG snapshots. See docs/camera.md.
 
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/config.h"
@@ -40,6 +40,16 @@ public:
     enum class State { Idle, Recording, Paused };
     Q_ENUM(State)
 
+    /// Why the last start() returned false.
+    enum class StartRefusal {
+        None,             ///< the last start() succeeded (or none was made)
+        AlreadyRecording, ///< start() while not Idle
+        Settings,         ///< no directory configured, bad FOURCC or extension, refused or unsupported pair
+        Directory,        ///< the directory cannot be created or is not writable
+        DiskSpace,        ///< less free space than the minimum
+    };
+    Q_ENUM(StartRefusal)
+
     struct Stats {
         std::int64_t framesWritten = 0;  ///< all parts of this recording
         std::int64_t framesDropped = 0;  ///< queue full
@@ -65,9 +75,11 @@ public:
     void setMinFreeBytes(qint64 bytes);
 
     /// Opens a new recording in \a directory (RecordingSettings::directory when empty; "~" is
-    /// the home directory; created if missing). Checks the codec/container pair with a real
-    /// cv::VideoWriter and the free space first. Returns false with errorString() (and
-    /// errorOccurred()) when it cannot record. The first file opens with the first frame.
+    /// the home directory; created if missing). Checks first the settings (FOURCC, extension; MJPG
+    /// into .mp4 is refused: not crash-safe), that a file can be created in the directory, the
+    /// free space, and the codec/container pair with a real cv::VideoWriter. Returns false with
+    /// errorString(), startRefusal() (and errorOccurred()) when it cannot record. The first file
+    /// opens with the first frame.
     bool start(const QString &directory = {});
     void pause();
     void resume();
@@ -77,6 +89,8 @@ public:
     State state() const;
     bool isRecording() const { return state() != State::Idle; }
     QString errorString() const;
+    /// Why the last start() failed (None after a successful one).
+    StartRefusal startRefusal() const;
     Stats stats() const;
     QString directory() const;
 
@@ -95,7 +109,7 @@ public:
 
 signals:
     void stateChanged(sc::drivers::Recorder::State state);
-    /// A clear message: bad codec/container, cannot create file, low disk space, …
+    /// A clear message: bad codec/container, directory not writable, low disk space, disk full, …
     void errorOccurred(const QString &message);
     void fileOpened(const QString &videoPath);
     void fileClosed(const QString &videoPath, qint64 frames);
@@ -106,6 +120,7 @@ private:
     struct Shared;
     void writerLoop();
     void fail(const QString &message);
+    bool refuse(StartRefusal why, const QString &message); ///< records why, fail(), returns false
     void setState(State state);
 
     std::shared_ptr<Shared> m_d; // also held by the capture-thread connection
