@@ -169,8 +169,13 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     });
     connect(m_system.recorder(), &drivers::Recorder::stopped, this, [this](const QString &reason) {
         m_controls->setRecording(false, false);
-        if (!reason.isEmpty())
-            m_window->showMessage(tr("Recording stopped: %1").arg(reason));
+        if (reason.isEmpty())
+            return;
+        // The recorder's reasons mostly say "recording stopped: …" themselves: never twice.
+        QString text = reason.startsWith(QLatin1String("recording stopped"), Qt::CaseInsensitive)
+                           ? reason : tr("recording stopped: %1").arg(reason);
+        text[0] = text[0].toUpper();
+        m_window->showMessage(text);
     });
     connect(&m_system, &ConsoleSystem::loopRecreated, this, &ConsoleWindow::wireLoop);
     wireLoop();

@@ -103,6 +103,7 @@ private slots:
                                              << "validation.to_mm[1]" << "expected a number";
         QTest::newRow("motion scale") << editedJson("teleop.motion_scale", 2.0) << "teleop.motion_scale" << "out of range";
         QTest::newRow("duplicate button") << editedJson("input.grip_button", 0) << "input.grip_button" << "already assigned";
+        QTest::newRow("MJPG into mp4") << editedJson("recording.container", QStringLiteral("mp4")) << "recording.container" << "not crash-safe";
         QTest::newRow("bad fourcc") << editedJson("recording.codec", QStringLiteral("MJPEG")) << "recording.codec" << "FOURCC";
         QTest::newRow("bad pin hash") << editedJson("technician.pin_hash", QStringLiteral("abc")) << "technician.pin_hash" << "Argon2id";
         QTest::newRow("sha-256 pin in schema 2") << editedJson("technician.pin_hash", QStringLiteral("fc40e31f6b05ae5a87e32b57c0892d13744a4026d2d829db9c0322b76a8b0517"))

@@ -305,6 +305,11 @@ Config parse(const QJsonObject &root)
     if (!containers.contains(c.recording.container))
         refuse(rec.keyPath(QStringLiteral("container")), describe(c.recording.container),
                QStringLiteral("must be one of mkv, avi, mp4"));
+    if (c.recording.codec.compare(QLatin1String("MJPG"), Qt::CaseInsensitive) == 0
+        && c.recording.container.compare(QLatin1String("mp4"), Qt::CaseInsensitive) == 0)
+        refuse(rec.keyPath(QStringLiteral("container")), describe(c.recording.container),
+               QStringLiteral("MJPG cannot be recorded into .mp4 (not crash-safe: its index is written only when the file "
+                              "is closed); use mkv"));
     c.recording.splitBytes = static_cast<qint64>(rec.integer(QStringLiteral("split_megabytes"), 0, 1000000)) * 1000 * 1000;
     c.recording.splitSeconds = rec.integer(QStringLiteral("split_minutes"), 0, 24 * 60) * 60;
     c.recording.minFreeBytes = static_cast<qint64>(rec.integer(QStringLiteral("min_free_megabytes"), 1, 1000000)) * 1000 * 1000;
