@@ -3,6 +3,7 @@
 #include "console_system.h"
 #include "console_window.h"
 #include "scenario.h"
+#include "self_test.h"
 #include "set_pin.h"
 #include "startup.h"
 #include "validation_run.h"
@@ -55,6 +56,15 @@ int main(int argc, char *argv[])
         QGuiApplication app(argc, argv);
         QTextStream out(stdout), err(stderr);
         return sc::app::runValidation(*parsed.options, config, out, err);
+    }
+    if (!parsed.options->selfTestDir.isEmpty()) {
+        // Headless, like --validate: the console's own system, no window.
+        if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM"))
+            qputenv("QT_QPA_PLATFORM", "offscreen");
+        QGuiApplication app(argc, argv);
+        QGuiApplication::setApplicationName(QStringLiteral("surgeon-console"));
+        QTextStream out(stdout), err(stderr);
+        return sc::app::runSelfTestCommand(*parsed.options, config, out, err);
     }
     if (!parsed.options->scenario.isEmpty()) {
         // Headless: no window, no display needed (offscreen platform unless one is chosen).

@@ -29,7 +29,13 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     const QCommandLineOption headless(QStringLiteral("headless"), QStringLiteral("With --scenario: run without a window."));
     const QCommandLineOption setPin(QStringLiteral("set-pin"),
         QStringLiteral("With --config FILE: set the technician PIN (read twice from standard input, not echoed), then exit."));
-    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin});
+    const QCommandLineOption selfTest(QStringLiteral("self-test"),
+        QStringLiteral("Run the pre-operative self-test headless and write its report to OUTDIR (docs/self-test.md); exit 0 passed, 1 failed, 2 could not run."),
+        QStringLiteral("OUTDIR"));
+    const QCommandLineOption allowMotion(QStringLiteral("allow-motion"),
+        QStringLiteral("With --self-test: home and make the small test moves (without it nothing moves)."));
+    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin,
+                  selfTest, allowMotion});
 
     ParseOutcome out;
     if (!p.parse(arguments)) {
@@ -75,7 +81,11 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     if (p.isSet(camera) && o.camera.trimmed().isEmpty())
         return fail(QStringLiteral("--camera: the source is empty"));
     o.scenario = p.value(scenario);
+    if (p.isSet(scenario) && o.scenario.isEmpty())
+        return fail(QStringLiteral("--scenario: the file name is empty"));
     o.validateDir = p.value(validate);
+    if (p.isSet(validate) && o.validateDir.isEmpty())
+        return fail(QStringLiteral("--validate: the output directory is empty"));
     o.validateMode = p.value(mode);
     if (o.validateMode != QLatin1String("sequential") && o.validateMode != QLatin1String("simultaneous")
         && o.validateMode != QLatin1String("both"))
@@ -88,13 +98,21 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
     if (!o.scenario.isEmpty() && !o.validateDir.isEmpty())
         return fail(QStringLiteral("--scenario and --validate cannot be combined"));
     o.headless = p.isSet(headless);
-    if (o.headless && o.scenario.isEmpty() && o.validateDir.isEmpty())
-        return fail(QStringLiteral("--headless needs --scenario FILE or --validate OUTDIR: without a window there is nothing else to run"));
+    o.selfTestDir = p.value(selfTest);
+    o.allowMotion = p.isSet(allowMotion);
+    if (p.isSet(selfTest) && o.selfTestDir.isEmpty())
+        return fail(QStringLiteral("--self-test: the output directory is empty"));
+    if (!o.selfTestDir.isEmpty() && (!o.scenario.isEmpty() || !o.validateDir.isEmpty()))
+        return fail(QStringLiteral("--self-test cannot be combined with --scenario or --validate"));
+    if (o.allowMotion && o.selfTestDir.isEmpty())
+        return fail(QStringLiteral("--allow-motion needs --self-test OUTDIR"));
+    if (o.headless && o.scenario.isEmpty() && o.validateDir.isEmpty() && o.selfTestDir.isEmpty())
+        return fail(QStringLiteral("--headless needs --scenario FILE, --validate OUTDIR or --self-test OUTDIR: without a window there is nothing else to run"));
     o.setPin = p.isSet(setPin);
     if (o.setPin) {
         if (o.configPath.isEmpty())
             return fail(QStringLiteral("--set-pin needs --config FILE: the PIN is stored in the configuration file"));
-        if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty())
+        if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || !o.selfTestDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty())
             return fail(QStringLiteral("--set-pin takes only --config FILE"));
     }
     out.options = o;

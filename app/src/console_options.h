@@ -23,6 +23,8 @@ struct ConsoleOptions {
     QString validateFrom, validateTo;     ///< "X,Y,Z" in mm, as given
     bool validateSCurve = false;          ///< --scurve: third run, simultaneous with PROFILE 1
     bool headless = false;
+    QString selfTestDir;                  ///< --self-test OUTDIR
+    bool allowMotion = false;             ///< --allow-motion: the self-test may home and move
     bool setPin = false;                  ///< --set-pin: set the technician PIN in configPath, then exit
 };
 

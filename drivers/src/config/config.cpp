@@ -313,7 +313,8 @@ Config parse(const QJsonObject &root)
     c.recording.splitBytes = static_cast<qint64>(rec.integer(QStringLiteral("split_megabytes"), 0, 1000000)) * 1000 * 1000;
     c.recording.splitSeconds = rec.integer(QStringLiteral("split_minutes"), 0, 24 * 60) * 60;
     c.recording.minFreeBytes = static_cast<qint64>(rec.integer(QStringLiteral("min_free_megabytes"), 1, 1000000)) * 1000 * 1000;
-    rec.rejectUnknown({QStringLiteral("directory"), QStringLiteral("codec"), QStringLiteral("container"),
+    c.recording.caseMinutes = rec.integerOr(QStringLiteral("case_minutes"), 1, 24 * 60, 240);
+    rec.rejectUnknown({QStringLiteral("case_minutes"), QStringLiteral("directory"), QStringLiteral("codec"), QStringLiteral("container"),
                        QStringLiteral("split_megabytes"), QStringLiteral("split_minutes"), QStringLiteral("min_free_megabytes")});
 
     const Reader in = top.object(QStringLiteral("input"));
@@ -644,7 +645,8 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                   {QStringLiteral("container"), c.recording.container},
                                                   {QStringLiteral("split_megabytes"), static_cast<double>(c.recording.splitBytes / 1000000)},
                                                   {QStringLiteral("split_minutes"), c.recording.splitSeconds / 60},
-                                                  {QStringLiteral("min_free_megabytes"), static_cast<double>(c.recording.minFreeBytes / 1000000)}}},
+                                                  {QStringLiteral("min_free_megabytes"), static_cast<double>(c.recording.minFreeBytes / 1000000)},
+                                                  {QStringLiteral("case_minutes"), c.recording.caseMinutes}}},
         {QStringLiteral("input"), QJsonObject{{QStringLiteral("full_scale"), c.input.fullScale}, {QStringLiteral("dead_band"), c.input.deadBand},
                                               {QStringLiteral("axis_map"), map}, {QStringLiteral("axis_invert"), inv},
                                               {QStringLiteral("dominant_axis"), c.input.dominantAxis},

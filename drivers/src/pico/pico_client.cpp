@@ -9,6 +9,7 @@
 #include <QTimer>
 
 #include <algorithm>
+#include <atomic>
 #include <deque>
 #include <optional>
 #include <vector>
@@ -114,6 +115,7 @@ PicoAxisFaults PicoAxisFaults::fromBits(std::uint8_t b)
 /// State shared between the caller threads and the client's thread (guarded by mutex).
 struct PicoClient::Shared {
     mutable QMutex mutex;
+    std::atomic<std::int64_t> keepAliveHeldUntilNs{0}; ///< self-test watchdog probe: no PING before this
     PicoSettings settings;
     QString clientName = QStringLiteral("surgeon-console");
     PicoSnapshot snapshot;
@@ -535,7 +537,8 @@ void PicoClient::Worker::tick()
         return;
     }
 
-    if (now >= m_nextPing) {
+    const bool held = now.time_since_epoch().count() < m_shared->keepAliveHeldUntilNs.load();
+    if (now >= m_nextPing && !held) {
         enqueuePing(); // skipped when 4 are unanswered: those time out first
         m_nextPing += m_pingPeriod;
         if (m_nextPing < now)
@@ -770,6 +773,12 @@ PicoCommandTicket PicoClient::disable() { return submit(pico::CommandType::Disab
 PicoCommandTicket PicoClient::home() { return submit(pico::CommandType::Home, {}); }
 PicoCommandTicket PicoClient::stop() { return submit(pico::CommandType::Stop, {}); }
 PicoCommandTicket PicoClient::ping() { return submit(pico::CommandType::Ping, {}); }
+
+void PicoClient::holdKeepAlive(std::chrono::milliseconds duration)
+{
+    const auto until = std::chrono::steady_clock::now() + std::min(duration, std::chrono::milliseconds(kMaxKeepAliveHoldMs));
+    m_shared->keepAliveHeldUntilNs = duration.count() > 0 ? until.time_since_epoch().count() : 0;
+}
 
 PicoCommandTicket PicoClient::set(const core::WristPose &target)
 {

@@ -73,6 +73,7 @@ public:
             m_dropAt = Clock::now() + Ms(ms);
         log(QStringLiteral("fault injected: drop the connection %1 ms into the session").arg(ms));
     }
+    void setWatchdogEnabled(bool on) { m_watchdogEnabled = on; log(QStringLiteral("defect injected: watchdog %1").arg(on ? "on" : "off")); }
     void setRefuseSets(bool on) { m_refuseSets = on; log(QStringLiteral("fault injected: SET answered ERR STATE: %1").arg(on ? "on" : "off")); }
     void setDelay(int ms) { m_answerDelayMs = std::max(0, ms); log(QStringLiteral("answer delay %1 ms").arg(m_answerDelayMs)); }
     void clearInjections()
@@ -148,6 +149,7 @@ private:
     // Injections
     std::array<bool, 4> m_overcurrentArmed{};
     bool m_refuseSets = false;
+    bool m_watchdogEnabled = true; ///< false: a defective firmware (self-test fault injection)
     bool m_statStalled = false;
     std::optional<int> m_dropAfterMs;
     std::optional<Clock::time_point> m_dropAt;
@@ -531,7 +533,7 @@ void PicoSimulator::Server::tick()
     m_lastTick = now;
     stepMotors(now, dt);
 
-    if (m_enabled && !m_watchdog && now - m_lastOk > Ms(m_opt.watchdogMs)) {
+    if (m_watchdogEnabled && m_enabled && !m_watchdog && now - m_lastOk > Ms(m_opt.watchdogMs)) {
         latchFault(pico::kFlagWatchdog, 0);
         ++m_watchdogTrips;
         log(QStringLiteral("watchdog: no OK for %1 ms, motors stopped").arg(m_opt.watchdogMs));
@@ -704,6 +706,12 @@ void PicoSimulator::powerCycle()
 {
     Server *s = m_server;
     QMetaObject::invokeMethod(s, [s] { s->powerCycle(); }, Qt::BlockingQueuedConnection);
+}
+
+void PicoSimulator::setWatchdogEnabled(bool enabled)
+{
+    Server *s = m_server;
+    QMetaObject::invokeMethod(s, [s, enabled] { s->setWatchdogEnabled(enabled); }, Qt::QueuedConnection);
 }
 
 void PicoSimulator::setRefuseSets(bool refuse)

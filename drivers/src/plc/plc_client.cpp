@@ -197,6 +197,7 @@ struct PlcClient::Impl {
 
     // Levels (any thread).
     std::atomic<bool> enableLevel{false}, streamLevel{false}, stopLevel{false}, estopLevel{false};
+    std::atomic<bool> heartbeatHeld{false}; ///< self-test watchdog probe: HEARTBEAT repeated
 
     // Stream target [units].
     std::mutex streamMutex;
@@ -732,7 +733,8 @@ struct PlcClient::Impl {
             targets = streamTarget;
         }
         std::array<std::uint16_t, 16> regs{};
-        const std::uint16_t hb = static_cast<std::uint16_t>(heartbeat + 1);
+        const bool hold = heartbeatHeld.load() && hbWritten;
+        const std::uint16_t hb = hold ? heartbeat : static_cast<std::uint16_t>(heartbeat + 1);
         regs[icd::hr::Cmd] = bits;
         regs[icd::hr::Heartbeat] = hb;
         regs[icd::hr::WatchdogMs] = watchdogOnPlc;
@@ -878,6 +880,16 @@ PlcTicket PlcClient::enable()
     if (!t.ok())
         d->enableLevel = false;
     return t;
+}
+
+void PlcClient::holdHeartbeat(bool hold)
+{
+    d->heartbeatHeld = hold;
+}
+
+bool PlcClient::heartbeatHeld() const
+{
+    return d->heartbeatHeld.load();
 }
 
 void PlcClient::disable()

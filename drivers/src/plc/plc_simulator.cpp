@@ -114,6 +114,7 @@ struct PlcSimulator::Impl {
     std::array<std::uint16_t, icd::kInputCount> image{};
     std::array<std::uint16_t, icd::kInputCount> staleCopy{};
     bool stale = false;
+    std::atomic<bool> noWatchdog{false}; ///< PlcSimDefect::NoWatchdog
     std::atomic<bool> frozen{false};
     std::atomic<int> latencyMs{0};
     std::atomic<bool> dropRequested{false};
@@ -864,7 +865,7 @@ struct PlcSimulator::Impl {
             lastHeartbeat = hb;
             lastHbChangeT = simT;
         }
-        if (powered && enableArmed
+        if (powered && enableArmed && !noWatchdog
             && (simT - std::max(lastHbChangeT, armT)) * 1000.0 > applied[icd::hr::WatchdogMs])
             raiseFault(icd::FaultCode::Watchdog, 0);
     }
@@ -1076,6 +1077,14 @@ void PlcSimulator::setStaleImage(bool stale)
     if (stale && !d->stale)
         d->staleCopy = d->image;
     d->stale = stale;
+}
+
+void PlcSimulator::setDefect(PlcSimDefect defect, bool active)
+{
+    std::lock_guard lock(d->mutex);
+    switch (defect) {
+    case PlcSimDefect::NoWatchdog: d->noWatchdog = active; break;
+    }
 }
 
 void PlcSimulator::dropConnections() { d->dropRequested = true; }

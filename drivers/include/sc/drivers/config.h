@@ -50,6 +50,7 @@ struct RecordingSettings {
     qint64 splitBytes = 2000LL * 1000 * 1000;   ///< start a new file past this size (0: never)
     int splitSeconds = 30 * 60;                 ///< start a new file past this duration (0: never)
     qint64 minFreeBytes = 500LL * 1000 * 1000;  ///< stop recording below this free space
+    int caseMinutes = 240;                      ///< a case's recording, for the self-test's space check
 };
 
 struct InputSettings {

@@ -180,6 +180,11 @@ public:
     PicoCommandTicket stop();
     /// PING (the client already pings at pingHz by itself; for tests and diagnostics).
     PicoCommandTicket ping();
+    /// The pre-operative self-test's watchdog probe (docs/self-test.md): no PING for \a duration
+    /// (at most kMaxKeepAliveHoldMs, so a probe can never starve the link for good), so an
+    /// enabled Pico must report its watchdog within 250 ms. 0 ends the hold at once.
+    void holdKeepAlive(std::chrono::milliseconds duration);
+    static constexpr int kMaxKeepAliveHoldMs = 600;
 
     /// Thread-safe copy of the current state.
     PicoSnapshot latest() const;

@@ -100,6 +100,8 @@ public:
     void dropConnectionAfter(int ms);
     /// Answers every SET `ERR <seq> STATE` (an ERR storm) while on; STAT stays normal.
     void setRefuseSets(bool refuse);
+    /// A defective firmware for the self-test to catch: false, the 250 ms watchdog never trips.
+    void setWatchdogEnabled(bool enabled);
     /// Holds every answer for \a ms before sending it (0: answer at once).
     void setAnswerDelay(int ms);
     /// Removes every injected fault (not the latched Pico faults: DISABLE clears those).

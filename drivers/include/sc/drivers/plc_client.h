@@ -182,6 +182,12 @@ public:
     void setEstop(bool on);
     /// RESET command (clears a fault whose cause is gone, and LIMIT_CLAMP).
     PlcTicket reset();
+    /// The pre-operative self-test's watchdog probe (docs/self-test.md): while held, every write
+    /// repeats the last HEARTBEAT instead of incrementing it, so a PLC with drives ENABLED must
+    /// trip WATCHDOG within WATCHDOG_MS. The console's own echo-lag rule stays quiet meanwhile
+    /// (the echo equals what was written). Nothing else uses it.
+    void holdHeartbeat(bool hold);
+    bool heartbeatHeld() const;
     /// Writes WATCHDOG_MS and registers 16..57 and reads them back; outcome via
     /// parametersFinished(). A WATCHDOG_MS change while ENABLED gets exception 06 from the PLC.
     PlcTicket writeParameters(const PlcParameters &parameters);

@@ -60,6 +60,11 @@ enum class PlcSimFault {
     EncoderLoss,    ///< encoder of `axis` lost (frozen) while set (FAULT 9)
 };
 
+/// Defects of a faulty PLC program, for the self-test to catch (not faults of the plant).
+enum class PlcSimDefect {
+    NoWatchdog, ///< HEARTBEAT unchanged never trips WATCHDOG
+};
+
 class PlcSimulator final {
 public:
     explicit PlcSimulator(PlcSimOptions options = {});
@@ -85,6 +90,8 @@ public:
     void setFrozen(bool frozen);
     /// Answers, but the input image stops changing (motion continues inside).
     void setStaleImage(bool stale);
+    /// Gives the simulated PLC program a defect (PlcSimDefect) while \a active.
+    void setDefect(PlcSimDefect defect, bool active);
     /// Closes every client connection now.
     void dropConnections();
     /// Delays every answer by `ms` [ms].

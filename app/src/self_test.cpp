@@ -1,0 +1,917 @@
+#include "self_test.h"
+
+#include "console_options.h"
+#include "console_system.h"
+
+#include "sc/core/motion_law.h"
+#include "sc/drivers/camera_source.h"
+#include "sc/drivers/config.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_client.h"
+#include "sc/drivers/pico_simulator.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/recorder.h"
+#include "sc/drivers/scripted_input.h"
+#include "sc/drivers/spacemouse_input.h"
+
+#include <QCoreApplication>
+#include <QCryptographicHash>
+#include <QDateTime>
+#include <QDir>
+#include <QDirIterator>
+#include <QFile>
+#include <QFileInfo>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QSaveFile>
+#include <QTimer>
+
+#include <opencv2/core.hpp>
+
+#include <sys/statvfs.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <thread>
+
+namespace sc::app {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+using S = core::SystemState;
+
+constexpr const char *kLinks = "Links and devices";
+constexpr const char *kSafety = "Safety chain";
+constexpr const char *kMotion = "Motion";
+
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+QString ms(double v, int decimals = 1) { return QStringLiteral("%1 ms").arg(v, 0, 'f', decimals); }
+
+/// Polls \a done every millisecond until it holds or \a timeout passes. True when it held.
+bool pollUntil(const std::function<bool()> &done, std::chrono::milliseconds timeout)
+{
+    const auto end = Clock::now() + timeout;
+    while (!done()) {
+        if (Clock::now() > end)
+            return false;
+        std::this_thread::sleep_for(1ms);
+    }
+    return true;
+}
+
+QString expandHome(QString path)
+{
+    if (path.startsWith(QLatin1Char('~')))
+        path = QDir::homePath() + path.mid(1);
+    return path;
+}
+
+/// Free bytes for an unprivileged writer at \a path, or at its nearest existing parent; −1 unknown.
+qint64 freeBytes(QString path)
+{
+    path = QFileInfo(expandHome(path)).absoluteFilePath();
+    while (!path.isEmpty() && !QFileInfo::exists(path))
+        path = QFileInfo(path).absolutePath() == path ? QString() : QFileInfo(path).absolutePath();
+    struct statvfs st {};
+    if (path.isEmpty() || ::statvfs(path.toLocal8Bit().constData(), &st) != 0)
+        return -1;
+    return static_cast<qint64>(st.f_bavail) * static_cast<qint64>(st.f_frsize);
+}
+
+QString jointName(int j) { return QStringLiteral("q%1").arg(j + 1); }
+double displayScale(int j) { return j == 0 ? 180.0 / std::numbers::pi : 1000.0; }
+QString displayUnit(int j) { return j == 0 ? QStringLiteral("°") : QStringLiteral(" mm"); }
+
+QByteArray configBytes(const ConsoleSystem &system)
+{
+    if (system.configPath().isEmpty())
+        return drivers::ConfigStore::defaultsJson();
+    QFile f(system.configPath());
+    return f.open(QIODevice::ReadOnly) ? f.read(drivers::ConfigStore::kMaxFileBytes) : QByteArray();
+}
+
+} // namespace
+
+const char *toString(CheckVerdict verdict)
+{
+    switch (verdict) {
+    case CheckVerdict::Pending: return "pending";
+    case CheckVerdict::Running: return "running";
+    case CheckVerdict::Passed: return "passed";
+    case CheckVerdict::Failed: return "failed";
+    case CheckVerdict::Skipped: return "skipped";
+    }
+    return "?";
+}
+
+std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config, const SelfTestOptions &options)
+{
+    const bool wrist = config.robot.activeTool == core::ToolKind::Instrument;
+    const int wd = config.plc.watchdogMs;
+    std::vector<SelfTestCheck> c;
+    auto add = [&](const char *id, const char *group, const QString &title, const QString &limit, const QString &remedy) {
+        SelfTestCheck k;
+        k.id = QLatin1String(id);
+        k.group = QLatin1String(group);
+        k.title = title;
+        k.limit = limit;
+        k.remedy = remedy;
+        c.push_back(k);
+    };
+    add("plc.connect", kLinks, QStringLiteral("PLC connects as the one master and takes the parameters"),
+        QStringLiteral("connected, parameters read back within 10 s"),
+        QStringLiteral("Check the PLC's power, network cable and address (plc.host/port); make sure no other program talks to it."));
+    add("plc.version", kLinks, QStringLiteral("PLC speaks this console's ICD"), QStringLiteral("ICD_VERSION = 1"),
+        QStringLiteral("Install the PLC program matching ICD-PLC v1."));
+    add("plc.rtt", kLinks, QStringLiteral("200 status reads: round trip"), QStringLiteral("p99 < 5 ms, no failed read"),
+        QStringLiteral("Use a direct cable or a quiet switch; check for network load between console and PLC."));
+    add("plc.clock", kLinks, QStringLiteral("PLC_TIME_MS advances with time"), QStringLiteral("within ±20 % of the wall clock"),
+        QStringLiteral("The PLC's motion task is not running: restart the PLC and check its program."));
+    add("pico.hello", kLinks, QStringLiteral("Instrument controller (Pico) accepts the console"),
+        QStringLiteral("HELLO answered within 5 s"), QStringLiteral("Check the Pico's power, address (pico.host/port) and that pico.token matches."));
+    add("pico.rtt", kLinks, QStringLiteral("Pico command round trip"), QStringLiteral("max < 20 ms over ≥ 20 commands"),
+        QStringLiteral("Check the network between console and Pico."));
+    add("pico.telemetry", kLinks, QStringLiteral("Pico telemetry rate"), QStringLiteral("STAT at 50 Hz ± 10 %"),
+        QStringLiteral("The Pico firmware is overloaded or outdated: update it."));
+    add("camera.rate", kLinks, QStringLiteral("Camera delivers frames at its rate"),
+        QStringLiteral("%1 frames/s ± 10 % over 2 s").arg(config.camera.fps, 0, 'f', 1),
+        QStringLiteral("Check the camera cable and camera.source; a frozen picture must never be shown as live."));
+    add("camera.changes", kLinks, QStringLiteral("The picture changes (not frozen)"), QStringLiteral("consecutive frames differ"),
+        QStringLiteral("The video pipeline repeats one picture: restart the camera or its grabber."));
+    add("input.rest", kLinks, QStringLiteral("3D mouse connected and at rest"),
+        QStringLiteral("for 2 s no axis beyond the dead band (%1)").arg(config.input.deadBand, 0, 'f', 2),
+        QStringLiteral("Do not touch the 3D mouse during the test; if it drifts, recalibrate or replace it."));
+    add("input.clutch", kLinks, QStringLiteral("Clutch button seen when pressed"), QStringLiteral("pressed within 10 s of the prompt"),
+        QStringLiteral("Check the clutch button assignment (input.clutch_button) and the device."));
+    add("recording.space", kLinks, QStringLiteral("Free space for the case's recording"),
+        QStringLiteral("free ≥ %1 min at the measured bit rate + the %2 MB reserve")
+            .arg(config.recording.caseMinutes).arg(config.recording.minFreeBytes / 1000000),
+        QStringLiteral("Free disk space or point recording.directory to a larger disk."));
+    add("estop.latency", kSafety, QStringLiteral("E-stop reaches the PLC; reset clears it without power"),
+        QStringLiteral("PLC reports ESTOP: worst of 5 < 50 ms; drives off after the reset"),
+        QStringLiteral("Do not operate: the software E-stop path is broken. Check the PLC program and the link."));
+    add("plc.watchdog", kSafety, QStringLiteral("PLC watchdog trips when the heartbeat stops (drives on, no motion)"),
+        QStringLiteral("WATCHDOG within %1 ms; RESET does not re-power the drives").arg(wd + 100),
+        QStringLiteral("Do not operate: a console crash would not stop the robot. Check WATCHDOG_MS and the PLC program."));
+    add("pico.watchdog", kSafety, QStringLiteral("Pico watchdog trips when the console goes silent"),
+        QStringLiteral("watchdog reported within 310 ms"),
+        QStringLiteral("Do not use the instrument: update the Pico firmware."));
+    add("limits.soft", kSafety, QStringLiteral("Targets outside the soft limits are refused"),
+        QStringLiteral("every end of every axis: refused by the console, nothing sent"),
+        QStringLiteral("Do not operate: check the soft limits of the configuration."));
+    add("motion.home", kMotion, QStringLiteral("Robot homed"), QStringLiteral("READY (all axes homed) within 180 s"),
+        QStringLiteral("Check the home sensors on the Homing page."));
+    for (int j = 0; j < 3; ++j)
+        add(qPrintable(QStringLiteral("motion.q%1").arg(j + 1)), kMotion,
+            QStringLiteral("Small supervised move of %1 and back").arg(jointName(j)),
+            QStringLiteral("following error ≤ %1%2; duration within 2 % + 50 ms of the plan")
+                .arg(config.robot.joints[j].maxFollowingError / 2.0 * displayScale(j), 0, 'f', j == 0 ? 3 : 2)
+                .arg(displayUnit(j)),
+            QStringLiteral("Check the axis' drive, mechanics and its velocity/acceleration parameters."));
+    if (!wrist)
+        for (SelfTestCheck &k : c)
+            if (k.id.startsWith(QLatin1String("pico.")))
+                k.detail = QStringLiteral("endoscope profile: no instrument wrist");
+    (void)options;
+    return c;
+}
+
+SelfTest::SelfTest(ConsoleSystem &system, SelfTestOptions options, Progress progress)
+    : m_system(system), m_options(std::move(options)), m_progress(std::move(progress))
+{
+    m_checks = plan(system.config(), m_options);
+}
+
+std::vector<SelfTestCheck> SelfTest::checks() const
+{
+    std::lock_guard lock(m_mutex);
+    return m_checks;
+}
+
+QString SelfTest::reportJsonPath() const { return QDir(m_options.outputDir).filePath(QStringLiteral("self-test.json")); }
+QString SelfTest::reportHtmlPath() const { return QDir(m_options.outputDir).filePath(QStringLiteral("self-test.html")); }
+
+QString SelfTest::failureSummary() const
+{
+    QStringList out;
+    for (const SelfTestCheck &c : checks())
+        if (c.verdict == CheckVerdict::Failed)
+            out << c.id + QStringLiteral(": ") + c.detail;
+    return out.join(QStringLiteral("; "));
+}
+
+SelfTestCheck &SelfTest::check(const QString &id)
+{
+    for (SelfTestCheck &c : m_checks)
+        if (c.id == id)
+            return c;
+    throw std::logic_error("unknown self-test check " + id.toStdString());
+}
+
+void SelfTest::report(const SelfTestCheck &c)
+{
+    if (m_progress)
+        m_progress(c);
+}
+
+void SelfTest::begin(const QString &id)
+{
+    SelfTestCheck copy;
+    {
+        std::lock_guard lock(m_mutex);
+        check(id).verdict = CheckVerdict::Running;
+        copy = check(id);
+    }
+    report(copy);
+}
+
+void SelfTest::pass(const QString &id, const QString &figure, const QJsonObject &values)
+{
+    SelfTestCheck copy;
+    {
+        std::lock_guard lock(m_mutex);
+        SelfTestCheck &c = check(id);
+        c.verdict = CheckVerdict::Passed;
+        c.figure = figure;
+        c.values = values;
+        copy = c;
+    }
+    report(copy);
+}
+
+void SelfTest::fail(const QString &id, const QString &figure, const QString &detail, const QJsonObject &values)
+{
+    SelfTestCheck copy;
+    {
+        std::lock_guard lock(m_mutex);
+        SelfTestCheck &c = check(id);
+        c.verdict = CheckVerdict::Failed;
+        c.figure = figure;
+        c.detail = detail;
+        c.values = values;
+        copy = c;
+    }
+    report(copy);
+}
+
+void SelfTest::skip(const QString &id, const QString &why)
+{
+    SelfTestCheck copy;
+    {
+        std::lock_guard lock(m_mutex);
+        SelfTestCheck &c = check(id);
+        c.verdict = CheckVerdict::Skipped;
+        c.detail = why;
+        copy = c;
+    }
+    report(copy);
+}
+
+int SelfTest::run(const std::atomic<bool> *cancel)
+{
+    m_startedAt = QDateTime::currentDateTimeUtc().toString(Qt::ISODateWithMs);
+    if (!QDir().mkpath(m_options.outputDir)) {
+        m_abort = QStringLiteral("cannot create %1").arg(m_options.outputDir);
+        return 2;
+    }
+    drivers::EventLog *log = m_system.eventLog();
+    if (log)
+        log->log(drivers::EventKind::Operator, QStringLiteral("self-test"),
+                 QStringLiteral("self-test started%1").arg(m_options.allowMotion ? QStringLiteral(" (motion allowed)") : QString()),
+                 QJsonObject{{QStringLiteral("output"), m_options.outputDir}});
+    m_system.setMotionBusy(true); // the configuration (and with it the loop) is not replaced meanwhile
+    int rc = 2;
+    try {
+        rc = runChecks(cancel);
+    } catch (const std::exception &e) {
+        m_abort = QString::fromUtf8(e.what());
+        rc = 2;
+    }
+    // Leave the robot as a technician expects after a test: drives off, no level held.
+    m_system.plc()->holdHeartbeat(false);
+    m_system.pico()->holdKeepAlive(0ms);
+    m_system.loop()->request(core::Request::Disable, QStringLiteral("self-test"));
+    m_system.setMotionBusy(false);
+    m_endedAt = QDateTime::currentDateTimeUtc().toString(Qt::ISODateWithMs);
+    QString error;
+    if (!writeReport(&error)) {
+        m_abort = m_abort.isEmpty() ? error : m_abort + QStringLiteral("; ") + error;
+        rc = 2;
+    }
+    if (log)
+        log->log(drivers::EventKind::Operator, QStringLiteral("self-test"),
+                 rc == 0 ? QStringLiteral("self-test passed") : rc == 1 ? QStringLiteral("self-test failed: %1").arg(failureSummary())
+                                                                        : QStringLiteral("self-test could not run: %1").arg(m_abort),
+                 QJsonObject{{QStringLiteral("report"), reportJsonPath()}, {QStringLiteral("sha256"), m_sha256},
+                             {QStringLiteral("exit_code"), rc}});
+    return rc;
+}
+
+int SelfTest::runChecks(const std::atomic<bool> *cancel)
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    drivers::PlcClient *plc = m_system.plc();
+    drivers::PicoClient *pico = m_system.pico();
+    const drivers::Config &cfg = m_system.config();
+    const bool wrist = cfg.robot.activeTool == core::ToolKind::Instrument;
+    const QString origin = QStringLiteral("self-test");
+    auto cancelled = [&] { return cancel && cancel->load(); };
+    auto state = [&] { return loop->latest().state; };
+    auto waitState = [&](std::initializer_list<S> states, std::chrono::milliseconds timeout) {
+        return pollUntil([&] { const S s = state(); return std::find(states.begin(), states.end(), s) != states.end(); }, timeout);
+    };
+    // Brings the loop back to Connected with the drives off (after an E-stop or a fault).
+    auto recover = [&]() -> bool {
+        const S s = state();
+        if (s == S::EStop)
+            loop->request(core::Request::ResetEStop, origin);
+        else if (s == S::Fault)
+            loop->request(core::Request::ResetFault, origin);
+        else if (s != S::Connected && s != S::Disconnected)
+            loop->request(core::Request::Disable, origin);
+        return waitState({S::Connected}, 3s);
+    };
+
+    // ---------------------------------------------------------------- links and devices
+    begin(QStringLiteral("plc.connect"));
+    const auto t0 = Clock::now();
+    const bool connected = plc->waitForSnapshot([](const drivers::PlcSnapshot &s) {
+        return s.link == drivers::PlcLinkState::Connected && s.valid && s.parametersVerified; }, 10s);
+    if (!connected) {
+        const drivers::PlcSnapshot s = plc->latest();
+        fail(QStringLiteral("plc.connect"), drivers::describe(s.link),
+             QStringLiteral("no PLC link within 10 s%1").arg(s.linkReason.isEmpty() ? QString() : QStringLiteral(": ") + s.linkReason));
+        m_abort = QStringLiteral("no PLC link: nothing else can be checked");
+        return 2;
+    }
+    pass(QStringLiteral("plc.connect"), QStringLiteral("connected to %1 in %2").arg(cfg.plc.endpoint.toString(), ms(msSince(t0), 0)));
+
+    begin(QStringLiteral("plc.version"));
+    const drivers::PlcSnapshot first = plc->latest();
+    if (first.icdVersion == 1)
+        pass(QStringLiteral("plc.version"), QStringLiteral("ICD_VERSION %1").arg(first.icdVersion), {{QStringLiteral("icd_version"), first.icdVersion}});
+    else
+        fail(QStringLiteral("plc.version"), QStringLiteral("ICD_VERSION %1").arg(first.icdVersion),
+             QStringLiteral("the console reads ICD version 1 only"), {{QStringLiteral("icd_version"), first.icdVersion}});
+
+    begin(QStringLiteral("plc.rtt"));
+    begin(QStringLiteral("plc.clock"));
+    const auto readsStart = Clock::now();
+    const std::uint64_t cycles0 = first.stats.cycles, errors0 = first.stats.errors;
+    const std::uint32_t plcTime0 = first.plcTimeMs;
+    const bool reads = plc->waitForSnapshot([&](const drivers::PlcSnapshot &s) { return s.stats.cycles >= cycles0 + 200; }, 20s);
+    const drivers::PlcSnapshot after = plc->latest();
+    const double wallMs = msSince(readsStart);
+    const double plcMs = static_cast<double>(static_cast<std::uint32_t>(after.plcTimeMs - plcTime0));
+    const QJsonObject rttValues{{QStringLiteral("reads"), static_cast<double>(after.stats.cycles - cycles0)},
+                                {QStringLiteral("p50_ms"), after.stats.rttP50Ms}, {QStringLiteral("p99_ms"), after.stats.rttP99Ms},
+                                {QStringLiteral("errors"), static_cast<double>(after.stats.errors - errors0)}};
+    const QString rttFigure = QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed")
+                                  .arg(ms(after.stats.rttP50Ms, 2), ms(after.stats.rttP99Ms, 2))
+                                  .arg(after.stats.cycles - cycles0)
+                                  .arg(after.stats.errors - errors0);
+    if (!reads)
+        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("200 reads did not complete within 20 s"), rttValues);
+    else if (after.stats.rttP99Ms >= 5.0 || after.stats.errors != errors0)
+        fail(QStringLiteral("plc.rtt"), rttFigure,
+             after.stats.errors != errors0 ? QStringLiteral("reads failed") : QStringLiteral("p99 round trip ≥ 5 ms"), rttValues);
+    else
+        pass(QStringLiteral("plc.rtt"), rttFigure, rttValues);
+    const QString clockFigure = QStringLiteral("PLC_TIME_MS +%1 ms in %2 ms").arg(plcMs, 0, 'f', 0).arg(wallMs, 0, 'f', 0);
+    const QJsonObject clockValues{{QStringLiteral("plc_ms"), plcMs}, {QStringLiteral("wall_ms"), wallMs}};
+    if (wallMs > 0 && std::abs(plcMs - wallMs) <= 0.2 * wallMs)
+        pass(QStringLiteral("plc.clock"), clockFigure, clockValues);
+    else
+        fail(QStringLiteral("plc.clock"), clockFigure, QStringLiteral("the PLC clock does not follow the wall clock"), clockValues);
+
+    if (!wrist) {
+        for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry"})
+            skip(QLatin1String(id), QStringLiteral("endoscope profile: no instrument wrist"));
+    } else {
+        begin(QStringLiteral("pico.hello"));
+        const auto h0 = Clock::now();
+        const bool hello = pollUntil([&] { return pico->latest().authenticated; }, 5s);
+        const drivers::PicoSnapshot ps = pico->latest();
+        if (!hello) {
+            fail(QStringLiteral("pico.hello"), QString::fromLatin1(drivers::toString(ps.linkState)),
+                 QStringLiteral("no HELLO within 5 s (%1)").arg(QString::fromLatin1(drivers::toString(ps.linkReason))));
+            skip(QStringLiteral("pico.rtt"), QStringLiteral("no Pico session"));
+            skip(QStringLiteral("pico.telemetry"), QStringLiteral("no Pico session"));
+        } else {
+            pass(QStringLiteral("pico.hello"), QStringLiteral("%1 %2 in %3").arg(ps.firmwareName, ps.firmwareVersion, ms(msSince(h0), 0)));
+            begin(QStringLiteral("pico.rtt"));
+            begin(QStringLiteral("pico.telemetry"));
+            // Over the next second: the client pings at ≥ 20 Hz; STAT arrives at 50 Hz.
+            const std::uint64_t sent0 = ps.stats.commandsOk;
+            std::this_thread::sleep_for(1200ms);
+            const drivers::PicoSnapshot p2 = pico->latest();
+            const double answered = static_cast<double>(p2.stats.commandsOk - sent0);
+            const QJsonObject rtt{{QStringLiteral("max_ms"), p2.stats.rttMaxMs}, {QStringLiteral("mean_ms"), p2.stats.rttMeanMs},
+                                  {QStringLiteral("commands"), answered}};
+            const QString rttText = QStringLiteral("max %1, mean %2 over %3 commands").arg(ms(p2.stats.rttMaxMs, 2), ms(p2.stats.rttMeanMs, 2)).arg(answered);
+            if (answered >= 20 && p2.stats.rttMaxMs < 20.0)
+                pass(QStringLiteral("pico.rtt"), rttText, rtt);
+            else
+                fail(QStringLiteral("pico.rtt"), rttText, answered < 20 ? QStringLiteral("too few answers") : QStringLiteral("round trip ≥ 20 ms"), rtt);
+            const double hz = p2.stats.telemetryHz;
+            const QString hzText = QStringLiteral("%1 Hz").arg(hz, 0, 'f', 1);
+            if (hz >= 45.0 && hz <= 55.0)
+                pass(QStringLiteral("pico.telemetry"), hzText, {{QStringLiteral("hz"), hz}});
+            else
+                fail(QStringLiteral("pico.telemetry"), hzText, QStringLiteral("STAT rate outside 45..55 Hz"), {{QStringLiteral("hz"), hz}});
+        }
+    }
+
+    // Camera: rate and change over 2 s.
+    begin(QStringLiteral("camera.rate"));
+    begin(QStringLiteral("camera.changes"));
+    drivers::CameraSource *camera = m_system.camera();
+    const drivers::CameraFramePtr f0 = camera->latestFrame();
+    const std::int64_t frames0 = camera->stats().framesCaptured;
+    const auto c0 = Clock::now();
+    std::this_thread::sleep_for(2s);
+    const double camS = msSince(c0) / 1000.0;
+    const std::int64_t frames = camera->stats().framesCaptured - frames0;
+    const drivers::CameraFramePtr f1 = camera->latestFrame();
+    const double fps = static_cast<double>(frames) / camS;
+    const QString fpsText = QStringLiteral("%1 frames/s (%2 frames in %3 s)").arg(fps, 0, 'f', 1).arg(frames).arg(camS, 0, 'f', 2);
+    const QJsonObject fpsValues{{QStringLiteral("fps"), fps}, {QStringLiteral("nominal_fps"), cfg.camera.fps}};
+    if (std::abs(fps - cfg.camera.fps) <= 0.1 * cfg.camera.fps)
+        pass(QStringLiteral("camera.rate"), fpsText, fpsValues);
+    else
+        fail(QStringLiteral("camera.rate"), fpsText,
+             frames == 0 ? QStringLiteral("no frame arrived (%1)").arg(camera->stateReason().isEmpty() ? drivers::CameraSource::stateName(camera->state()) : camera->stateReason())
+                         : QStringLiteral("rate outside ±10 % of %1 frames/s").arg(cfg.camera.fps),
+             fpsValues);
+    const bool changed = f0 && f1 && f0->index != f1->index && f0->image.size == f1->image.size
+                         && cv::norm(f0->image, f1->image, cv::NORM_L1) > 0.0;
+    if (changed)
+        pass(QStringLiteral("camera.changes"), QStringLiteral("frame %1 differs from frame %2").arg(f1->index).arg(f0->index));
+    else
+        fail(QStringLiteral("camera.changes"), !f1 ? QStringLiteral("no picture") : QStringLiteral("frame %1 = frame %2").arg(f1->index).arg(f0 ? f0->index : -1),
+             QStringLiteral("the picture does not change: frozen video must never be shown as live"));
+
+    // 3D mouse at rest: the device itself, or the scripted input a test plays instead.
+    begin(QStringLiteral("input.rest"));
+    drivers::InputSource *input = nullptr;
+    if (m_system.spaceMouse()->state() == drivers::InputLinkState::Connected)
+        input = m_system.spaceMouse();
+    else if (!m_system.script()->script().empty())
+        input = m_system.script();
+    if (!input) {
+        if (m_system.options().simulate)
+            skip(QStringLiteral("input.rest"), QStringLiteral("no 3D mouse connected (simulated robot)"));
+        else
+            fail(QStringLiteral("input.rest"), QStringLiteral("not connected"), QStringLiteral("no 3D mouse (is spacenavd running?)"));
+    } else {
+        if (input == m_system.script())
+            QMetaObject::invokeMethod(m_system.script(), [s = m_system.script()] { s->start(); }, Qt::BlockingQueuedConnection);
+        double worst = 0.0;
+        int worstAxis = 0;
+        bool clutchSeen = false;
+        const auto r0 = Clock::now();
+        while (Clock::now() - r0 < 2s) {
+            const drivers::InputSample sample = input->latest();
+            for (int a = 0; a < 6; ++a)
+                if (std::abs(sample.axes[static_cast<std::size_t>(a)]) > worst) {
+                    worst = std::abs(sample.axes[static_cast<std::size_t>(a)]);
+                    worstAxis = a;
+                }
+            clutchSeen |= sample.button(cfg.input.clutchButton);
+            std::this_thread::sleep_for(5ms);
+        }
+        static const char *axes[] = {"x", "y", "z", "rx", "ry", "rz"};
+        const QString text = QStringLiteral("%1: largest deflection %2 on %3").arg(input->name()).arg(worst, 0, 'f', 3).arg(QLatin1String(axes[worstAxis]));
+        const QJsonObject values{{QStringLiteral("max_deflection"), worst}, {QStringLiteral("dead_band"), cfg.input.deadBand}};
+        if (worst <= cfg.input.deadBand)
+            pass(QStringLiteral("input.rest"), text, values);
+        else
+            fail(QStringLiteral("input.rest"), text, QStringLiteral("the 3D mouse drifts: axis %1 at %2 beyond the dead band %3")
+                                                        .arg(QLatin1String(axes[worstAxis])).arg(worst, 0, 'f', 3).arg(cfg.input.deadBand, 0, 'f', 2), values);
+        if (input == m_system.script()) {
+            begin(QStringLiteral("input.clutch"));
+            if (clutchSeen)
+                pass(QStringLiteral("input.clutch"), QStringLiteral("button %1 seen").arg(cfg.input.clutchButton));
+            else
+                fail(QStringLiteral("input.clutch"), QStringLiteral("not seen"), QStringLiteral("the clutch button was never pressed in the script"));
+        }
+    }
+    if (check(QStringLiteral("input.clutch")).verdict == CheckVerdict::Pending)
+        skip(QStringLiteral("input.clutch"), m_options.interactive ? QStringLiteral("no 3D mouse") : QStringLiteral("needs an operator at the console (GUI)"));
+
+    // Recording: the bit rate measured by recording 2 s of this camera with this codec.
+    begin(QStringLiteral("recording.space"));
+    {
+        drivers::RecordingSettings probeSettings = cfg.recording;
+        probeSettings.directory = QDir(m_options.outputDir).filePath(QStringLiteral("recording-probe"));
+        probeSettings.minFreeBytes = 1;
+        drivers::Recorder probe(probeSettings);
+        probe.attach(camera);
+        qint64 bytes = 0;
+        if (!probe.start()) {
+            fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"), probe.errorString());
+        } else {
+            std::this_thread::sleep_for(2s);
+            probe.stop();
+            for (QDirIterator it(probeSettings.directory, QDir::Files, QDirIterator::Subdirectories); it.hasNext();)
+                bytes += QFileInfo(it.next()).size();
+            const double rate = static_cast<double>(bytes) / 2.0; // bytes/s
+            const double needed = rate * 60.0 * cfg.recording.caseMinutes + static_cast<double>(cfg.recording.minFreeBytes);
+            const qint64 free = freeBytes(cfg.recording.directory);
+            const QString text = QStringLiteral("%1 MB free; %2 min at %3 MB/s need %4 MB")
+                                     .arg(free / 1.0e6, 0, 'f', 0).arg(cfg.recording.caseMinutes).arg(rate / 1.0e6, 0, 'f', 2).arg(needed / 1.0e6, 0, 'f', 0);
+            const QJsonObject values{{QStringLiteral("free_bytes"), static_cast<double>(free)}, {QStringLiteral("bytes_per_s"), rate},
+                                     {QStringLiteral("needed_bytes"), needed}, {QStringLiteral("minutes"), cfg.recording.caseMinutes}};
+            if (free < 0)
+                fail(QStringLiteral("recording.space"), text, QStringLiteral("free space of %1 unknown (statvfs failed)").arg(cfg.recording.directory), values);
+            else if (bytes == 0)
+                fail(QStringLiteral("recording.space"), text, QStringLiteral("the probe recording wrote nothing"), values);
+            else if (static_cast<double>(free) < needed)
+                fail(QStringLiteral("recording.space"), text, QStringLiteral("not enough free space in %1").arg(cfg.recording.directory), values);
+            else
+                pass(QStringLiteral("recording.space"), text, values);
+        }
+    }
+    if (cancelled())
+        return 2;
+
+    // ---------------------------------------------------------------- safety chain
+    if (!recover() && state() != S::Connected) {
+        m_abort = QStringLiteral("the console is not CONNECTED (%1): the safety checks need the drives off").arg(QString::fromLatin1(core::describe(state())));
+        for (const char *id : {"estop.latency", "plc.watchdog", "pico.watchdog", "limits.soft"})
+            skip(QLatin1String(id), m_abort);
+    } else {
+        begin(QStringLiteral("estop.latency"));
+        std::vector<double> latencies;
+        QString estopProblem;
+        for (int i = 0; i < 5 && estopProblem.isEmpty(); ++i) {
+            const auto e0 = Clock::now();
+            loop->emergencyStop(origin);
+            if (!plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.estop; }, 1s)) {
+                estopProblem = QStringLiteral("try %1: the PLC did not report ESTOP within 1 s").arg(i + 1);
+                break;
+            }
+            latencies.push_back(msSince(e0));
+            if (!waitState({S::EStop}, 1s))
+                estopProblem = QStringLiteral("try %1: the console did not latch E-STOP").arg(i + 1);
+            loop->request(core::Request::ResetEStop, origin);
+            if (!waitState({S::Connected}, 3s) || !plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.estop && !s.fault; }, 2s))
+                estopProblem = QStringLiteral("try %1: the reset did not clear the E-stop").arg(i + 1);
+            else if (plc->latest().enabled)
+                estopProblem = QStringLiteral("try %1: the drives are powered after the reset").arg(i + 1);
+        }
+        const double worst = latencies.empty() ? 0.0 : *std::max_element(latencies.begin(), latencies.end());
+        QJsonArray all;
+        for (double l : latencies)
+            all.append(l);
+        const QString text = QStringLiteral("worst %1 of %2 tries").arg(ms(worst, 1)).arg(latencies.size());
+        if (!estopProblem.isEmpty())
+            fail(QStringLiteral("estop.latency"), text, estopProblem, {{QStringLiteral("latencies_ms"), all}});
+        else if (worst >= 50.0)
+            fail(QStringLiteral("estop.latency"), text, QStringLiteral("E-stop latency ≥ 50 ms"), {{QStringLiteral("latencies_ms"), all}});
+        else
+            pass(QStringLiteral("estop.latency"), text, {{QStringLiteral("latencies_ms"), all}, {QStringLiteral("worst_ms"), worst}});
+        recover();
+
+        // PLC watchdog: drives on, no motion, heartbeat withheld.
+        begin(QStringLiteral("plc.watchdog"));
+        loop->request(core::Request::Enable, origin);
+        if (!waitState({S::Enabled, S::Ready}, 5s)) {
+            fail(QStringLiteral("plc.watchdog"), QString::fromLatin1(core::describe(state())), QStringLiteral("the drives did not come on within 5 s"));
+        } else {
+            const auto w0 = Clock::now();
+            plc->holdHeartbeat(true);
+            const int limitMs = cfg.plc.watchdogMs + 100;
+            const bool tripped = plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.watchdog; }, std::chrono::milliseconds(limitMs + 1000));
+            const double latency = msSince(w0);
+            plc->holdHeartbeat(false);
+            const QJsonObject values{{QStringLiteral("latency_ms"), latency}, {QStringLiteral("watchdog_ms"), cfg.plc.watchdogMs}};
+            if (!tripped) {
+                fail(QStringLiteral("plc.watchdog"), QStringLiteral("no WATCHDOG after %1").arg(ms(latency, 0)),
+                     QStringLiteral("the PLC kept the drives on with the heartbeat stopped"), values);
+            } else {
+                // The supervisor sees the fault; RESET with the heartbeat back must not re-power.
+                waitState({S::Fault}, 1s);
+                loop->request(core::Request::ResetFault, origin);
+                const bool cleared = waitState({S::Connected}, 3s) && plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.fault && !s.watchdog; }, 2s);
+                const bool powered = plc->latest().enabled;
+                const QString text = QStringLiteral("WATCHDOG after %1").arg(ms(latency, 0));
+                if (latency > limitMs)
+                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("later than WATCHDOG_MS + 100 ms = %1 ms").arg(limitMs), values);
+                else if (!cleared)
+                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("RESET did not clear the watchdog fault"), values);
+                else if (powered)
+                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("RESET re-powered the drives"), values);
+                else
+                    pass(QStringLiteral("plc.watchdog"), text + QStringLiteral("; reset, drives off"), values);
+            }
+        }
+        recover();
+
+        if (!wrist) {
+            skip(QStringLiteral("pico.watchdog"), QStringLiteral("endoscope profile: no instrument wrist"));
+        } else if (!pico->latest().authenticated) {
+            skip(QStringLiteral("pico.watchdog"), QStringLiteral("no Pico session"));
+        } else {
+            begin(QStringLiteral("pico.watchdog"));
+            loop->request(core::Request::Enable, origin);
+            const bool on = waitState({S::Enabled, S::Ready}, 5s) && pollUntil([&] { return pico->latest().flags.enabled; }, 2s);
+            if (!on) {
+                fail(QStringLiteral("pico.watchdog"), QStringLiteral("not enabled"), QStringLiteral("the instrument motors did not come on"));
+            } else {
+                const auto p0 = Clock::now();
+                pico->holdKeepAlive(std::chrono::milliseconds(drivers::PicoClient::kMaxKeepAliveHoldMs));
+                const bool tripped = pollUntil([&] { return pico->latest().flags.watchdog; }, 500ms);
+                const double latency = msSince(p0);
+                pico->holdKeepAlive(0ms);
+                const QJsonObject values{{QStringLiteral("latency_ms"), latency}};
+                if (!tripped)
+                    fail(QStringLiteral("pico.watchdog"), QStringLiteral("no watchdog after %1").arg(ms(latency, 0)),
+                         QStringLiteral("the Pico kept its motors on with the console silent"), values);
+                else if (latency > 310.0)
+                    fail(QStringLiteral("pico.watchdog"), QStringLiteral("watchdog after %1").arg(ms(latency, 0)), QStringLiteral("later than 310 ms"), values);
+                else
+                    pass(QStringLiteral("pico.watchdog"), QStringLiteral("watchdog after %1").arg(ms(latency, 0)), values);
+            }
+            recover();
+        }
+
+        // Soft limits: a target just outside each end is refused before anything is sent.
+        begin(QStringLiteral("limits.soft"));
+        {
+            const drivers::ControlSnapshot s = loop->latest();
+            const std::uint32_t wireBefore = s.lastMoveWireId;
+            QStringList accepted;
+            int refused = 0;
+            for (int j = 0; j < 3; ++j) {
+                const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
+                const double step = j == 0 ? 0.2 * std::numbers::pi / 180.0 : 0.001;
+                for (double target : {lim.softMin - step, lim.softMax + step}) {
+                    drivers::MoveRequest m;
+                    m.target = s.measuredQ;
+                    m.target[j] = target;
+                    m.mask = static_cast<std::uint8_t>(1u << j);
+                    QString why;
+                    if (loop->requestMove(m, &why, origin) == 0)
+                        ++refused;
+                    else
+                        accepted << QStringLiteral("%1 = %2%3").arg(jointName(j)).arg(target * displayScale(j), 0, 'f', 2).arg(displayUnit(j));
+                }
+            }
+            std::this_thread::sleep_for(50ms);
+            const bool nothingSent = loop->latest().lastMoveWireId == wireBefore;
+            const QString text = QStringLiteral("%1 of 6 refused").arg(refused);
+            if (!accepted.isEmpty() || !nothingSent)
+                fail(QStringLiteral("limits.soft"), text, QStringLiteral("accepted outside the soft limits: %1").arg(accepted.join(QStringLiteral(", "))),
+                     {{QStringLiteral("refused"), refused}});
+            else
+                pass(QStringLiteral("limits.soft"), text + QStringLiteral(", nothing sent"), {{QStringLiteral("refused"), refused}});
+            recover();
+        }
+    }
+    if (cancelled())
+        return 2;
+
+    // ---------------------------------------------------------------- motion
+    if (!m_options.allowMotion) {
+        for (const char *id : {"motion.home", "motion.q1", "motion.q2", "motion.q3"})
+            skip(QLatin1String(id), QStringLiteral("motion not allowed (--allow-motion, or the operator's confirmation)"));
+    } else {
+        begin(QStringLiteral("motion.home"));
+        loop->request(core::Request::Enable, origin);
+        bool ready = waitState({S::Enabled, S::Ready}, 5s);
+        const auto h0 = Clock::now();
+        if (ready && state() == S::Enabled) {
+            loop->requestHome(0, origin); // every axis, and the wrist of an instrument
+            ready = waitState({S::Homing}, 3s) && waitState({S::Ready}, 180s);
+        }
+        if (!ready || state() != S::Ready) {
+            fail(QStringLiteral("motion.home"), QString::fromLatin1(core::describe(state())), QStringLiteral("the robot did not reach READY"));
+            for (const char *id : {"motion.q1", "motion.q2", "motion.q3"})
+                skip(QLatin1String(id), QStringLiteral("not homed"));
+        } else {
+            pass(QStringLiteral("motion.home"), QStringLiteral("READY after %1").arg(ms(msSince(h0), 0)));
+            for (int j = 0; j < 3 && !cancelled(); ++j) {
+                const QString id = QStringLiteral("motion.q%1").arg(j + 1);
+                begin(id);
+                const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
+                const double amount = j == 0 ? std::numbers::pi / 180.0 : 0.002;
+                const Eigen::Vector3d start = loop->latest().measuredQ;
+                // ± around where the axis is, inside the soft limits.
+                const double there = start[j] + amount <= lim.softMax ? start[j] + amount : start[j] - amount;
+                double worstFe = 0.0, worstDuration = 0.0, plannedDuration = 0.0;
+                QString problem;
+                for (double target : {there, start[j]}) {
+                    core::AxisProfile profile;
+                    const core::AxisLimits al{lim.maxVelocity, lim.maxAcceleration, lim.maxJerk};
+                    core::AxisProfile::plan(loop->latest().measuredQ[j], target, al, core::ProfileKind::Trapezoidal, profile);
+                    drivers::MoveRequest m;
+                    m.target = loop->latest().measuredQ;
+                    m.target[j] = target;
+                    m.mask = static_cast<std::uint8_t>(1u << j);
+                    m.profile = core::ProfileKind::Trapezoidal;
+                    QString why;
+                    const std::uint32_t rid = loop->requestMove(m, &why, origin);
+                    if (rid == 0) {
+                        problem = QStringLiteral("move refused: %1").arg(why);
+                        break;
+                    }
+                    const auto m0 = Clock::now();
+                    bool moving = false;
+                    while (msSince(m0) < 10000.0) {
+                        const drivers::ControlSnapshot s = loop->latest();
+                        if (s.state == S::Fault || s.state == S::EStop) {
+                            problem = QStringLiteral("stopped by the supervisor: %1").arg(s.faultText);
+                            break;
+                        }
+                        moving |= s.state == S::Moving;
+                        worstFe = std::max(worstFe, std::abs(s.setpointQ[j] - s.measuredQ[j]));
+                        if (moving && s.state == S::Ready && s.lastMoveRequestId == rid)
+                            break;
+                        std::this_thread::sleep_for(2ms);
+                    }
+                    if (!problem.isEmpty())
+                        break;
+                    const double measured = msSince(m0) / 1000.0;
+                    worstDuration = std::max(worstDuration, measured - profile.duration());
+                    plannedDuration = std::max(plannedDuration, profile.duration());
+                    if (std::abs(measured - profile.duration()) > 0.02 * profile.duration() + 0.050)
+                        problem = QStringLiteral("took %1 s, planned %2 s").arg(measured, 0, 'f', 3).arg(profile.duration(), 0, 'f', 3);
+                }
+                const double allowance = lim.maxFollowingError / 2.0;
+                const QString text = QStringLiteral("following error %1%2 (limit %3%2), duration +%4 ms over %5 s planned")
+                                         .arg(worstFe * displayScale(j), 0, 'f', 4).arg(displayUnit(j))
+                                         .arg(allowance * displayScale(j), 0, 'f', 4).arg(worstDuration * 1000.0, 0, 'f', 0)
+                                         .arg(plannedDuration, 0, 'f', 3);
+                const QJsonObject values{{QStringLiteral("following_error"), worstFe}, {QStringLiteral("allowance"), allowance},
+                                         {QStringLiteral("duration_excess_s"), worstDuration}, {QStringLiteral("planned_s"), plannedDuration}};
+                if (!problem.isEmpty())
+                    fail(id, text, problem, values);
+                else if (worstFe > allowance)
+                    fail(id, text, QStringLiteral("following error beyond half the allowance"), values);
+                else
+                    pass(id, text, values);
+                if (state() != S::Ready)
+                    break;
+            }
+            for (const char *id : {"motion.q1", "motion.q2", "motion.q3"})
+                if (check(QLatin1String(id)).verdict == CheckVerdict::Pending || check(QLatin1String(id)).verdict == CheckVerdict::Running)
+                    skip(QLatin1String(id), QStringLiteral("an earlier motion check stopped the robot"));
+        }
+    }
+
+    bool failed = false;
+    for (const SelfTestCheck &c : checks())
+        failed |= c.verdict == CheckVerdict::Failed;
+    return failed ? 1 : 0;
+}
+
+bool SelfTest::writeReport(QString *error)
+{
+    const drivers::Config &cfg = m_system.config();
+    const QByteArray configData = configBytes(m_system);
+    QJsonArray checks;
+    int passed = 0, failed = 0, skipped = 0;
+    for (const SelfTestCheck &c : this->checks()) {
+        checks.append(QJsonObject{{QStringLiteral("id"), c.id}, {QStringLiteral("group"), c.group}, {QStringLiteral("title"), c.title},
+                                  {QStringLiteral("limit"), c.limit}, {QStringLiteral("figure"), c.figure},
+                                  {QStringLiteral("verdict"), QString::fromLatin1(toString(c.verdict))}, {QStringLiteral("detail"), c.detail},
+                                  {QStringLiteral("remedy"), c.verdict == CheckVerdict::Failed ? c.remedy : QString()},
+                                  {QStringLiteral("values"), c.values}});
+        passed += c.verdict == CheckVerdict::Passed;
+        failed += c.verdict == CheckVerdict::Failed;
+        skipped += c.verdict == CheckVerdict::Skipped;
+    }
+    const QString verdict = !m_abort.isEmpty() && failed == 0 ? QStringLiteral("could not run") : failed ? QStringLiteral("failed") : QStringLiteral("passed");
+    const QJsonObject root{
+        {QStringLiteral("verdict"), verdict},
+        {QStringLiteral("aborted"), m_abort},
+        {QStringLiteral("passed"), passed}, {QStringLiteral("failed"), failed}, {QStringLiteral("skipped"), skipped},
+        {QStringLiteral("console_version"), QStringLiteral(SURGEON_VERSION)},
+        {QStringLiteral("git_revision"), QStringLiteral(SURGEON_GIT_REVISION)},
+        {QStringLiteral("config_path"), m_system.configPath().isEmpty() ? QStringLiteral("(built-in)") : m_system.configPath()},
+        {QStringLiteral("config_revision"), cfg.revision},
+        {QStringLiteral("config_sha256"), QString::fromLatin1(QCryptographicHash::hash(configData, QCryptographicHash::Sha256).toHex())},
+        {QStringLiteral("plc"), cfg.plc.endpoint.toString()},
+        {QStringLiteral("pico"), cfg.pico.endpoint.toString()},
+        {QStringLiteral("simulated"), m_system.options().simulate},
+        {QStringLiteral("tool"), cfg.robot.activeTool == core::ToolKind::Endoscope ? QStringLiteral("endoscope") : QStringLiteral("instrument")},
+        {QStringLiteral("motion_allowed"), m_options.allowMotion},
+        {QStringLiteral("started"), m_startedAt}, {QStringLiteral("ended"), m_endedAt},
+        {QStringLiteral("checks"), checks},
+    };
+    const QByteArray json = QJsonDocument(root).toJson(QJsonDocument::Indented);
+    m_sha256 = QString::fromLatin1(QCryptographicHash::hash(json, QCryptographicHash::Sha256).toHex());
+
+    auto write = [&](const QString &path, const QByteArray &data) {
+        QSaveFile f(path);
+        if (!f.open(QIODevice::WriteOnly) || f.write(data) != data.size() || !f.commit()) {
+            *error = QStringLiteral("cannot write %1: %2").arg(path, f.errorString());
+            return false;
+        }
+        return true;
+    };
+    if (!write(reportJsonPath(), json))
+        return false;
+
+    // One printable page: the header, then a row per check.
+    auto esc = [](const QString &s) { return s.toHtmlEscaped(); };
+    QString html = QStringLiteral(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>Self-test %1</title><style>"
+        "@page{size:A4;margin:12mm} body{font:10pt DejaVu Sans,sans-serif;color:#111} h1{font-size:14pt;margin:0 0 4px}"
+        "table{border-collapse:collapse;width:100%} td,th{border:1px solid #999;padding:2px 4px;vertical-align:top;font-size:8.5pt}"
+        "th{background:#eee;text-align:left} .passed{color:#1b5e20;font-weight:bold} .failed{color:#b71c1c;font-weight:bold}"
+        ".skipped{color:#666} .meta td{border:none;padding:0 8px 0 0;font-size:9pt}</style></head><body>")
+                       .arg(esc(m_startedAt));
+    html += QStringLiteral("<h1>Pre-operative self-test: <span class=\"%1\">%2</span></h1>")
+                .arg(failed ? QStringLiteral("failed") : QStringLiteral("passed"), esc(verdict.toUpper()));
+    html += QStringLiteral("<table class=\"meta\"><tr><td>Started %1</td><td>Ended %2</td><td>Console %3 (%4)</td></tr>"
+                           "<tr><td>Configuration %5, revision %6</td><td colspan=\"2\">SHA-256 %7</td></tr>"
+                           "<tr><td>PLC %8</td><td>Pico %9</td><td>Tool %10%11</td></tr></table><br>")
+                .arg(esc(m_startedAt), esc(m_endedAt), QStringLiteral(SURGEON_VERSION), QStringLiteral(SURGEON_GIT_REVISION),
+                     esc(root.value(QStringLiteral("config_path")).toString()))
+                .arg(cfg.revision)
+                .arg(root.value(QStringLiteral("config_sha256")).toString(), esc(cfg.plc.endpoint.toString()), esc(cfg.pico.endpoint.toString()),
+                     root.value(QStringLiteral("tool")).toString(), m_system.options().simulate ? QStringLiteral(" — simulated robot") : QString());
+    if (!m_abort.isEmpty())
+        html += QStringLiteral("<p class=\"failed\">%1</p>").arg(esc(m_abort));
+    html += QStringLiteral("<table><tr><th>Check</th><th>Limit</th><th>Measured</th><th>Verdict</th><th>Note / what to do</th></tr>");
+    for (const SelfTestCheck &c : this->checks())
+        html += QStringLiteral("<tr><td><b>%1</b><br>%2</td><td>%3</td><td>%4</td><td class=\"%5\">%6</td><td>%7</td></tr>")
+                    .arg(esc(c.id), esc(c.title), esc(c.limit), esc(c.figure), QString::fromLatin1(toString(c.verdict)),
+                         QString::fromLatin1(toString(c.verdict)).toUpper(),
+                         esc(c.verdict == CheckVerdict::Failed ? c.detail + QStringLiteral(" — ") + c.remedy : c.detail));
+    html += QStringLiteral("</table><p>%1 passed, %2 failed, %3 skipped. Report SHA-256 (self-test.json): %4</p></body></html>")
+                .arg(passed).arg(failed).arg(skipped).arg(m_sha256);
+    return write(reportHtmlPath(), html.toUtf8());
+}
+
+int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out, QTextStream &err)
+{
+    ConsoleSystem system(config, options);
+    QString error;
+    if (!system.start(&error)) {
+        err << "self-test: " << error << Qt::endl;
+        return 2;
+    }
+    // Test hooks: a 3D-mouse script, and a defect of the simulated robot for a check to catch.
+    if (const QString script = qEnvironmentVariable("SURGEON_SELF_TEST_INPUT"); !script.isEmpty()) {
+        if (const auto e = system.script()->loadFile(script)) {
+            err << "self-test: " << e->text() << Qt::endl;
+            return 2;
+        }
+    }
+    if (const QString defect = qEnvironmentVariable("SURGEON_SIM_DEFECT"); !defect.isEmpty()) {
+        if (!options.simulate) {
+            err << "self-test: SURGEON_SIM_DEFECT needs --simulate" << Qt::endl;
+            return 2;
+        }
+        if (defect == QLatin1String("no-watchdog"))
+            system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoWatchdog, true);
+        else if (defect == QLatin1String("frozen-camera"))
+            system.camera()->simulateStall(std::chrono::minutes(10));
+        else if (defect == QLatin1String("pico-no-watchdog"))
+            system.picoSimulator()->setWatchdogEnabled(false);
+        else {
+            err << "self-test: unknown SURGEON_SIM_DEFECT '" << defect << "'" << Qt::endl;
+            return 2;
+        }
+    }
+    SelfTestOptions o;
+    o.outputDir = options.selfTestDir;
+    o.allowMotion = options.allowMotion;
+    std::mutex outMutex;
+    SelfTest test(system, o, [&](const SelfTestCheck &c) {
+        if (c.verdict == CheckVerdict::Running || c.verdict == CheckVerdict::Pending)
+            return;
+        std::lock_guard lock(outMutex);
+        out << QStringLiteral("[%1] %2: %3").arg(QString::fromLatin1(toString(c.verdict)).toUpper(), -7).arg(c.id, c.verdict == CheckVerdict::Skipped ? c.detail : c.figure);
+        if (c.verdict == CheckVerdict::Failed)
+            out << QStringLiteral(" — %1 (limit: %2)").arg(c.detail, c.limit);
+        out << Qt::endl;
+    });
+    int rc = 2;
+    std::thread worker([&] {
+        rc = test.run();
+        QMetaObject::invokeMethod(qApp, [] { QCoreApplication::quit(); }, Qt::QueuedConnection);
+    });
+    QCoreApplication::exec();
+    worker.join();
+    system.shutdown();
+    out << QStringLiteral("self-test %1: report %2 (SHA-256 %3)")
+               .arg(rc == 0 ? QStringLiteral("passed") : rc == 1 ? QStringLiteral("FAILED") : QStringLiteral("could not run"),
+                    test.reportJsonPath(), test.reportSha256())
+        << Qt::endl;
+    if (rc == 1)
+        err << "self-test failed: " << test.failureSummary() << Qt::endl;
+    return rc;
+}
+
+} // namespace sc::app

@@ -1,0 +1,101 @@
+#pragma once
+/// \file self_test.h
+/// The pre-operative self-test (docs/self-test.md): proves, on this robot and before a case, the
+/// links, the devices and the safety chain — E-stop, the PLC and Pico watchdogs, the soft limits —
+/// and, with the operator's consent, a small supervised move of each axis. Every check has a
+/// measured figure, a limit, a verdict and what to do when it fails; the run leaves
+/// self-test.json and self-test.html in its output directory and the JSON's SHA-256 in the event
+/// log. It drives the robot only through the console's control loop and supervisor.
+
+#include <QJsonObject>
+#include <QString>
+#include <QStringList>
+#include <QTextStream>
+
+#include <atomic>
+#include <functional>
+#include <mutex>
+#include <vector>
+
+namespace sc::drivers {
+struct Config;
+class ScriptedInput;
+} // namespace sc::drivers
+
+namespace sc::app {
+
+class ConsoleSystem;
+struct ConsoleOptions;
+
+enum class CheckVerdict { Pending, Running, Passed, Failed, Skipped };
+const char *toString(CheckVerdict verdict); ///< "pending", "running", "passed", "failed", "skipped"
+
+struct SelfTestCheck {
+    QString id;        ///< "plc.rtt", "estop.latency", … (docs/self-test.md)
+    QString group;     ///< "Links and devices", "Safety chain", "Motion"
+    QString title;     ///< what is checked, in words
+    QString limit;     ///< the pass condition, in words with its unit
+    QString figure;    ///< what was measured, in words with its unit
+    QString detail;    ///< why it failed or was skipped
+    QString remedy;    ///< what to do when it fails
+    CheckVerdict verdict = CheckVerdict::Pending;
+    QJsonObject values; ///< the figures as numbers (for the JSON report)
+};
+
+struct SelfTestOptions {
+    QString outputDir;        ///< where self-test.json / .html go (created)
+    bool allowMotion = false; ///< HOME and the small moves; without it nothing moves
+    bool interactive = false; ///< an operator can press the clutch (GUI); headless: skipped
+};
+
+/// The run. Construct on any thread; run() blocks (tens of seconds) and must not be called on the
+/// GUI thread. Progress reports each check as it starts and ends (from the run's thread).
+class SelfTest {
+public:
+    using Progress = std::function<void(const SelfTestCheck &check)>;
+
+    SelfTest(ConsoleSystem &system, SelfTestOptions options, Progress progress = {});
+
+    /// Runs every check. 0 every check that ran passed, 1 a check failed, 2 the test could not
+    /// run (no PLC link, the output directory cannot be written).
+    int run(const std::atomic<bool> *cancel = nullptr);
+
+    /// The checks in order (a copy: safe while running).
+    std::vector<SelfTestCheck> checks() const;
+    /// The check list before a run: ids, titles and limits (for the GUI checklist).
+    static std::vector<SelfTestCheck> plan(const drivers::Config &config, const SelfTestOptions &options);
+    QString reportJsonPath() const;
+    QString reportHtmlPath() const;
+    QString reportSha256() const { return m_sha256; }
+    QString failureSummary() const; ///< "plc.watchdog: …; camera.changes: …" ("" when none failed)
+
+private:
+    struct Impl;
+    int runChecks(const std::atomic<bool> *cancel);
+    bool writeReport(QString *error);
+    SelfTestCheck &check(const QString &id);
+    void begin(const QString &id);
+    void pass(const QString &id, const QString &figure, const QJsonObject &values = {});
+    void fail(const QString &id, const QString &figure, const QString &detail, const QJsonObject &values = {});
+    void skip(const QString &id, const QString &why);
+    void report(const SelfTestCheck &c);
+
+    ConsoleSystem &m_system;
+    SelfTestOptions m_options;
+    Progress m_progress;
+    mutable std::mutex m_mutex;
+    std::vector<SelfTestCheck> m_checks;
+    QString m_startedAt, m_endedAt;
+    QString m_sha256;
+    QString m_abort; ///< why the run could not go on ("" when it ran to the end)
+};
+
+/// `surgeon-console --self-test OUTDIR [--allow-motion] [--simulate | --plc … --pico …]`:
+/// starts the console headless, runs the self-test, prints a line per check on \a out.
+/// Test hooks (environment): SURGEON_SELF_TEST_INPUT=FILE plays a 3D-mouse script (docs/input.md)
+/// during the input checks; with --simulate, SURGEON_SIM_DEFECT=no-watchdog|no-soft-limits|
+/// frozen-camera|pico-no-watchdog gives the simulated robot the defect a check must catch.
+int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out,
+                       QTextStream &err);
+
+} // namespace sc::app
