@@ -10,6 +10,7 @@
 #include <QTest>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -87,6 +88,58 @@ bool waitImage(Raw &raw, const std::function<bool(const std::array<std::uint16_t
     return false;
 }
 
+/// The master's side of a session on a Raw connection: commands with a fresh CMD_SEQ, their
+/// results, and waits that keep the heartbeat alive (WATCHDOG_MS 1000). Every image read in a
+/// wait is folded into `seenLimitSwitch` / `seenFaultCode`, so that a switch that was active for a
+/// moment between two checks is not missed.
+struct Master {
+    Raw &raw;
+    std::uint16_t hb = 0, seq = 0;
+    std::uint16_t seenLimitSwitch = 0, seenFaultCode = 0;
+
+    int cmd(std::uint16_t bits, std::uint16_t mask)
+    {
+        return raw.write(0, {bits, ++hb, 1000, mask, 0, 0, ++seq});
+    }
+    /// CMD_RESULT of the last command (-1: not acknowledged within 2 s).
+    int result()
+    {
+        if (!wait([&](const auto &r) { return r[icd::ir::CmdAck] == seq; }, 2000ms))
+            return -1;
+        return raw.image()[icd::ir::CmdResult];
+    }
+    int writeI32(int addr, std::int32_t v)
+    {
+        std::uint16_t w[2];
+        icd::putI32(w, v);
+        return raw.write(addr, {w[0], w[1]});
+    }
+    bool wait(const std::function<bool(const std::array<std::uint16_t, icd::kInputCount> &)> &p,
+              std::chrono::milliseconds timeout = 10000ms)
+    {
+        return waitImage(raw, [&](const auto &r) {
+            seenLimitSwitch |= r[icd::ir::LimitSwitch];
+            seenFaultCode = seenFaultCode ? seenFaultCode : r[icd::ir::FaultCode];
+            raw.write1(icd::hr::Heartbeat, ++hb);
+            return p(r);
+        }, timeout);
+    }
+};
+
+std::int32_t pos(const std::array<std::uint16_t, icd::kInputCount> &r, int base, int axis)
+{
+    return icd::getI32(&r[static_cast<std::size_t>(base + 2 * axis)]);
+}
+
+/// Fast limits for the limit tests (the whole travel in a few seconds at most): VMAX, AMAX,
+/// JMAX, FERROR per axis [units/s, /s², /s³, units]. Homing at 10 % VMAX still ends well within
+/// the limit margin past the sensor.
+constexpr std::array<std::array<std::int32_t, 4>, 3> kFastLimits{{
+    {2'000'000, 20'000'000, 2'000'000'000, 100'000},
+    {500'000, 10'000'000, 2'000'000'000, 100'000},
+    {500'000, 10'000'000, 2'000'000'000, 100'000},
+}};
+
 } // namespace
 
 class TstPlcSimulator : public QObject {
@@ -104,6 +157,9 @@ private slots:
     void watchdogTiming();
     void watchdogChangeWhileEnabled();
     void staleFrozenAndDrop();
+    void softLimitsStopShortOfSwitches_data();
+    void softLimitsStopShortOfSwitches();
+    void limitSwitchTripsBeyondTravel();
 };
 
 void TstPlcSimulator::layoutMatchesDefaultConfig()
@@ -415,6 +471,183 @@ void TstPlcSimulator::staleFrozenAndDrop()
     sim->dropConnections();
     QTRY_COMPARE(sim->connectionCount(), 0);
     QCOMPARE(modbus_read_input_registers(fresh.ctx, 0, 44, r), -1);
+}
+
+void TstPlcSimulator::softLimitsStopShortOfSwitches_data()
+{
+    QTest::addColumn<int>("axis");
+    QTest::addColumn<int>("end");        // −1: SOFT_MIN, +1: SOFT_MAX
+    QTest::addColumn<int>("homeShift");  // HOME_OFFSET − sensor edge [units]
+    QTest::addColumn<bool>("rehome");    // first homed with HOME_OFFSET = sensor edge
+    const auto L = PlcSimOptions::defaultLayout();
+    for (int axis = 0; axis < 3; ++axis) {
+        // A HOME_OFFSET just over one limit margin away from the sensor edge, towards the other
+        // end: with the switches fixed in the sensor's frame, the switch at this end would lie
+        // 41 units inside the travel (for q2+: at 471,199 µm with HOME_OFFSET 3,959 µm).
+        const int shift = L[static_cast<std::size_t>(axis)].limitMargin + 41;
+        for (int end : {-1, +1}) {
+            const QByteArray name = "q" + QByteArray::number(axis + 1) + (end < 0 ? "-min" : "-max");
+            QTest::newRow(name.constData()) << axis << end << 0 << false;
+            QTest::newRow((name + "-home-offset").constData()) << axis << end << -end * shift << false;
+            if (axis == 1)
+                QTest::newRow((name + "-rehome-offset").constData()) << axis << end << -end * shift << true;
+        }
+    }
+}
+
+// SOFT_MIN/SOFT_MAX at the ends of the travel (the widest the ICD allows): a MOVE beyond is
+// refused (4) and moves nothing, a MOVE to the soft limit and a STREAM clamped to it (LIMIT_CLAMP)
+// stop there, and no limit switch is ever active: FAULT_CODE stays 0.
+void TstPlcSimulator::softLimitsStopShortOfSwitches()
+{
+    QFETCH(int, axis);
+    QFETCH(int, end);
+    QFETCH(int, homeShift);
+    QFETCH(bool, rehome);
+    const auto L = PlcSimOptions::defaultLayout();
+    const PlcSimAxisLayout &A = L[static_cast<std::size_t>(axis)];
+    PlcSimOptions opt;
+    opt.startPosition = std::array<std::int32_t, 3>{L[0].homeSensorEdge + 8000, L[1].homeSensorEdge + 2000, L[2].homeSensorEdge + 2000};
+    auto sim = makeSim(opt);
+    Raw raw(sim->port());
+    Master m{raw};
+    const auto bit = static_cast<std::uint16_t>(1u << axis);
+    // Parameters 16..57 in one request: fast limits, soft limits = travel, HOME_OFFSET.
+    auto writeParameters = [&](int shift) {
+        std::vector<std::uint16_t> p(42, 0);
+        auto put = [&](int reg, std::size_t i, std::int32_t v) {
+            icd::putI32(&p[static_cast<std::size_t>(reg - icd::hr::Vmax) + 2 * i], v);
+        };
+        for (std::size_t i = 0; i < 3; ++i) {
+            put(icd::hr::Vmax, i, kFastLimits[i][0]);
+            put(icd::hr::Amax, i, kFastLimits[i][1]);
+            put(icd::hr::Jmax, i, kFastLimits[i][2]);
+            put(icd::hr::Ferror, i, kFastLimits[i][3]);
+            put(icd::hr::SoftMin, i, L[i].travelMin);
+            put(icd::hr::SoftMax, i, L[i].travelMax);
+            put(icd::hr::HomeOffset, i, L[i].homeSensorEdge + (static_cast<int>(i) == axis ? shift : 0));
+        }
+        return raw.write(icd::hr::Vmax, p);
+    };
+    auto home = [&] {
+        QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Home, bit), 0);
+        QCOMPARE(m.result(), 0);
+        QVERIFY(m.wait([&](const auto &r) { return (r[icd::ir::AxisHomed] & bit) && !(r[icd::ir::Status] & icd::status::Busy); }));
+    };
+    QCOMPARE(writeParameters(rehome ? 0 : homeShift), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable, bit), 0);
+    QCOMPARE(m.result(), 0);
+    home();
+    if (QTest::currentTestFailed())
+        return;
+    if (rehome) {
+        QCOMPARE(writeParameters(homeShift), 0);
+        home();
+        if (QTest::currentTestFailed())
+            return;
+    }
+    auto img = raw.image();
+    QCOMPARE(img[icd::ir::FaultCode], 0);
+    // Homed in the frame HOME_OFFSET defines: a little past the sensor, which reads HOME_OFFSET.
+    const std::int32_t homedAt = pos(img, icd::ir::SetpointPos, axis);
+    QVERIFY2(homedAt < A.homeSensorEdge + homeShift && homedAt > A.homeSensorEdge + homeShift - 3000, qPrintable(QString::number(homedAt)));
+
+    const std::int32_t limit = end > 0 ? A.travelMax : A.travelMin;
+    const std::int32_t beyond = limit + end * 50000;
+    const int targetReg = icd::hr::Target + 2 * axis;
+    // MOVE beyond the soft limit: refused (4), nothing moves.
+    QCOMPARE(m.writeI32(targetReg, beyond), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Move, bit), 0);
+    QCOMPARE(m.result(), 4);
+    std::this_thread::sleep_for(20ms);
+    img = raw.image();
+    QCOMPARE(img[icd::ir::AxisBusy], 0);
+    QCOMPARE(pos(img, icd::ir::SetpointPos, axis), homedAt);
+    // MOVE to the soft limit itself: in position there, no switch on the way.
+    QCOMPARE(m.writeI32(targetReg, limit), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Move, bit), 0);
+    QCOMPARE(m.result(), 0);
+    QVERIFY(m.wait([&](const auto &r) {
+        return (r[icd::ir::Status] & icd::status::Fault)
+            || ((r[icd::ir::Status] & icd::status::InPosition) && std::abs(pos(r, icd::ir::ActualPos, axis) - limit) <= 1);
+    }));
+    QCOMPARE(m.seenFaultCode, 0);
+    QCOMPARE(m.seenLimitSwitch, 0);
+    QCOMPARE(pos(raw.image(), icd::ir::SetpointPos, axis), limit);
+    // Back inside by more than the braking distance at VMAX, then STREAM towards a target beyond
+    // the soft limit: clamped to it (LIMIT_CLAMP), at rest there, still streaming, no fault.
+    QCOMPARE(m.writeI32(targetReg, limit - end * 100000), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Move, bit), 0);
+    QCOMPARE(m.result(), 0);
+    QVERIFY(m.wait([](const auto &r) { return (r[icd::ir::Status] & (icd::status::InPosition | icd::status::Fault)) != 0; }));
+    QCOMPARE(m.seenFaultCode, 0);
+    img = raw.image();
+    QCOMPARE(m.writeI32(targetReg, pos(img, icd::ir::SetpointPos, axis)), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Stream, bit), 0);
+    QCOMPARE(m.result(), 0);
+    QVERIFY(raw.image()[icd::ir::Status] & icd::status::Streaming);
+    QVERIFY(!(raw.image()[icd::ir::Status] & icd::status::LimitClamp));
+    QCOMPARE(m.writeI32(targetReg, beyond), 0);
+    QVERIFY(m.wait([&](const auto &r) {
+        return (r[icd::ir::Status] & icd::status::Fault)
+            || ((r[icd::ir::Status] & icd::status::LimitClamp) && pos(r, icd::ir::SetpointPos, axis) == limit
+                && pos(r, icd::ir::SetpointVel, axis) == 0 && std::abs(pos(r, icd::ir::ActualPos, axis) - limit) <= 1);
+    }));
+    // Held there: the target stays beyond the limit.
+    m.wait([](const auto &) { return false; }, 100ms);
+    img = raw.image();
+    QCOMPARE(m.seenFaultCode, 0);
+    QCOMPARE(m.seenLimitSwitch, 0);
+    QCOMPARE(img[icd::ir::LimitSwitch], 0);
+    QVERIFY(img[icd::ir::Status] & icd::status::Streaming);
+    QVERIFY(img[icd::ir::Status] & icd::status::LimitClamp);
+    QVERIFY(!(img[icd::ir::Status] & icd::status::Fault));
+    QCOMPARE(pos(img, icd::ir::SetpointPos, axis), limit);
+    QVERIFY2(std::abs(pos(img, icd::ir::ActualPos, axis) - limit) <= 1, qPrintable(QString::number(pos(img, icd::ir::ActualPos, axis))));
+}
+
+// The switches still stop an axis that really leaves the travel, at travel − margin in the frame
+// the homing established: q2 homed with HOME_OFFSET = SOFT_MIN = the travel's lower end, and a
+// homing speed whose deceleration past the sensor (v²/2a = 2 mm) is longer than the margin (1 mm).
+void TstPlcSimulator::limitSwitchTripsBeyondTravel()
+{
+    const auto L = PlcSimOptions::defaultLayout();
+    const PlcSimAxisLayout &A = L[1];
+    PlcSimOptions opt;
+    opt.startPosition = std::array<std::int32_t, 3>{L[0].homeSensorEdge + 8000, L[1].homeSensorEdge + 2000, L[2].homeSensorEdge + 2000};
+    opt.encoderOffsetRange = 0; // before the edge the encoder reads the physical position (≥ the edge)
+    auto sim = makeSim(opt);
+    Raw raw(sim->port());
+    Master m{raw};
+    QCOMPARE(m.writeI32(icd::hr::Vmax + 2, 200000), 0);  // homing at 20 mm/s
+    QCOMPARE(m.writeI32(icd::hr::Amax + 2, 100000), 0);  // 100 mm/s²
+    QCOMPARE(m.writeI32(icd::hr::Ferror + 2, 100000), 0);
+    QCOMPARE(m.writeI32(icd::hr::HomeOffset + 2, A.travelMin), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable, 2), 0);
+    QCOMPARE(m.result(), 0);
+    QCOMPARE(m.cmd(icd::cmd::Enable | icd::cmd::Home, 2), 0);
+    QCOMPARE(m.result(), 0);
+    const double switchAt = A.travelMin - A.limitMargin;
+    bool wrongSide = false;
+    QString detail;
+    QVERIFY(m.wait([&](const auto &r) {
+        // The switch is active exactly beyond travelMin − margin of the encoder (± its 1-unit resolution).
+        const std::int32_t p = pos(r, icd::ir::ActualPos, 1);
+        const bool on = (r[icd::ir::LimitSwitch] & 0x4) != 0;
+        if ((on && p > switchAt + 1) || (!on && p < switchAt - 1)) {
+            wrongSide = true;
+            detail = QStringLiteral("switch %1 at %2").arg(on).arg(p);
+        }
+        return (r[icd::ir::Status] & icd::status::Fault) && !(r[icd::ir::Status] & icd::status::Busy);
+    }));
+    QVERIFY2(!wrongSide, qPrintable(detail));
+    const auto img = raw.image();
+    QCOMPARE(img[icd::ir::FaultCode], 3);
+    QCOMPARE(img[icd::ir::AxisFault], 2);
+    QCOMPARE(img[icd::ir::LimitSwitch], 0x4); // q2−
+    QCOMPARE(img[icd::ir::AxisHomed] & 2, 0);
+    const std::int32_t stoppedAt = pos(img, icd::ir::ActualPos, 1);
+    QVERIFY2(stoppedAt < switchAt && stoppedAt > A.travelMin - 2200, qPrintable(QString::number(stoppedAt)));
 }
 
 QTEST_GUILESS_MAIN(TstPlcSimulator)

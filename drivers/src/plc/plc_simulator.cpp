@@ -67,6 +67,12 @@ struct Axis {
     double phys = 0.0;
     double physVel = 0.0;
     double encOffset = 0.0;  ///< encoder = phys + encOffset
+    /// Where the travel (and its limit switches) lies relative to the home sensor: travel-frame
+    /// position = phys + travelFrame. The homing that establishes the axis frame sets it to
+    /// HOME_OFFSET − homeSensorEdge, at the same instant as encOffset, so that after homing the
+    /// switches sit at travelMin − margin / travelMax + margin in axis coordinates whatever
+    /// HOME_OFFSET is (the simulated robot is always exactly calibrated). 0 until the first homing.
+    double travelFrame = 0.0;
     double encoder = 0.0;    ///< last reading (integer valued)
     // generator (logical = encoder frame)
     double sp = 0.0, spVel = 0.0, spAcc = 0.0;
@@ -468,9 +474,12 @@ struct PlcSimulator::Impl {
     {
         Axis &a = axes[i];
         const PlcSimAxisLayout &L = opt.axes[i];
+        // The home cam is the physical reference; the limit switches are checked in the travel
+        // frame, the same frame a homing gives the encoder (see Axis::travelFrame).
         a.sensor = a.phys <= L.homeSensorEdge && a.phys >= static_cast<double>(L.homeSensorEdge) - L.homeSensorWidth;
-        a.limit[0] = a.limitForced[0] || a.phys < static_cast<double>(L.travelMin) - L.limitMargin;
-        a.limit[1] = a.limitForced[1] || a.phys > static_cast<double>(L.travelMax) + L.limitMargin;
+        const double travel = a.phys + a.travelFrame;
+        a.limit[0] = a.limitForced[0] || travel < static_cast<double>(L.travelMin) - L.limitMargin;
+        a.limit[1] = a.limitForced[1] || travel > static_cast<double>(L.travelMax) + L.limitMargin;
     }
 
     bool axisBusy(std::size_t i) const
@@ -820,10 +829,16 @@ struct PlcSimulator::Impl {
             } else if (mode == Mode::Homing && a.home == HomePhase::Search && a.sensor && !a.prevSensor) {
                 // The encoder is latched at the edge itself (touch-probe capture): at that
                 // instant encoder and setpoint read HOME_OFFSET. Shifting both by the same amount
-                // keeps the drive command continuous.
-                const double shift = (latchedHomeOffset[i] - static_cast<double>(opt.axes[i].homeSensorEdge)) - a.encOffset;
+                // keeps the drive command continuous. The travel and its limit switches move into
+                // the same frame at the same instant: SOFT_MIN/SOFT_MAX (checked against the travel
+                // in axis coordinates) then never lie beyond a switch. At the edge the axis is at
+                // HOME_OFFSET, within the travel, so no switch changes state here.
+                const double frame = latchedHomeOffset[i] - static_cast<double>(opt.axes[i].homeSensorEdge);
+                const double shift = frame - a.encOffset;
                 a.encOffset += shift;
                 a.sp += shift;
+                a.travelFrame = frame;
+                updateSensors(i);
                 a.home = HomePhase::Decel;
             }
             a.prevSensor = a.sensor;

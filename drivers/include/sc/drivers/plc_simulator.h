@@ -2,9 +2,10 @@
 /// \file plc_simulator.h
 /// The simulated robot-structure PLC: a real Modbus TCP server implementing ICD-PLC v1 (every
 /// register, bit, command rule, refusal and fault), a 1 ms motion task using sc::core's motion law,
-/// a plant model (first-order lag, 1-unit encoder), home sensors and limit switches at fixed
-/// physical positions, an unknown encoder offset at start, and fault injection. See
-/// docs/plc-link.md. Plain C++ (no event loop needed): embed it with start()/port()/stop().
+/// a plant model (first-order lag, 1-unit encoder), home sensors at fixed physical positions,
+/// limit switches just beyond the travel in the frame the homing establishes, an unknown encoder
+/// offset at start, and fault injection. See docs/plc-link.md. Plain C++ (no event loop needed):
+/// embed it with start()/port()/stop().
 
 #include "sc/drivers/plc_icd.h"
 
@@ -18,14 +19,18 @@
 
 namespace sc::drivers {
 
-/// Physical layout of one simulated axis, in ICD units (µrad, µm) of the *physical* position,
-/// which equals the encoder position once the axis is homed with HOME_OFFSET = homeSensorEdge.
+/// Layout of one simulated axis, in ICD units (µrad, µm). The home sensor is the physical
+/// reference: `homeSensorEdge`, the cam and the start positions are *physical* positions. The
+/// travel and its limit switches are in axis coordinates: once homed (with any HOME_OFFSET) the
+/// switches are active beyond travelMin − limitMargin and travelMax + limitMargin of the encoder
+/// position, so a target within [SOFT_MIN, SOFT_MAX] never reaches one. Before the first homing
+/// they sit where a homing with HOME_OFFSET = homeSensorEdge puts them (physical = encoder frame).
 struct PlcSimAxisLayout {
     std::int32_t travelMin = 0;      ///< mechanical travel, also the SOFT/HOME range checked
     std::int32_t travelMax = 0;
-    std::int32_t homeSensorEdge = 0; ///< searching negative, the sensor rises here
+    std::int32_t homeSensorEdge = 0; ///< searching negative, the sensor rises here (physical)
     std::int32_t homeSensorWidth = 2000; ///< active for [edge − width, edge] (default: down past the − limit)
-    std::int32_t limitMargin = 1000; ///< limit switches active beyond travel ± margin
+    std::int32_t limitMargin = 1000; ///< limit switches active beyond travel ± margin (axis coordinates)
     /// Seeded random start: physical position = edge + uniform[startAboveMin, startAboveMax].
     std::int32_t startAboveMin = 3000;
     std::int32_t startAboveMax = 12000;
@@ -98,7 +103,8 @@ public:
     std::chrono::steady_clock::time_point commandBitSetAt(int bit) const;
     /// When a write of the master last changed the TARGET registers (steady clock).
     std::chrono::steady_clock::time_point targetsChangedAt() const;
-    /// Physical axis positions [units] (what the encoder shows once homed).
+    /// Physical axis positions [units] (what the encoder shows once homed with HOME_OFFSET =
+    /// homeSensorEdge; with another HOME_OFFSET the encoder reads physical + HOME_OFFSET − edge).
     std::array<double, 3> physicalPosition() const;
     int connectionCount() const;
     std::uint64_t cycles() const;
