@@ -17,8 +17,14 @@
 #include <QRegularExpression>
 #include <QTimer>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <deque>
 #include <limits>
 #include <mutex>
@@ -132,7 +138,7 @@ public:
         const int args = static_cast<int>(m_tokens.size()) - 1;
         if (args < min || args > max) {
             error = QStringLiteral("%1 takes %2 (usage: %3)")
-                        .arg(m_tokens[0],
+                        .arg(quoteInput(m_tokens[0]),
                              min == max ? QStringLiteral("%1 argument%2").arg(min).arg(min == 1 ? "" : "s")
                                         : QStringLiteral("%1 to %2 arguments").arg(min).arg(max),
                              QLatin1String(usage));
@@ -145,7 +151,7 @@ public:
         bool ok = false;
         const double v = m_tokens[i].toDouble(&ok);
         if (!ok || !std::isfinite(v)) {
-            error = QStringLiteral("%1 '%2' is not a number").arg(QLatin1String(what), m_tokens[i]);
+            error = QStringLiteral("%1 '%2' is not a number").arg(QLatin1String(what), quoteInput(m_tokens[i]));
             return std::nullopt;
         }
         return v;
@@ -156,7 +162,7 @@ public:
         const qlonglong v = m_tokens[i].toLongLong(&ok);
         if (!ok || v < 0 || v > 3'600'000) {
             error = QStringLiteral("%1 '%2' is not a whole number of milliseconds in 0..3600000")
-                        .arg(QLatin1String(what), m_tokens[i]);
+                        .arg(QLatin1String(what), quoteInput(m_tokens[i]));
             return std::nullopt;
         }
         return static_cast<int>(v);
@@ -167,14 +173,14 @@ public:
             return true;
         if (m_tokens[i] == QLatin1String("off"))
             return false;
-        error = QStringLiteral("'%1': expected on or off").arg(m_tokens[i]);
+        error = QStringLiteral("'%1': expected on or off").arg(quoteInput(m_tokens[i]));
         return std::nullopt;
     }
     std::optional<core::SystemState> state(int i)
     {
         if (auto s = stateFromName(m_tokens[i]))
             return s;
-        error = QStringLiteral("unknown state '%1' (states: %2)").arg(m_tokens[i], QLatin1String(kStateList));
+        error = QStringLiteral("unknown state '%1' (states: %2)").arg(quoteInput(m_tokens[i]), QLatin1String(kStateList));
         return std::nullopt;
     }
     std::optional<Eigen::Vector3d> pointMm(int first)
@@ -230,11 +236,11 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             const int j = t[i] == QLatin1String("q1") ? 0 : t[i] == QLatin1String("q2") ? 1 : t[i] == QLatin1String("q3") ? 2
                         : t[i] == QLatin1String("wrist") ? 3 : -1;
             if (j < 0) {
-                error = QStringLiteral("home: unknown axis '%1' (expected all, q1, q2, q3 or wrist)").arg(t[i]);
+                error = QStringLiteral("home: unknown axis '%1' (expected all, q1, q2, q3 or wrist)").arg(quoteInput(t[i]));
                 return false;
             }
             if (step.mask & (1u << j)) {
-                error = QStringLiteral("home: axis %1 given twice").arg(t[i]);
+                error = QStringLiteral("home: axis %1 given twice").arg(quoteInput(t[i]));
                 return false;
             }
             step.mask |= static_cast<std::uint8_t>(1u << j);
@@ -246,7 +252,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
         if (!p.count(1, 1, "tool endoscope|instrument"))
             return done(false);
         if (t[1] != QLatin1String("endoscope") && t[1] != QLatin1String("instrument")) {
-            error = QStringLiteral("tool: unknown profile '%1' (expected endoscope or instrument)").arg(t[1]);
+            error = QStringLiteral("tool: unknown profile '%1' (expected endoscope or instrument)").arg(quoteInput(t[1]));
             return false;
         }
         step.word = t[1];
@@ -259,7 +265,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
         if (!p.count(2, 3, "sim pico restart|drop|stall on|off|refuse_sets on|off|overcurrent AXIS"))
             return done(false);
         if (t[1] != QLatin1String("pico")) {
-            error = QStringLiteral("sim: unknown device '%1' (expected pico)").arg(t[1]);
+            error = QStringLiteral("sim: unknown device '%1' (expected pico)").arg(quoteInput(t[1]));
             return false;
         }
         const QString what = t[2];
@@ -281,13 +287,13 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             const QStringList axes{QStringLiteral("roll"), QStringLiteral("pitch"), QStringLiteral("yaw"), QStringLiteral("grip")};
             const int axis = static_cast<int>(axes.indexOf(t[3]));
             if (axis < 0) {
-                error = QStringLiteral("sim pico overcurrent: unknown axis '%1' (expected roll, pitch, yaw or grip)").arg(t[3]);
+                error = QStringLiteral("sim pico overcurrent: unknown axis '%1' (expected roll, pitch, yaw or grip)").arg(quoteInput(t[3]));
                 return false;
             }
             step.mask = static_cast<std::uint8_t>(axis);
             return true;
         }
-        error = QStringLiteral("sim pico: unknown injection '%1' (expected restart, drop, stall, refuse_sets, overcurrent)").arg(what);
+        error = QStringLiteral("sim pico: unknown injection '%1' (expected restart, drop, stall, refuse_sets, overcurrent)").arg(quoteInput(what));
         return false;
     }
     if (cmd == QLatin1String("move_to")) {
@@ -307,7 +313,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
         if (!v)
             return done(false);
         if (*v < 0.05 || *v > 1.0) {
-            error = QStringLiteral("scale %1 is outside 0.05..1").arg(t[1]);
+            error = QStringLiteral("scale %1 is outside 0.05..1").arg(quoteInput(t[1]));
             return false;
         }
         step.value = *v;
@@ -333,7 +339,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
                 found = true;
             }
         if (!found) {
-            error = QStringLiteral("jog: unknown direction '%1' (expected +x -x +y -y +z -z +rx -rx +ry -ry +rz -rz)").arg(t[1]);
+            error = QStringLiteral("jog: unknown direction '%1' (expected +x -x +y -y +z -z +rx -rx +ry -ry +rz -rz)").arg(quoteInput(t[1]));
             return false;
         }
         const auto ms = p.milliseconds(2, "hold time");
@@ -400,7 +406,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             if (!tol)
                 return done(false);
             if (*tol <= 0.0) {
-                error = QStringLiteral("tolerance %1 must be positive").arg(t[5]);
+                error = QStringLiteral("tolerance %1 must be positive").arg(quoteInput(t[5]));
                 return false;
             }
             step.point = *pt;
@@ -423,7 +429,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             const bool tipOnly = step.quantity == ScenarioQuantity::TipX || step.quantity == ScenarioQuantity::TipY
                                  || step.quantity == ScenarioQuantity::TipZ || step.quantity == ScenarioQuantity::TipNorm;
             if (!found || (!moved && tipOnly)) {
-                error = QStringLiteral("expect %1: unknown quantity '%2' (usage: %3)").arg(what, t[2], QLatin1String(usage));
+                error = QStringLiteral("expect %1: unknown quantity '%2' (usage: %3)").arg(quoteInput(what), quoteInput(t[2]), QLatin1String(usage));
                 return false;
             }
             const auto lo = p.number(3, "MIN");
@@ -436,7 +442,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
                 if (!hi)
                     return done(false);
                 if (*hi < *lo) {
-                    error = QStringLiteral("MAX %1 is below MIN %2").arg(t[4], t[3]);
+                    error = QStringLiteral("MAX %1 is below MIN %2").arg(quoteInput(t[4]), quoteInput(t[3]));
                     return false;
                 }
                 step.upper = *hi * factor;
@@ -479,7 +485,7 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
                 QStringList names;
                 for (const PlcBitName &b : kPlcBits)
                     names << QLatin1String(b.name);
-                error = QStringLiteral("unknown PLC STATUS bit '%1' (bits: %2)").arg(t[2], names.join(QStringLiteral(", ")));
+                error = QStringLiteral("unknown PLC STATUS bit '%1' (bits: %2)").arg(quoteInput(t[2]), names.join(QStringLiteral(", ")));
                 return false;
             }
             step.word = t[2];
@@ -491,10 +497,10 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
             }
             return true;
         }
-        error = QStringLiteral("unknown expectation '%1' (expected state, tip, moved, stayed, within_limits, wrist_homed, fault, refused, near_limit, plc_bit)").arg(what);
+        error = QStringLiteral("unknown expectation '%1' (expected state, tip, moved, stayed, within_limits, wrist_homed, fault, refused, near_limit, plc_bit)").arg(quoteInput(what));
         return false;
     }
-    error = QStringLiteral("unknown command '%1'").arg(cmd);
+    error = QStringLiteral("unknown command '%1'").arg(quoteInput(cmd));
     return false;
 }
 
@@ -520,7 +526,7 @@ bool parseSample(const QStringList &t, drivers::ScriptStep &sample, QString &err
             return false;
         }
         if (*v < -1.0 || *v > 1.0) {
-            error = QStringLiteral("%1 = %2 is outside -1..1").arg(QLatin1String(names[i]), t[2 + i]);
+            error = QStringLiteral("%1 = %2 is outside -1..1").arg(QLatin1String(names[i]), quoteInput(t[2 + i]));
             return false;
         }
         sample.axes[static_cast<std::size_t>(i)] = *v;
@@ -533,7 +539,7 @@ bool parseSample(const QStringList &t, drivers::ScriptStep &sample, QString &err
         bool ok = false;
         const qulonglong b = hex.toULongLong(&ok, 16);
         if (!ok || hex.isEmpty() || hex.size() > 8) {
-            error = QStringLiteral("buttons '%1' is not a hexadecimal mask of at most 8 digits").arg(t[8]);
+            error = QStringLiteral("buttons '%1' is not a hexadecimal mask of at most 8 digits").arg(quoteInput(t[8]));
             return false;
         }
         sample.buttons = static_cast<std::uint32_t>(b);
@@ -542,6 +548,45 @@ bool parseSample(const QStringList &t, drivers::ScriptStep &sample, QString &err
 }
 
 } // namespace
+
+QString quoteInput(QStringView text)
+{
+    QString out;
+    out.reserve(std::min<qsizetype>(text.size(), kQuoteMaxChars) + 1);
+    for (qsizetype i = 0; i < text.size();) {
+        // One code point (a surrogate pair counts as one; a lone surrogate is escaped).
+        char32_t c = text[i].unicode();
+        qsizetype units = 1;
+        if (text[i].isHighSurrogate() && i + 1 < text.size() && text[i + 1].isLowSurrogate()) {
+            c = QChar::surrogateToUcs4(text[i], text[i + 1]);
+            units = 2;
+        }
+        QString piece;
+        if (c == U'\\')
+            piece = QStringLiteral("\\\\");
+        else if (c == U'\t')
+            piece = QStringLiteral("\\t");
+        else if (c == U'\n')
+            piece = QStringLiteral("\\n");
+        else if (c == U'\r')
+            piece = QStringLiteral("\\r");
+        else if (QChar::isPrint(c) && QChar::category(c) != QChar::Separator_Line && QChar::category(c) != QChar::Separator_Paragraph)
+            piece = text.mid(i, units).toString();
+        else if (c < 0x100) // C0 and C1 controls (ESC, CSI), DEL
+            piece = QStringLiteral("\\x%1").arg(static_cast<uint>(c), 2, 16, QLatin1Char('0'));
+        else if (c < 0x10000) // format characters (bidi overrides), separators, lone surrogates, …
+            piece = QStringLiteral("\\u%1").arg(static_cast<uint>(c), 4, 16, QLatin1Char('0'));
+        else
+            piece = QStringLiteral("\\U%1").arg(static_cast<uint>(c), 8, 16, QLatin1Char('0'));
+        if (out.size() + piece.size() > kQuoteMaxChars) {
+            out += QChar(0x2026); // …
+            break;
+        }
+        out += piece;
+        i += units;
+    }
+    return out;
+}
 
 QString ScenarioError::text() const
 {
@@ -614,10 +659,53 @@ std::variant<Scenario, ScenarioError> parseScenario(const QString &text, const Q
 
 std::variant<Scenario, ScenarioError> loadScenario(const QString &path)
 {
-    QFile file(path);
-    if (!file.open(QIODevice::ReadOnly | QIODevice::Text))
-        return ScenarioError{path, 0, QStringLiteral("cannot read the scenario: %1").arg(file.errorString())};
-    return parseScenario(QString::fromUtf8(file.readAll()), path);
+    auto refuse = [&](const QString &why) { return ScenarioError{path, 0, QStringLiteral("cannot read the scenario: %1").arg(why)}; };
+    auto systemError = [](int error) { return QString::fromLocal8Bit(std::strerror(error)); };
+    auto kind = [](mode_t mode) {
+        return S_ISDIR(mode)    ? QStringLiteral("it is a directory")
+             : S_ISFIFO(mode)   ? QStringLiteral("it is a FIFO (named pipe)")
+             : S_ISSOCK(mode)   ? QStringLiteral("it is a socket")
+             : S_ISCHR(mode)    ? QStringLiteral("it is a character device")
+             : S_ISBLK(mode)    ? QStringLiteral("it is a block device")
+                                : QStringLiteral("it is a special file");
+    };
+    // Look before opening: opening a FIFO blocks until a writer comes, a device may never end
+    // (/dev/zero) or act on being opened.
+    const QByteArray name = QFile::encodeName(path);
+    struct stat st {};
+    if (::stat(name.constData(), &st) != 0)
+        return refuse(systemError(errno));
+    if (!S_ISREG(st.st_mode))
+        return refuse(kind(st.st_mode) + QStringLiteral(", not a regular file"));
+    if (st.st_size > kScenarioMaxBytes)
+        return refuse(QStringLiteral("it is larger than 16 MiB (%1 bytes)").arg(static_cast<qint64>(st.st_size)));
+    // Opened without blocking and checked again on the descriptor: the path may have been
+    // replaced since the look.
+    const int fd = ::open(name.constData(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0)
+        return refuse(systemError(errno));
+    QFile file;
+    if (!file.open(fd, QIODevice::ReadOnly | QIODevice::Text, QFileDevice::AutoCloseHandle)) {
+        ::close(fd);
+        return refuse(file.errorString());
+    }
+    if (::fstat(fd, &st) != 0)
+        return refuse(systemError(errno));
+    if (!S_ISREG(st.st_mode))
+        return refuse(kind(st.st_mode) + QStringLiteral(", not a regular file"));
+    // Never more than the cap + 1 bytes, whatever the size said (a file still being written).
+    QByteArray data;
+    while (data.size() <= kScenarioMaxBytes) {
+        const QByteArray chunk = file.read(std::min<qint64>(1 << 20, kScenarioMaxBytes + 1 - data.size()));
+        if (chunk.isEmpty())
+            break;
+        data += chunk;
+    }
+    if (file.error() != QFileDevice::NoError)
+        return refuse(file.errorString());
+    if (data.size() > kScenarioMaxBytes)
+        return refuse(QStringLiteral("it is larger than 16 MiB"));
+    return parseScenario(QString::fromUtf8(data), path);
 }
 
 std::optional<ScenarioError> checkScenario(const Scenario &scenario, const core::Kinematics &kinematics)
@@ -924,8 +1012,8 @@ std::optional<QString> Runner::execute(std::size_t index)
             return std::nullopt;
         }
         if (!m_window->window()->grab().save(step.word))
-            return QStringLiteral("expected the screenshot to be saved to %1, got a write error").arg(step.word);
-        m_note = step.word;
+            return QStringLiteral("expected the screenshot to be saved to %1, got a write error").arg(quoteInput(step.word));
+        m_note = quoteInput(step.word);
         return std::nullopt;
     }
     case ScenarioOp::ExpectState: {
@@ -998,8 +1086,8 @@ std::optional<QString> Runner::execute(std::size_t index)
         QString error;
         const core::ToolKind tool = step.word == QLatin1String("instrument") ? core::ToolKind::Instrument : core::ToolKind::Endoscope;
         if (!m_system.setTool(tool, &error))
-            return QStringLiteral("tool %1 refused: %2").arg(step.word, error);
-        m_note = QStringLiteral("tool profile %1").arg(step.word);
+            return QStringLiteral("tool %1 refused: %2").arg(quoteInput(step.word), error);
+        m_note = QStringLiteral("tool profile %1").arg(quoteInput(step.word));
         return std::nullopt;
     }
     case ScenarioOp::Sim: {
@@ -1030,7 +1118,7 @@ std::optional<QString> Runner::execute(std::size_t index)
         const drivers::ControlSnapshot s = loop()->latest();
         const QString text = s.faultText.isEmpty() ? QString::fromLatin1(core::describe(s.fault.reason)) : s.faultText;
         if (s.fault.reason == core::FaultReason::None || !text.contains(step.word, Qt::CaseInsensitive))
-            return QStringLiteral("expected a fault containing '%1', got %2").arg(step.word, s.fault.reason == core::FaultReason::None ? QStringLiteral("no fault") : QStringLiteral("'%1'").arg(text));
+            return QStringLiteral("expected a fault containing '%1', got %2").arg(quoteInput(step.word), s.fault.reason == core::FaultReason::None ? QStringLiteral("no fault") : QStringLiteral("'%1'").arg(text));
         m_note = text;
         return std::nullopt;
     }
@@ -1040,7 +1128,7 @@ std::optional<QString> Runner::execute(std::size_t index)
         if (m_lastDecision->accepted)
             return QStringLiteral("expected %1 to be refused, got accepted").arg(QLatin1String(core::describe(m_lastDecision->request)));
         if (!m_lastDecision->reason.contains(step.word, Qt::CaseInsensitive))
-            return QStringLiteral("expected a refusal containing '%1', got '%2'").arg(step.word, m_lastDecision->reason);
+            return QStringLiteral("expected a refusal containing '%1', got '%2'").arg(quoteInput(step.word), m_lastDecision->reason);
         m_note = m_lastDecision->reason;
         return std::nullopt;
     }
@@ -1051,7 +1139,7 @@ std::optional<QString> Runner::execute(std::size_t index)
                 return std::nullopt;
             }
         return QStringLiteral("expected a near-limit message%1 since the mark, got %2")
-            .arg(step.word.isEmpty() ? QString() : QStringLiteral(" containing '%1'").arg(step.word),
+            .arg(step.word.isEmpty() ? QString() : QStringLiteral(" containing '%1'").arg(quoteInput(step.word)),
                  m_seen.nearLimitTexts.isEmpty() ? QStringLiteral("none") : QStringLiteral("'%1'").arg(m_seen.nearLimitTexts.join(QStringLiteral("', '"))));
     }
     case ScenarioOp::ExpectPlcBit: {
@@ -1065,10 +1153,10 @@ std::optional<QString> Runner::execute(std::size_t index)
         const drivers::ControlSnapshot s = loop()->latest();
         const bool set = (s.plcStatus & step.bit) != 0;
         if (s.plc.health != drivers::LinkHealth::Up)
-            return QStringLiteral("expected PLC STATUS.%1 %2, got no PLC link").arg(step.word.toUpper(), step.on ? "on" : "off");
+            return QStringLiteral("expected PLC STATUS.%1 %2, got no PLC link").arg(quoteInput(step.word.toUpper()), step.on ? "on" : "off");
         if (set != step.on)
             return QStringLiteral("expected PLC STATUS.%1 %2, got %3 (STATUS 0x%4)")
-                .arg(step.word.toUpper(), step.on ? "on" : "off", set ? "on" : "off")
+                .arg(quoteInput(step.word.toUpper()), step.on ? "on" : "off", set ? "on" : "off")
                 .arg(s.plcStatus, 4, 16, QLatin1Char('0'));
         return std::nullopt;
     }
@@ -1126,7 +1214,7 @@ int Runner::run()
         const double started = seconds();
         const std::optional<QString> failure = execute(i);
         if (failure) {
-            m_out << QStringLiteral("[%1 s] line %2: %3 — FAILED").arg(started, 8, 'f', 3).arg(step.line, 3).arg(step.text) << Qt::endl;
+            m_out << QStringLiteral("[%1 s] line %2: %3 — FAILED").arg(started, 8, 'f', 3).arg(step.line, 3).arg(quoteInput(step.text)) << Qt::endl;
             m_err << QStringLiteral("%1:%2: %3").arg(m_scenario.source).arg(step.line).arg(*failure) << Qt::endl;
             if (m_system.eventLog())
                 m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
@@ -1137,7 +1225,7 @@ int Runner::run()
         m_out << QStringLiteral("[%1 s] line %2: %3 — ok%4")
                      .arg(started, 8, 'f', 3)
                      .arg(step.line, 3)
-                     .arg(step.text, m_note.isEmpty() ? QString() : QStringLiteral(" (%1)").arg(m_note))
+                     .arg(quoteInput(step.text), m_note.isEmpty() ? QString() : QStringLiteral(" (%1)").arg(m_note))
               << Qt::endl;
     }
     leaveSafe();

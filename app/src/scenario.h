@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 
 #include <QString>
+#include <QStringView>
 #include <QTextStream>
 
 #include <cstdint>
@@ -84,9 +85,24 @@ struct ScenarioError {
     QString text() const;
 };
 
+/// Longest quotation of scenario text in a message [characters], without the ellipsis.
+inline constexpr qsizetype kQuoteMaxChars = 120;
+/// Largest scenario file loadScenario() reads [bytes].
+inline constexpr qint64 kScenarioMaxBytes = 16 * 1024 * 1024;
+
+/// \a text from a scenario file (a line, a token) as a message quotes it: backslash, tab, CR,
+/// LF and every non-printable character escaped (`\\`, `\t`, `\r`, `\n`, `\x1b`, `\u202e`,
+/// `\U000e0001`), at most kQuoteMaxChars characters of the result, and "…" after them when the
+/// text was cut (an escape is never split). Every message that echoes scenario text goes through
+/// it, so that a long line or terminal escape sequences reach neither the terminal nor the event
+/// log as they are.
+QString quoteInput(QStringView text);
+
 /// Parses scenario text. The first mistake is reported with its line; nothing is run.
 std::variant<Scenario, ScenarioError> parseScenario(const QString &text, const QString &source);
-/// Reads and parses a file.
+/// Reads and parses a file: a regular file (or a link to one) of at most kScenarioMaxBytes. A
+/// directory, FIFO, socket or device (/dev/zero) is refused before it is opened, a larger file by
+/// its size, and at most kScenarioMaxBytes + 1 bytes are ever read (a file growing meanwhile).
 std::variant<Scenario, ScenarioError> loadScenario(const QString &path);
 /// Checks what needs the robot model: every move_to target must be reachable within the soft
 /// limits by the inverse model of \a kinematics. Returns the first problem.

@@ -52,6 +52,11 @@ private slots:
         QTest::newRow("positional") << QStringList{"extra"} << "unexpected argument 'extra'";
         QTest::newRow("simulate with plc") << QStringList{"--simulate", "--plc", "h:1"} << "cannot be combined";
         QTest::newRow("bad config file") << QStringList{"--config", "/nonexistent.json"} << "cannot read /nonexistent.json";
+        // A scenario that is not a regular file is a bad file (exit 2), refused without reading it.
+        QTest::newRow("scenario device") << QStringList{"--headless", "--scenario", "/dev/zero"}
+                                         << "/dev/zero: cannot read the scenario: it is a character device, not a regular file";
+        QTest::newRow("scenario directory") << QStringList{"--headless", "--scenario", "/"}
+                                            << "/: cannot read the scenario: it is a directory, not a regular file";
     }
     void badArgument()
     {

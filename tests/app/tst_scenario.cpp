@@ -1,7 +1,12 @@
 // `surgeon-console --scenario FILE`, run as a user runs it: the real executable on the simulated
 // robot (headless, and once with its window offscreen). The example session passes (exit 0), the
-// failure example fails at its line (exit 1), bad files are refused before anything starts (exit 2).
+// failure example fails at its line (exit 1), bad files are refused before anything starts (exit 2):
+// also files that are not regular files or too large, promptly, and messages quote the offending
+// text short and escaped. quoteInput() itself is checked directly.
+#include "scenario.h"
+
 #include <QDir>
+#include <QElapsedTimer>
 #include <QFile>
 #include <QFileInfo>
 #include <QImage>
@@ -9,6 +14,8 @@
 #include <QRegularExpression>
 #include <QTemporaryDir>
 #include <QTest>
+
+#include <sys/stat.h>
 
 class TestScenario : public QObject {
     Q_OBJECT
@@ -48,13 +55,13 @@ private:
         return r;
     }
 
-    QString write(const QString &name, const QString &text)
+    QString write(const QString &name, const QString &text) { return writeBytes(name, text.toUtf8()); }
+    QString writeBytes(const QString &name, const QByteArray &bytes)
     {
         const QString path = m_dir.filePath(name);
         QFile f(path);
-        if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate))
+        if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate) || f.write(bytes) != bytes.size())
             return {};
-        f.write(text.toUtf8());
         return path;
     }
 
@@ -174,6 +181,133 @@ private slots:
         const Run r = run(m_dir.filePath(QStringLiteral("absent.scn")), true, 20000);
         QCOMPARE(r.code, 2);
         QVERIFY2(r.err.contains(QStringLiteral("cannot read the scenario")), qPrintable(r.err));
+    }
+
+    // Only regular files of at most 16 MiB are read: a device that never ends, a FIFO nobody
+    // writes, a directory and a 17 MiB file are refused at once, by what they are.
+    void notAScenarioFileExitsTwoPromptly_data()
+    {
+        QTest::addColumn<QString>("path");
+        QTest::addColumn<QString>("message");
+        QTest::newRow("/dev/zero") << QStringLiteral("/dev/zero") << QStringLiteral("it is a character device, not a regular file");
+        const QString fifo = m_dir.filePath(QStringLiteral("fifo.scn"));
+        QFile::remove(fifo);
+        QVERIFY(::mkfifo(QFile::encodeName(fifo).constData(), 0600) == 0);
+        QTest::newRow("fifo") << fifo << QStringLiteral("it is a FIFO (named pipe), not a regular file");
+        const QString dir = m_dir.filePath(QStringLiteral("dir.scn"));
+        QVERIFY(QDir().mkpath(dir));
+        QTest::newRow("directory") << dir << QStringLiteral("it is a directory, not a regular file");
+        // 17 MiB of comment lines: would be "no steps" if it were read.
+        const QByteArray comment = QByteArray("#") + QByteArray(1022, 'x') + '\n';
+        const QString big = writeBytes(QStringLiteral("big.scn"), comment.repeated(17 * 1024));
+        QVERIFY(!big.isEmpty());
+        QCOMPARE(QFileInfo(big).size(), 17LL * 1024 * 1024);
+        QTest::newRow("17 MiB") << big << QStringLiteral("it is larger than 16 MiB (17825792 bytes)");
+    }
+
+    void notAScenarioFileExitsTwoPromptly()
+    {
+        QFETCH(QString, path);
+        QFETCH(QString, message);
+        QElapsedTimer t;
+        t.start();
+        const Run r = run(path, true, 20000);
+        QVERIFY2(r.code == 2, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(t.elapsed() < 10000, qPrintable(QString::number(t.elapsed())));
+        const QStringList lines = r.err.split(QLatin1Char('\n'), Qt::SkipEmptyParts);
+        QVERIFY2(lines.size() == 1, qPrintable(r.err));
+        QCOMPARE(lines[0], QStringLiteral("%1: cannot read the scenario: %2").arg(path, message));
+        QVERIFY2(r.out.isEmpty(), qPrintable(r.out));
+    }
+
+    // A 10 MB line is quoted by its first 120 characters and "…": the message stays short.
+    void longLineIsQuotedShort()
+    {
+        const QString file = writeBytes(QStringLiteral("long.scn"), QByteArray(10'000'000, 'A') + '\n');
+        QVERIFY(!file.isEmpty());
+        const Run r = run(file, true, 30000);
+        QVERIFY2(r.code == 2, qPrintable(QStringLiteral("exit %1, %2 bytes on stderr").arg(r.code).arg(r.err.size())));
+        const QStringList lines = r.err.split(QLatin1Char('\n'), Qt::SkipEmptyParts);
+        QVERIFY2(lines.size() == 1, qPrintable(r.err.left(400)));
+        QVERIFY2(lines[0].size() <= 300, qPrintable(QStringLiteral("%1 characters: %2").arg(lines[0].size()).arg(lines[0].left(400))));
+        QCOMPARE(lines[0], QStringLiteral("%1:1: unknown command '%2…'").arg(file, QString(120, QLatin1Char('A'))));
+    }
+
+    // Terminal escape sequences in the file reach the terminal escaped, not as they are: in parse
+    // errors (exit 2) and in what a run prints and fails with (exit 1).
+    void escapeSequencesAreEscaped_data()
+    {
+        QTest::addColumn<QByteArray>("text");
+        QTest::addColumn<int>("code");
+        QTest::addColumn<QString>("message");
+        QTest::newRow("unknown command") << QByteArray("wait 10\n\x1b[2J\n") << 2 << QStringLiteral(":2: unknown command '\\x1b[2J'");
+        QTest::newRow("token") << QByteArray("wait_state \x1b[2J\x1b]0;owned\x07\n") << 2
+                               << QStringLiteral(":1: unknown state '\\x1b[2J\\x1b]0;owned\\x07' (states:");
+        QTest::newRow("number") << QByteArray("wait 1\x1b[8m\n") << 2 << QStringLiteral(":1: wait '1\\x1b[8m' is not a whole number");
+        QTest::newRow("expectation text") << QByteArray("expect fault \x1b[31mred\x1b[0m\n") << 1
+                                          << QStringLiteral(":1: expected a fault containing '\\x1b[31mred\\x1b[0m', got no fault");
+    }
+
+    void escapeSequencesAreEscaped()
+    {
+        QFETCH(QByteArray, text);
+        QFETCH(int, code);
+        QFETCH(QString, message);
+        const QString file = writeBytes(QStringLiteral("escape.scn"), text);
+        QVERIFY(!file.isEmpty());
+        const Run r = run(file, true, 60000);
+        QVERIFY2(r.code == code, qPrintable(QStringLiteral("exit %1\n%2\n%3").arg(r.code).arg(r.out, r.err)));
+        QVERIFY2(r.err.contains(file + message), qPrintable(r.err));
+        QVERIFY2(!r.err.contains(QChar(0x1b)) && !r.err.contains(QChar(0x07)), qPrintable(r.err));
+        QVERIFY2(!r.out.contains(QChar(0x1b)) && !r.out.contains(QChar(0x07)), qPrintable(r.out));
+        if (code == 1) // the step line on stdout is escaped too
+            QVERIFY2(r.out.contains(QStringLiteral("line   1: expect fault \\x1b[31mred\\x1b[0m — FAILED")), qPrintable(r.out));
+    }
+
+    // The one helper every quoting message uses.
+    void quoteInput_data()
+    {
+        QTest::addColumn<QString>("text");
+        QTest::addColumn<QString>("quoted");
+        const QString a118(118, QLatin1Char('a'));
+        QTest::newRow("plain") << QStringLiteral("fly_to") << QStringLiteral("fly_to");
+        QTest::newRow("empty") << QString() << QString();
+        QTest::newRow("esc") << QStringLiteral("\x1b[2J") << QStringLiteral("\\x1b[2J");
+        QTest::newRow("whitespace") << QStringLiteral("a\tb\nc\rd e") << QStringLiteral("a\\tb\\nc\\rd e");
+        QTest::newRow("backslash") << QStringLiteral("a\\x1b") << QStringLiteral("a\\\\x1b");
+        QTest::newRow("bel del nul") << QString::fromUtf16(u"\a\x7f\0", 3) << QStringLiteral("\\x07\\x7f\\x00");
+        QTest::newRow("c1 csi") << QString(QChar(0x9b)) + QStringLiteral("2J") << QStringLiteral("\\x9b2J");
+        QTest::newRow("bidi override") << QString(QChar(0x202e)) << QStringLiteral("\\u202e");
+        QTest::newRow("line separator") << QString(QChar(0x2028)) << QStringLiteral("\\u2028");
+        QTest::newRow("lone surrogate") << QString(QChar(0xd800)) << QStringLiteral("\\ud800");
+        QTest::newRow("tag character") << QString::fromUcs4(U"\U000e0001", 1) << QStringLiteral("\\U000e0001");
+        QTest::newRow("printable non-ascii") << QStringLiteral("déjà vu µm °") << QStringLiteral("déjà vu µm °");
+        QTest::newRow("emoji") << QString::fromUcs4(U"\U0001f600", 1) << QString::fromUcs4(U"\U0001f600", 1);
+        QTest::newRow("120 fits") << QString(120, QLatin1Char('x')) << QString(120, QLatin1Char('x'));
+        QTest::newRow("121 cut") << QString(121, QLatin1Char('x')) << QString(120, QLatin1Char('x')) + QChar(0x2026);
+        QTest::newRow("escape not split") << a118 + QStringLiteral("\x1b") << a118 + QChar(0x2026);
+        QTest::newRow("pair not split") << a118 + QLatin1Char('a') + QString::fromUcs4(U"\U0001f600", 1) << a118 + QLatin1Char('a') + QChar(0x2026);
+        QTest::newRow("all escapes") << QString(1000, QChar(0x1b)) << QStringLiteral("\\x1b").repeated(30) + QChar(0x2026);
+    }
+
+    void quoteInput()
+    {
+        QFETCH(QString, text);
+        QFETCH(QString, quoted);
+        QCOMPARE(sc::app::quoteInput(text), quoted);
+    }
+
+    // Through a symbolic link, a regular file is a regular file.
+    void linkToScenarioIsRead()
+    {
+        const QString file = write(QStringLiteral("target.scn"), QStringLiteral("wait 10\nmark\n"));
+        const QString link = m_dir.filePath(QStringLiteral("link.scn"));
+        QFile::remove(link);
+        QVERIFY(QFile::link(file, link));
+        const auto loaded = sc::app::loadScenario(link);
+        if (const auto *e = std::get_if<sc::app::ScenarioError>(&loaded))
+            QFAIL(qPrintable(e->text()));
+        QCOMPARE(std::get<sc::app::Scenario>(loaded).steps.size(), std::size_t(2));
     }
 
     void withWindowOffscreen()
