@@ -64,9 +64,17 @@ private slots:
         QTest::newRow("bad config file") << QStringList{"--config", "/nonexistent.json"} << "cannot read /nonexistent.json";
         QTest::newRow("endless config file") << QStringList{"--config", "/dev/zero"} << "/dev/zero: a character device, not a regular file";
         QTest::newRow("config is a directory") << QStringList{"--config", "/"} << "a directory, not a regular file";
-        QTest::newRow("headless alone") << QStringList{"--headless", "--simulate"} << "--headless needs --scenario FILE or --validate OUTDIR";
+        QTest::newRow("headless alone") << QStringList{"--headless", "--simulate"} << "--headless needs --scenario FILE, --validate OUTDIR or --self-test OUTDIR";
+        QTest::newRow("empty scenario") << QStringList{"--scenario", ""} << "--scenario: the file name is empty";
+        QTest::newRow("allow-motion alone") << QStringList{"--simulate", "--allow-motion"} << "--allow-motion needs --self-test OUTDIR";
+        QTest::newRow("self-test with scenario") << QStringList{"--self-test", "x", "--scenario", "y"} << "cannot be combined";
         QTest::newRow("set-pin without config") << QStringList{"--set-pin"} << "--set-pin needs --config FILE";
         QTest::newRow("set-pin with more") << QStringList{"--set-pin", "--config", "x.json", "--simulate"} << "--set-pin takes only --config FILE";
+        // A scenario that is not a regular file is a bad file (exit 2), refused without reading it.
+        QTest::newRow("scenario device") << QStringList{"--headless", "--scenario", "/dev/zero"}
+                                         << "/dev/zero: cannot read the scenario: it is a character device, not a regular file";
+        QTest::newRow("scenario directory") << QStringList{"--headless", "--scenario", "/"}
+                                            << "/: cannot read the scenario: it is a directory, not a regular file";
     }
     void badArgument()
     {
