@@ -1,0 +1,177 @@
+// The pre-operative self-test run as a technician runs it (surgeon-console --self-test) on the
+// simulated robot: it passes on a sound robot, moves nothing without --allow-motion, and each
+// defect a check exists for (a PLC whose watchdog never trips, a frozen camera, a Pico without a
+// watchdog, a drifting 3D mouse) fails the run with exit 1, naming that check.
+#include <QCryptographicHash>
+#include <QDir>
+#include <QFile>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QTest>
+
+namespace {
+
+struct Run {
+    int code = -1;
+    QString out, err;
+    QJsonObject report;
+    QByteArray events; ///< the event log(s) of the run
+};
+
+Run selfTest(const QTemporaryDir &dir, const QStringList &extra, const QMap<QString, QString> &env = {})
+{
+    QProcess p;
+    p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
+    const QString out = dir.filePath(QStringLiteral("report"));
+    p.setArguments(QStringList{QStringLiteral("--simulate"), QStringLiteral("--self-test"), out} + extra);
+    QProcessEnvironment e = QProcessEnvironment::systemEnvironment();
+    e.insert(QStringLiteral("SURGEON_DATA_DIR"), dir.filePath(QStringLiteral("data")));
+    e.insert(QStringLiteral("SPNAV_SOCKET"), dir.filePath(QStringLiteral("no-spacenavd.sock")));
+    for (auto it = env.begin(); it != env.end(); ++it)
+        e.insert(it.key(), it.value());
+    p.setProcessEnvironment(e);
+    p.start();
+    Run r;
+    if (!p.waitForFinished(120000)) {
+        p.kill();
+        p.waitForFinished();
+        r.err = QStringLiteral("timed out");
+        return r;
+    }
+    r.code = p.exitCode();
+    r.out = QString::fromUtf8(p.readAllStandardOutput());
+    r.err = QString::fromUtf8(p.readAllStandardError());
+    QFile f(QDir(out).filePath(QStringLiteral("self-test.json")));
+    if (f.open(QIODevice::ReadOnly))
+        r.report = QJsonDocument::fromJson(f.readAll()).object();
+    const QDir data(dir.filePath(QStringLiteral("data")));
+    for (const QString &name : data.entryList({QStringLiteral("events-*.jsonl")})) {
+        QFile log(data.filePath(name));
+        if (log.open(QIODevice::ReadOnly))
+            r.events += log.readAll();
+    }
+    return r;
+}
+
+QString verdictOf(const Run &r, const QString &id)
+{
+    for (const QJsonValue &v : r.report.value(QStringLiteral("checks")).toArray())
+        if (v.toObject().value(QStringLiteral("id")).toString() == id)
+            return v.toObject().value(QStringLiteral("verdict")).toString();
+    return QStringLiteral("(absent)");
+}
+
+QString instrumentConfig(const QTemporaryDir &dir)
+{
+    QFile in(QStringLiteral(SURGEON_SOURCE_DIR "/resources/config/default-config.json"));
+    in.open(QIODevice::ReadOnly);
+    QByteArray json = in.readAll();
+    json.replace("\"active_tool\": \"endoscope\"", "\"active_tool\": \"instrument\"");
+    const QString path = dir.filePath(QStringLiteral("instrument.json"));
+    QFile out(path);
+    out.open(QIODevice::WriteOnly);
+    out.write(json);
+    return path;
+}
+
+} // namespace
+
+class TestSelfTest : public QObject {
+    Q_OBJECT
+private slots:
+    void passesOnTheSimulatedRobotAndMovesNothing()
+    {
+        QTemporaryDir dir;
+        const Run r = selfTest(dir, {});
+        QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+        QCOMPARE(r.report.value(QStringLiteral("verdict")).toString(), QStringLiteral("passed"));
+        for (const char *id : {"plc.connect", "plc.version", "plc.rtt", "plc.clock", "camera.rate", "camera.changes",
+                               "recording.space", "estop.latency", "plc.watchdog", "limits.soft"})
+            QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("passed"), id);
+        for (const char *id : {"motion.home", "motion.q1", "motion.q2", "motion.q3", "pico.watchdog"})
+            QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("skipped"), id);
+        // Nothing moved: no HOME and no MOVE reached the state machine.
+        QVERIFY2(!r.events.contains("\"to\":\"Homing\"") && !r.events.contains("\"to\":\"Moving\""), r.events.right(2000).constData());
+        // One line per check on stdout; the report, its HTML page and its SHA-256 in the event log.
+        QVERIFY(r.out.contains(QStringLiteral("[PASSED ] plc.watchdog: WATCHDOG after")));
+        QVERIFY(QFile::exists(dir.filePath(QStringLiteral("report/self-test.html"))));
+        QFile json(dir.filePath(QStringLiteral("report/self-test.json")));
+        QVERIFY(json.open(QIODevice::ReadOnly));
+        const QByteArray sha = QCryptographicHash::hash(json.readAll(), QCryptographicHash::Sha256).toHex();
+        QVERIFY2(r.events.contains(sha), "the report's SHA-256 is not in the event log");
+        QVERIFY(r.report.value(QStringLiteral("config_sha256")).toString().size() == 64);
+        QVERIFY(!r.report.value(QStringLiteral("git_revision")).toString().isEmpty());
+    }
+
+    void withMotionHomesAndMovesEachAxis()
+    {
+        QTemporaryDir dir;
+        const Run r = selfTest(dir, {QStringLiteral("--allow-motion"), QStringLiteral("--config"), instrumentConfig(dir)});
+        QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+        for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry", "pico.watchdog", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
+            QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("passed"), id);
+        QVERIFY(r.events.contains("\"to\":\"Moving\""));
+    }
+
+    void eachDefectFailsItsCheck_data()
+    {
+        QTest::addColumn<QString>("defect");
+        QTest::addColumn<bool>("instrument");
+        QTest::addColumn<QString>("script");
+        QTest::addColumn<QString>("check");
+        QTest::newRow("PLC watchdog never trips") << "no-watchdog" << false << "" << "plc.watchdog";
+        QTest::newRow("frozen camera") << "frozen-camera" << false << "" << "camera.rate";
+        QTest::newRow("Pico without watchdog") << "pico-no-watchdog" << true << "" << "pico.watchdog";
+        QTest::newRow("drifting 3D mouse") << "" << false << "0 0.2 0 0 0 0 0 0\n4000 0.2 0 0 0 0 0 0\n" << "input.rest";
+    }
+    void eachDefectFailsItsCheck()
+    {
+        QFETCH(QString, defect);
+        QFETCH(bool, instrument);
+        QFETCH(QString, script);
+        QFETCH(QString, check);
+        QTemporaryDir dir;
+        QMap<QString, QString> env;
+        if (!defect.isEmpty())
+            env.insert(QStringLiteral("SURGEON_SIM_DEFECT"), defect);
+        if (!script.isEmpty()) {
+            const QString path = dir.filePath(QStringLiteral("drift.txt"));
+            QFile f(path);
+            QVERIFY(f.open(QIODevice::WriteOnly));
+            f.write(script.toUtf8());
+            env.insert(QStringLiteral("SURGEON_SELF_TEST_INPUT"), path);
+        }
+        const QStringList extra = instrument ? QStringList{QStringLiteral("--config"), instrumentConfig(dir)} : QStringList{};
+        const Run r = selfTest(dir, extra, env);
+        QVERIFY2(r.code == 1, qPrintable(QStringLiteral("exit %1\n").arg(r.code) + r.out + r.err));
+        QCOMPARE(verdictOf(r, check), QStringLiteral("failed"));
+        QVERIFY2(r.err.contains(QStringLiteral("self-test failed: ") ) && r.err.contains(check), qPrintable(r.err));
+        QVERIFY2(r.out.contains(QStringLiteral("[FAILED ] ") + check), qPrintable(r.out));
+        QCOMPARE(r.report.value(QStringLiteral("verdict")).toString(), QStringLiteral("failed"));
+        // Only the defective part fails: the checks of the sound parts still pass.
+        QCOMPARE(verdictOf(r, QStringLiteral("plc.rtt")), QStringLiteral("passed"));
+        QCOMPARE(verdictOf(r, QStringLiteral("estop.latency")), QStringLiteral("passed"));
+    }
+
+    void noPlcCannotRun()
+    {
+        QTemporaryDir dir;
+        QProcess p;
+        p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
+        p.setArguments({QStringLiteral("--plc"), QStringLiteral("127.0.0.1:9"), QStringLiteral("--camera"), QStringLiteral("synthetic"),
+                        QStringLiteral("--self-test"), dir.filePath(QStringLiteral("r"))});
+        QProcessEnvironment e = QProcessEnvironment::systemEnvironment();
+        e.insert(QStringLiteral("SURGEON_DATA_DIR"), dir.filePath(QStringLiteral("data")));
+        p.setProcessEnvironment(e);
+        p.start();
+        QVERIFY(p.waitForFinished(60000));
+        QCOMPARE(p.exitCode(), 2);
+        QVERIFY(QString::fromUtf8(p.readAllStandardOutput()).contains(QStringLiteral("[FAILED ] plc.connect")));
+    }
+};
+
+QTEST_GUILESS_MAIN(TestSelfTest)
+#include "tst_self_test.moc"
