@@ -399,6 +399,31 @@ private slots:
         QVERIFY(r->loop->latest().picoFlags & drivers::pico::kFlagHomed);
     }
 
+    void aStalledLoopLetsThePlcWatchdogTrip()
+    {
+        // The heartbeat follows the supervisor: when the control loop stops cycling (a deadlock,
+        // a starved thread) while the drives are on, the PLC client stops advancing HEARTBEAT and
+        // the PLC trips WATCHDOG — the robot never holds a target with nobody watching it.
+        auto rig = makeRig(false);
+        QVERIFY(rig);
+        using S = core::SystemState;
+        QVERIFY(QTest::qWaitFor([&] { return rig->state() == S::Connected; }, 10000));
+        rig->loop->request(core::Request::Enable);
+        QVERIFY(QTest::qWaitFor([&] { return rig->state() == S::Enabled; }, 5000));
+        QTest::qWait(400); // well past WATCHDOG_MS: a running loop keeps the watchdog fed
+        QVERIFY(!rig->plc->latest().watchdog);
+        QCOMPARE(rig->plc->supervisionLapses(), 0u);
+        const auto t0 = std::chrono::steady_clock::now();
+        rig->loop->stop(); // as if it had hung: the PLC client's own thread keeps running
+        QVERIFY(rig->plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.watchdog && !s.enabled; }, std::chrono::seconds(2)));
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        qInfo("WATCHDOG %.0f ms after the loop stopped (supervision timeout %lld ms + WATCHDOG_MS %d)", ms,
+              static_cast<long long>(drivers::PlcClient::kSupervisionTimeout.count()), rig->config.plc.watchdogMs);
+        QVERIFY2(ms < drivers::PlcClient::kSupervisionTimeout.count() + rig->config.plc.watchdogMs + 150.0, qPrintable(QString::number(ms)));
+        QCOMPARE(rig->plc->latest().faultCode, std::uint16_t{1});
+        QCOMPARE(rig->plc->supervisionLapses(), 1u);
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

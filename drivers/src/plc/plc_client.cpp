@@ -198,6 +198,9 @@ struct PlcClient::Impl {
     // Levels (any thread).
     std::atomic<bool> enableLevel{false}, streamLevel{false}, stopLevel{false}, estopLevel{false};
     std::atomic<bool> heartbeatHeld{false}; ///< self-test watchdog probe: HEARTBEAT repeated
+    std::atomic<std::int64_t> supervisedNs{0};  ///< last control-loop cycle that read the status (0: never)
+    std::atomic<std::uint64_t> supervisionLapses{0};
+    bool lapsed = false;                        ///< worker: the heartbeat is withheld for a silent loop
 
     // Stream target [units].
     std::mutex streamMutex;
@@ -733,7 +736,13 @@ struct PlcClient::Impl {
             targets = streamTarget;
         }
         std::array<std::uint16_t, 16> regs{};
-        const bool hold = heartbeatHeld.load() && hbWritten;
+        const std::int64_t seen = supervisedNs.load();
+        const bool loopSilent = seen != 0
+            && Clock::now().time_since_epoch().count() - seen > std::chrono::nanoseconds(kSupervisionTimeout).count();
+        if (loopSilent && !lapsed)
+            ++supervisionLapses;
+        lapsed = loopSilent;
+        const bool hold = (heartbeatHeld.load() || loopSilent) && hbWritten;
         const std::uint16_t hb = hold ? heartbeat : static_cast<std::uint16_t>(heartbeat + 1);
         regs[icd::hr::Cmd] = bits;
         regs[icd::hr::Heartbeat] = hb;
@@ -890,6 +899,16 @@ void PlcClient::holdHeartbeat(bool hold)
 bool PlcClient::heartbeatHeld() const
 {
     return d->heartbeatHeld.load();
+}
+
+void PlcClient::markSupervised(std::chrono::steady_clock::time_point now) const
+{
+    d->supervisedNs = now.time_since_epoch().count();
+}
+
+std::uint64_t PlcClient::supervisionLapses() const
+{
+    return d->supervisionLapses.load();
 }
 
 void PlcClient::disable()

@@ -106,6 +106,7 @@ LinkLifecycle PlcClient::lifecycle() const
 
 core::RobotLinkStatus PlcClient::status(Clock::time_point now) const
 {
+    markSupervised(now); // the control loop is alive: the heartbeat may go on
     const PlcSnapshot p = latest();
     core::RobotLinkStatus s;
     s.link = toLinkState(p.link);

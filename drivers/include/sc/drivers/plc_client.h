@@ -188,6 +188,14 @@ public:
     /// (the echo equals what was written). Nothing else uses it.
     void holdHeartbeat(bool hold);
     bool heartbeatHeld() const;
+    /// The heartbeat follows the supervisor, not only this client's thread: once a control loop
+    /// has read status() (each cycle), the HEARTBEAT stops advancing when no loop cycle has read
+    /// it for kSupervisionTimeout, so a stalled or deadlocked loop makes an ENABLED PLC trip its
+    /// watchdog (drives off) instead of holding the last target unsupervised. A client no loop
+    /// ever read (tests, tools) keeps its heartbeat going.
+    static constexpr std::chrono::milliseconds kSupervisionTimeout{100};
+    /// Times the heartbeat was withheld because the loop went silent (since start()).
+    std::uint64_t supervisionLapses() const;
     /// Writes WATCHDOG_MS and registers 16..57 and reads them back; outcome via
     /// parametersFinished(). A WATCHDOG_MS change while ENABLED gets exception 06 from the PLC.
     PlcTicket writeParameters(const PlcParameters &parameters);
@@ -200,6 +208,9 @@ public:
     /// Waits until `predicate(latest())` holds. Returns false on timeout.
     bool waitForSnapshot(const std::function<bool(const PlcSnapshot &)> &predicate,
                          std::chrono::milliseconds timeout) const;
+
+    /// Marks \a now as a cycle of the supervising loop (status() does it).
+    void markSupervised(std::chrono::steady_clock::time_point now) const;
 
     // --- RobotLink (drivers/src/plc/plc_robot_link.cpp) --------------------------------------
     /// Checks the settings and parameters (the same checks as start()) without connecting.
