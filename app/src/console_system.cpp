@@ -77,12 +77,12 @@ bool ConsoleSystem::start(QString *error)
 
     // The links' lifecycle: configure (settings checked), activate (connect); the loop drives them.
     m_plc = std::make_unique<drivers::PlcClient>(m_config.plc, m_config.robot);
+    m_pico = std::make_unique<drivers::PicoClient>(m_config.pico);
+    watchLinks(); // before either connects: the first change is logged too
     if (const drivers::LinkResult r = m_plc->configure(); !r.ok)
         return fail(QStringLiteral("PLC client: ") + QString::fromUtf8(r.reason.c_str()));
     if (const drivers::LinkResult r = m_plc->activate(); !r.ok)
         return fail(QStringLiteral("PLC client: ") + QString::fromUtf8(r.reason.c_str()));
-    m_pico = std::make_unique<drivers::PicoClient>(m_config.pico);
-    watchLinks();
     if (const drivers::LinkResult r = m_pico->configure(); !r.ok)
         return fail(QStringLiteral("Pico client: ") + QString::fromUtf8(r.reason.c_str()));
     if (m_config.robot.activeTool == core::ToolKind::Instrument) {

@@ -347,7 +347,9 @@ private slots:
         const double latencyMs = std::chrono::duration<double, std::milli>(onWire - pressed).count();
         const double cycleMs = 1000.0 / system.config().teleop.loopHz;
         qInfo("E-stop button → ESTOP received by the simulated PLC: %.3f ms (one loop cycle: %.1f ms)", latencyMs, cycleMs);
-        QVERIFY2(latencyMs >= 0.0 && latencyMs <= cycleMs, qPrintable(QString::number(latencyMs)));
+        // The requirement (docs/self-test.md, HZ-015): on the wire within 50 ms. The figure is
+        // normally below one loop cycle; a bound that tight flakes on a loaded machine.
+        QVERIFY2(latencyMs >= 0.0 && latencyMs < 50.0, qPrintable(QString::number(latencyMs)));
         QTRY_COMPARE_WITH_TIMEOUT(finished.size(), 2, 10000);
         QCOMPARE(finished.at(1).at(0).toInt(), 2);
         QVERIFY2(page->statusLabel()->text().contains(QStringLiteral("aborted by the E-stop")), qPrintable(page->statusLabel()->text()));
