@@ -111,6 +111,21 @@ bool ConsoleSystem::start(QString *error)
     return true;
 }
 
+void ConsoleSystem::setSelfTestResult(bool passed, const QString &report)
+{
+    m_selfTest = {true, passed, QDateTime::currentDateTime(), report};
+    updateTeleopBlock();
+}
+
+void ConsoleSystem::updateTeleopBlock()
+{
+    const bool block = m_config.safety.requireSelfTest == drivers::SafetySettings::SelfTestRule::Block && !m_selfTest.passed;
+    if (m_loop)
+        m_loop->setTeleopBlock(block ? "a passed self-test is required before teleoperation (safety.require_self_test: block): "
+                                       "run it on the technician screen"
+                                     : nullptr);
+}
+
 void ConsoleSystem::watchLinks()
 {
     // Every change of a link's state goes to the event log with the endpoint (a technician
@@ -183,6 +198,7 @@ void ConsoleSystem::createLoop()
         m_loop->stop();
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
     m_loop->setInput(m_input.get());
+    updateTeleopBlock();
     m_loop->start();
     emit loopRecreated();
 }

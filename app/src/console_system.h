@@ -9,6 +9,7 @@
 
 #include "sc/drivers/config.h"
 
+#include <QDateTime>
 #include <QObject>
 
 #include <chrono>
@@ -65,6 +66,17 @@ public:
     /// Set while an in-process validation run moves the robot through the loop: the
     /// configuration (and with it the loop) is not replaced meanwhile.
     void setMotionBusy(bool busy) { m_motionBusy = busy; }
+
+    /// The last self-test of this session (the surgeon screen shows it; with
+    /// safety.require_self_test = block, teleoperation needs a passed one).
+    struct SelfTestRecord {
+        bool ran = false;
+        bool passed = false;
+        QDateTime at;
+        QString report; ///< self-test.json
+    };
+    const SelfTestRecord &lastSelfTest() const { return m_selfTest; }
+    void setSelfTestResult(bool passed, const QString &report);
     bool motionBusy() const { return m_motionBusy; }
 
 signals:
@@ -73,6 +85,7 @@ signals:
 private:
     void createLoop();
     void watchLinks();
+    void updateTeleopBlock();
 
     drivers::Config m_config;
     ConsoleOptions m_options;
@@ -90,6 +103,7 @@ private:
     std::unique_ptr<drivers::ControlLoop> m_loop;
     bool m_started = false;
     bool m_motionBusy = false;
+    SelfTestRecord m_selfTest;
     quint64 m_picoRefusals = 0; ///< consecutive AUTH/VERSION refusals
     std::chrono::steady_clock::time_point m_picoRefusalLogged{};
     QString m_plcLastLinkText; ///< the last PLC link change logged, and when

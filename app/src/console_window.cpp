@@ -1,6 +1,7 @@
 #include "console_window.h"
 
 #include "console_system.h"
+#include "self_test.h"
 #include "validation_run.h"
 
 #include "sc/drivers/camera_source.h"
@@ -15,6 +16,7 @@
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/input_settings_panel.h"
 #include "sc/ui/jog_pad.h"
+#include "sc/ui/self_test_page.h"
 #include "sc/ui/validation_page.h"
 #include "sc/drivers/spacemouse_input.h"
 
@@ -24,6 +26,7 @@
 
 #include <QApplication>
 #include <QDir>
+#include <QTimer>
 #include <QKeyEvent>
 #include <QSlider>
 
@@ -74,6 +77,44 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
                 m_validation->showStarted(dir);
                 m_window->showMessage(tr("Validation running through the control loop; results in %1").arg(dir));
             });
+    // The pre-operative self-test: the same code as --self-test, through this console's loop.
+    m_selfTestPage = new ui::SelfTestPage;
+    tech->tabs()->addTab(m_selfTestPage, tr("Self-&test"));
+    m_selfTestLauncher = new SelfTestLauncher(system, this);
+    auto toRow = [](const SelfTestCheck &c) {
+        return ui::ChecklistRow{c.id, c.group, c.title, c.limit, c.figure, c.detail, QString::fromLatin1(toString(c.verdict))};
+    };
+    auto showPlan = [this, toRow](bool motion) {
+        SelfTestOptions o;
+        o.allowMotion = motion;
+        std::vector<ui::ChecklistRow> rows;
+        for (const SelfTestCheck &c : SelfTest::plan(m_system.config(), o))
+            rows.push_back(toRow(c));
+        m_selfTestPage->setPlan(rows);
+    };
+    showPlan(false);
+    connect(m_selfTestPage, &ui::SelfTestPage::runRequested, this, [this, showPlan](bool motion) {
+        showPlan(motion);
+        QString error;
+        if (!m_selfTestLauncher->start(motion, &error)) {
+            m_selfTestPage->showResult(false, tr("Not started: %1").arg(error));
+            return;
+        }
+        m_selfTestPage->setRunning(true);
+    });
+    connect(m_selfTestPage, &ui::SelfTestPage::abortRequested, m_selfTestLauncher, &SelfTestLauncher::abort);
+    connect(m_selfTestLauncher, &SelfTestLauncher::checkUpdated, this,
+            [this, toRow](const SelfTestCheck &c) { m_selfTestPage->updateRow(toRow(c)); });
+    connect(m_selfTestLauncher, &SelfTestLauncher::finished, this, [this](int code, const QString &text) {
+        m_selfTestPage->setRunning(false);
+        m_selfTestPage->showResult(code == 0, text);
+        updateSelfTestStatus();
+    });
+    auto *selfTestAge = new QTimer(this); // "passed 12 min ago" ages on the surgeon screen
+    selfTestAge->setInterval(10000);
+    connect(selfTestAge, &QTimer::timeout, this, &ConsoleWindow::updateSelfTestStatus);
+    selfTestAge->start();
+    updateSelfTestStatus();
     connect(m_validationLauncher, &ValidationLauncher::outputLine, m_validation, &ui::ValidationPage::appendLog);
     connect(m_validationLauncher, &ValidationLauncher::finished, m_validation,
             [this](int code, const QString &message, const QString &dir) {
@@ -185,6 +226,26 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
 ConsoleWindow::~ConsoleWindow()
 {
     qApp->removeEventFilter(this);
+}
+
+void ConsoleWindow::updateSelfTestStatus()
+{
+    const ConsoleSystem::SelfTestRecord &r = m_system.lastSelfTest();
+    const auto rule = m_system.config().safety.requireSelfTest;
+    if (rule == drivers::SafetySettings::SelfTestRule::Off && !r.ran) {
+        m_status->setSelfTest(QString(), false);
+        return;
+    }
+    if (!r.ran) {
+        m_status->setSelfTest(rule == drivers::SafetySettings::SelfTestRule::Block
+                                  ? tr("Self-test: not run in this session — required before teleoperation")
+                                  : tr("Self-test: not run in this session"),
+                              true);
+        return;
+    }
+    const qint64 minutes = r.at.secsTo(QDateTime::currentDateTime()) / 60;
+    const QString age = minutes < 1 ? tr("just now") : tr("%1 min ago").arg(minutes);
+    m_status->setSelfTest(r.passed ? tr("Self-test: passed %1").arg(age) : tr("Self-test: FAILED %1").arg(age), !r.passed);
 }
 
 void ConsoleWindow::wireLoop()

@@ -14,6 +14,7 @@ class StatusPanel;
 class ControlsPanel;
 class CameraView;
 class ValidationPage;
+class SelfTestPage;
 } // namespace sc::ui
 
 namespace sc::drivers {
@@ -24,6 +25,7 @@ namespace sc::app {
 
 class ConsoleSystem;
 class ValidationLauncher;
+class SelfTestLauncher;
 
 class ConsoleWindow final : public QObject {
     Q_OBJECT
@@ -39,12 +41,15 @@ public:
     /// The technician's Validation tab and the launcher that runs it (docs/validation.md).
     ui::ValidationPage *validationPage() const { return m_validation; }
     ValidationLauncher *validationLauncher() const { return m_validationLauncher; }
+    ui::SelfTestPage *selfTestPage() const { return m_selfTestPage; }
+    SelfTestLauncher *selfTestLauncher() const { return m_selfTestLauncher; }
 
 protected:
     bool eventFilter(QObject *watched, QEvent *event) override;
 
 private:
     void wireLoop();
+    void updateSelfTestStatus();
     void onSnapshot(const drivers::ControlSnapshot &snapshot);
     void toggleRecording(bool start);
 
@@ -56,6 +61,8 @@ private:
     QWidget *m_technician = nullptr;
     ui::ValidationPage *m_validation = nullptr;
     ValidationLauncher *m_validationLauncher = nullptr;
+    ui::SelfTestPage *m_selfTestPage = nullptr;
+    SelfTestLauncher *m_selfTestLauncher = nullptr;
     quint32 m_pendingApply = 0;
 };
 

@@ -26,6 +26,7 @@
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QSaveFile>
+#include <QPointer>
 #include <QTimer>
 
 #include <opencv2/core.hpp>
@@ -851,6 +852,69 @@ bool SelfTest::writeReport(QString *error)
     html += QStringLiteral("</table><p>%1 passed, %2 failed, %3 skipped. Report SHA-256 (self-test.json): %4</p></body></html>")
                 .arg(passed).arg(failed).arg(skipped).arg(m_sha256);
     return write(reportHtmlPath(), html.toUtf8());
+}
+
+SelfTestLauncher::SelfTestLauncher(ConsoleSystem &system, QObject *parent) : QObject(parent), m_system(system) {}
+
+SelfTestLauncher::~SelfTestLauncher()
+{
+    m_cancel = true;
+    if (m_thread.joinable())
+        m_thread.join();
+}
+
+bool SelfTestLauncher::start(bool allowMotion, QString *error)
+{
+    auto refuse = [&](const QString &why) {
+        if (error)
+            *error = why;
+        return false;
+    };
+    if (m_running)
+        return refuse(QStringLiteral("a self-test is already running"));
+    if (m_system.motionBusy())
+        return refuse(QStringLiteral("a validation run is moving the robot"));
+    const S s = m_system.loop()->latest().state;
+    if (s == S::Teleoperation || s == S::Moving || s == S::Homing)
+        return refuse(QStringLiteral("the robot is busy (%1): stop it first").arg(QString::fromLatin1(core::describe(s))));
+    if (m_thread.joinable())
+        m_thread.join();
+    m_dir = QDir(dataDirectory()).filePath(QStringLiteral("self-test/self-test-%1")
+                                               .arg(QDateTime::currentDateTime().toString(QStringLiteral("yyyyMMdd-HHmmss"))));
+    m_cancel = false;
+    m_running = true;
+    SelfTestOptions o;
+    o.outputDir = m_dir;
+    o.allowMotion = allowMotion;
+    o.interactive = true;
+    QPointer<SelfTestLauncher> self(this);
+    m_thread = std::thread([this, self, o] {
+        SelfTest test(m_system, o, [self](const SelfTestCheck &c) {
+            QMetaObject::invokeMethod(qApp, [self, c] {
+                if (self)
+                    emit self->checkUpdated(c);
+            }, Qt::QueuedConnection);
+        });
+        const int rc = test.run(&m_cancel);
+        const QString text = rc == 0   ? QStringLiteral("Self-test passed. Report: %1 (SHA-256 %2)").arg(test.reportHtmlPath(), test.reportSha256())
+                             : rc == 1 ? QStringLiteral("Self-test FAILED: %1. Report: %2").arg(test.failureSummary(), test.reportHtmlPath())
+                                       : QStringLiteral("Self-test could not run%1. Report: %2")
+                                             .arg(m_cancel.load() ? QStringLiteral(" to the end (aborted)") : QString(), test.reportHtmlPath());
+        const QString report = test.reportJsonPath();
+        QMetaObject::invokeMethod(qApp, [self, rc, text, report] {
+            if (!self)
+                return;
+            self->m_running = false;
+            self->m_system.setSelfTestResult(rc == 0, report);
+            emit self->finished(rc, text);
+        }, Qt::QueuedConnection);
+    });
+    return true;
+}
+
+void SelfTestLauncher::abort()
+{
+    m_cancel = true;
 }
 
 int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out, QTextStream &err)

@@ -8,13 +8,16 @@
 /// log. It drives the robot only through the console's control loop and supervisor.
 
 #include <QJsonObject>
+#include <QObject>
 #include <QString>
 #include <QStringList>
 #include <QTextStream>
 
 #include <atomic>
 #include <functional>
+#include <memory>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 namespace sc::drivers {
@@ -88,6 +91,40 @@ private:
     QString m_startedAt, m_endedAt;
     QString m_sha256;
     QString m_abort; ///< why the run could not go on ("" when it ran to the end)
+};
+
+/// Runs the self-test from the running console (the technician's Self-test page) on its own
+/// thread, through the console's control loop: the GUI and the E-stop stay live. DIR is
+/// `<dataDirectory()>/self-test/self-test-yyyyMMdd-HHmmss`. The result is kept in the
+/// ConsoleSystem (the surgeon screen shows it; safety.require_self_test reads it).
+class SelfTestLauncher final : public QObject {
+    Q_OBJECT
+public:
+    explicit SelfTestLauncher(ConsoleSystem &system, QObject *parent = nullptr);
+    /// Aborts a run still going and waits for its thread.
+    ~SelfTestLauncher() override;
+
+    /// Starts a run. False with the reason when refused: already running, or the robot busy
+    /// (teleoperation, a move, homing, a validation run).
+    bool start(bool allowMotion, QString *error);
+    /// Asks the run to stop after the current check (the robot is left with the drives off).
+    void abort();
+    bool isRunning() const { return m_running; }
+    QString outputDirectory() const { return m_dir; }
+    /// Test hook: the run's headless-only hooks (a 3D-mouse script) are not used here.
+
+signals:
+    /// A check started or ended (on the GUI thread).
+    void checkUpdated(const sc::app::SelfTestCheck &check);
+    /// The run ended: \a code as runSelfTestCommand's exit code, \a text in words.
+    void finished(int code, const QString &text);
+
+private:
+    ConsoleSystem &m_system;
+    std::thread m_thread;
+    std::atomic<bool> m_cancel{false};
+    bool m_running = false;
+    QString m_dir;
 };
 
 /// `surgeon-console --self-test OUTDIR [--allow-motion] [--simulate | --plc … --pico …]`:

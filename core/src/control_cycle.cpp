@@ -361,6 +361,9 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
             // soft limits reaches the PLC, whoever queued it.
             d.accepted = false;
             d.reason = "move target outside the soft limits or not finite";
+        } else if (r.request == Request::EngageTeleop && in.teleopBlockedReason) {
+            d.accepted = false;
+            d.reason = in.teleopBlockedReason;
         } else {
             d = m_supervisor.request(r.request, sin, in.t);
         }

@@ -11,6 +11,7 @@
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/self_test_page.h"
 #include "sc/ui/camera_view.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
@@ -87,6 +88,72 @@ private slots:
         QVERIFY(written.contains("refused the console's token"));
         QVERIFY2(!written.contains("consoles-secret-7f3a"), "the token is in the event log");
         QVERIFY(written.contains("PLC link"));
+    }
+
+    void selfTestFromTheTechnicianScreen()
+    {
+        // The technician's Self-test page runs the same checks through the console's own loop:
+        // a live checklist, the result on the surgeon screen, and with
+        // safety.require_self_test = block, teleoperation refused until a self-test passed.
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.camera.width = 640;
+        config.camera.height = 360;
+        config.recording.directory = m_dir.filePath(QStringLiteral("rec-selftest"));
+        config.safety.requireSelfTest = drivers::SafetySettings::SelfTestRule::Block;
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        auto state = [&] { return system.loop()->latest().state; };
+        QVERIFY(console.status()->selfTestText().contains(QStringLiteral("required before teleoperation")));
+
+        // Blocked: homed and READY, EngageTeleop is refused with the reason.
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
+        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Enabled, 5000);
+        system.loop()->requestHome(0, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 30000);
+        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
+        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().lastRefusal.contains(QStringLiteral("passed self-test is required")), 2000);
+        QCOMPARE(state(), core::SystemState::Ready);
+        system.loop()->request(core::Request::Disable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 5000);
+
+        // The page: Run (no motion), every line turns green or grey, the result below.
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
+        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
+        tech->pinEdit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
+        ui::SelfTestPage *page = console.selfTestPage();
+        tech->tabs()->setCurrentWidget(page);
+        QCOMPARE(page->verdictOf(QStringLiteral("plc.watchdog")), QStringLiteral("pending"));
+        QTest::mouseClick(page->runButton(), Qt::LeftButton);
+        QVERIFY(!page->runButton()->isEnabled());
+        QTRY_COMPARE_WITH_TIMEOUT(page->verdictOf(QStringLiteral("estop.latency")), QStringLiteral("passed"), 30000);
+        QTRY_VERIFY_WITH_TIMEOUT(page->runButton()->isEnabled(), 30000);
+        QVERIFY2(page->resultLabel()->text().startsWith(QStringLiteral("Self-test passed")), qPrintable(page->resultLabel()->text()));
+        for (const char *id : {"plc.connect", "plc.rtt", "camera.rate", "camera.changes", "recording.space", "estop.latency", "plc.watchdog", "limits.soft"})
+            QVERIFY2(page->verdictOf(QLatin1String(id)) == QLatin1String("passed"), id);
+        QCOMPARE(page->verdictOf(QStringLiteral("motion.home")), QStringLiteral("skipped"));
+        QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_self_test.png")));
+        QVERIFY2(console.status()->selfTestText().startsWith(QStringLiteral("Self-test: passed")), qPrintable(console.status()->selfTestText()));
+        QVERIFY(system.lastSelfTest().passed);
+        QVERIFY(QFile::exists(system.lastSelfTest().report));
+
+        // Passed: the same EngageTeleop is accepted now.
+        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 5000);
+        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Teleoperation, 5000);
+        system.loop()->request(core::Request::DisengageTeleop, QStringLiteral("test"));
+        system.shutdown();
     }
 
     void surgeonSession()

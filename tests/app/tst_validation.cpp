@@ -176,14 +176,10 @@ private slots:
         for (int i = 0; i < 2; ++i)
             QVERIFY(ss.at(i).toObject().value(QStringLiteral("planned_s")).toDouble()
                     > ts.at(i).toObject().value(QStringLiteral("planned_s")).toDouble());
-        // The S-curve's acceleration is continuous: the filtered measurement follows it better
-        // than the trapezoid's steps (q2, the joint with the largest acceleration figure).
-        auto accRms = [](const QJsonObject &run, int joint) {
-            return run.value(QStringLiteral("joints")).toArray().at(joint).toObject()
-                .value(QStringLiteral("acceleration")).toObject().value(QStringLiteral("rms")).toDouble();
-        };
-        QVERIFY2(accRms(scurve, 1) < accRms(trap, 1),
-                 qPrintable(QStringLiteral("q2 acceleration RMS S-curve %1, trapezoid %2").arg(accRms(scurve, 1)).arg(accRms(trap, 1))));
+        // Each run's acceleration RMS is held to its own tolerance (checkPassingRun). Comparing the
+        // two measured RMS figures with each other ("the S-curve is followed better") was dropped:
+        // both are dominated by the encoder-derivative noise (7.30 vs 7.11 in one CI run), so the
+        // order flipped on a loaded machine and the assertion tested noise, not the profile.
     }
 
     void followingErrorDisturbanceFails()

@@ -84,6 +84,10 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_security->setWordWrap(true);
     m_security->setStyleSheet(QStringLiteral("color: #ffd54f; font-size: 11pt;"));
     layout->addWidget(m_security);
+    m_selfTest = value(this, QStringLiteral("selfTestStatus"));
+    m_selfTest->setWordWrap(true);
+    m_selfTest->setVisible(false);
+    layout->addWidget(m_selfTest);
 
     layout->addWidget(heading(tr("Links"), this));
     auto *links = new QGridLayout;
@@ -144,13 +148,30 @@ void StatusPanel::setConfig(const drivers::Config &config)
 {
     m_config = config;
     const QStringList warnings = drivers::securityWarnings(config);
-    m_security->setText(warnings.isEmpty() ? QString() : QStringLiteral("⚠ ") + warnings.join(QStringLiteral("\n⚠ ")));
+    // On the panel the first sentence of each (it must fit at 1280×720); all of it on hover.
+    QStringList shortText;
+    for (const QString &w : warnings)
+        shortText << QStringLiteral("⚠ ") + w.section(QLatin1Char(':'), 0, 0);
+    m_security->setText(shortText.join(QLatin1Char('\n')));
+    m_security->setToolTip(warnings.join(QLatin1Char('\n')));
     m_security->setVisible(!warnings.isEmpty());
+}
+
+void StatusPanel::setSelfTest(const QString &text, bool warn)
+{
+    m_selfTest->setText(text);
+    m_selfTest->setStyleSheet(warn ? QStringLiteral("color: #ffd54f; font-size: 11pt;") : QStringLiteral("color: #a5d6a7; font-size: 11pt;"));
+    m_selfTest->setVisible(!text.isEmpty());
+}
+
+QString StatusPanel::selfTestText() const
+{
+    return m_selfTest->text();
 }
 
 QString StatusPanel::securityText() const
 {
-    return m_security->text();
+    return m_security->toolTip();
 }
 
 void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)

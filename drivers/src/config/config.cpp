@@ -411,7 +411,20 @@ Config parse(const QJsonObject &root)
                                          QStringLiteral("lockout_s")}
                            : QStringList{QStringLiteral("pin_hash"), QStringLiteral("max_attempts"), QStringLiteral("lockout_s")});
 
-    top.rejectUnknown({QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
+    if (root.contains(QStringLiteral("safety"))) { // optional: files written before it existed lack it
+        const Reader safety = top.object(QStringLiteral("safety"));
+        const QString rule = safety.string(QStringLiteral("require_self_test"));
+        if (rule == QLatin1String("off"))
+            c.safety.requireSelfTest = SafetySettings::SelfTestRule::Off;
+        else if (rule == QLatin1String("warn"))
+            c.safety.requireSelfTest = SafetySettings::SelfTestRule::Warn;
+        else if (rule == QLatin1String("block"))
+            c.safety.requireSelfTest = SafetySettings::SelfTestRule::Block;
+        else
+            refuse(safety.keyPath(QStringLiteral("require_self_test")), describe(rule), QStringLiteral("must be \"off\", \"warn\" or \"block\""));
+        safety.rejectUnknown({QStringLiteral("require_self_test")});
+    }
+    top.rejectUnknown({QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
                        QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
                        QStringLiteral("input"), QStringLiteral("teleop"), QStringLiteral("validation"),
                        QStringLiteral("technician")});
@@ -673,6 +686,10 @@ QByteArray ConfigStore::toJson(const Config &c)
             {QStringLiteral("duration_fraction"), c.validation.durationFraction},
             {QStringLiteral("duration_slack_ms"), c.validation.durationSlackS * 1e3},
             {QStringLiteral("tip_tolerance_mm"), c.validation.tipTolerance / kMm}}},
+        {QStringLiteral("safety"), QJsonObject{{QStringLiteral("require_self_test"),
+                                                c.safety.requireSelfTest == SafetySettings::SelfTestRule::Off    ? QStringLiteral("off")
+                                                : c.safety.requireSelfTest == SafetySettings::SelfTestRule::Block ? QStringLiteral("block")
+                                                                                                                  : QStringLiteral("warn")}}},
         {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_hash"), c.technician.pinHash},
                                                    {QStringLiteral("max_attempts"), c.technician.maxAttempts},
                                                    {QStringLiteral("lockout_s"), c.technician.lockoutS}}},

@@ -495,6 +495,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
             in.input.nonFinite = in.input.nonFinite || !std::isfinite(a);
     }
     in.motionScale = m_motionScale.load();
+    in.teleopBlockedReason = m_teleopBlock.load();
 
     std::size_t nRequests = 0;
     while (nRequests < sh.requestBuffer.size() && sh.requests.pop(sh.requestBuffer[nRequests]))

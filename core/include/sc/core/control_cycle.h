@@ -235,6 +235,9 @@ struct CycleInputs {
     WristLinkStatus wrist;
     OperatorInput input;
     double motionScale = 0.2;
+    /// Set: EngageTeleop is refused with this reason (e.g. no passed self-test and the site
+    /// requires one). A static string; null: teleoperation may be engaged.
+    const char *teleopBlockedReason = nullptr;
     std::span<const CycleRequest> requests;
     std::span<const CommandOutcome> outcomes;
 };

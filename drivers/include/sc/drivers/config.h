@@ -94,6 +94,13 @@ struct TechnicianSettings {
     bool legacyPinDropped = false; ///< loaded from schema 1, whose SHA-256 PIN was not kept (not saved)
 };
 
+struct SafetySettings {
+    enum class SelfTestRule { Off, Warn, Block };
+    /// Teleoperation without a passed self-test in this session: allowed silently (Off), allowed
+    /// with a warning on the surgeon screen (Warn, the default), refused (Block).
+    SelfTestRule requireSelfTest = SelfTestRule::Warn;
+};
+
 struct Config {
     static constexpr int kSchemaVersion = 2; ///< 2: Argon2id PIN hash (1 is read, its PIN dropped)
     int schemaVersion = kSchemaVersion;
@@ -107,6 +114,7 @@ struct Config {
     TeleopSettings teleop;
     ValidationSettings validation;
     TechnicianSettings technician;
+    SafetySettings safety;
 };
 
 /// A configuration refused: which key, what value, and why.

@@ -141,6 +141,9 @@ public:
     /// same guards as Request::Home.
     std::uint32_t requestHome(std::uint8_t mask, const QString &origin = QStringLiteral("operator"));
     void setMotionScale(double scale);
+    /// Thread-safe: while set, EngageTeleop is refused with \a reason (a string literal, it is
+    /// kept as a pointer); null lifts the block. Used for safety.require_self_test = block.
+    void setTeleopBlock(const char *reason) { m_teleopBlock.store(reason); }
 
     /// The latest state, with the links' details, built on the caller's thread.
     ControlSnapshot latest() const;
@@ -186,6 +189,7 @@ private:
     std::thread m_reporter;
     std::binary_semaphore m_reporterWake{0};
     std::atomic<double> m_motionScale{0.2};
+    std::atomic<const char *> m_teleopBlock{nullptr};
     std::atomic<std::uint32_t> m_nextRequestId{1};
 
     struct Shared;

@@ -33,6 +33,9 @@ public:
     QString linkText(int link) const; ///< 0 PLC, 1 Pico, 2 3D mouse, 3 camera
     /// The security warnings shown (default PIN or token in use, no PIN); "" when none.
     QString securityText() const;
+    /// The last self-test in words ("Self-test: passed 12 min ago"); \a warn colours it. "" hides it.
+    void setSelfTest(const QString &text, bool warn);
+    QString selfTestText() const;
 
 private:
     drivers::Config m_config;
@@ -40,6 +43,7 @@ private:
     QLabel *m_fault = nullptr;
     QLabel *m_hint = nullptr;
     QLabel *m_security = nullptr;
+    QLabel *m_selfTest = nullptr;
     std::array<QLabel *, 4> m_links{};
     QLabel *m_homed = nullptr;
     std::array<QProgressBar *, 3> m_jointBars{};
