@@ -952,6 +952,27 @@ private slots:
         QCOMPARE(rig.plant.s.homed, homed);
     }
 
+    void teleopBlockRefusesOnlyEngage()
+    {
+        // safety.require_self_test = block: EngageTeleop is refused with the reason while the
+        // block is set, every other request is decided as usual, and lifting it lets it through.
+        Rig rig;
+        QVERIFY(rig.bringTo(SystemState::Ready));
+        static const char *const kReason = "a passed self-test is required before teleoperation";
+        rig.perturb = [](CycleInputs &in) { in.teleopBlockedReason = kReason; };
+        rig.step({rig.request(Request::EngageTeleop)});
+        rig.step();
+        QCOMPARE(rig.state(), SystemState::Ready);
+        QCOMPARE(QString::fromLatin1(rig.snap().lastRefusal.c_str()), QString::fromLatin1(kReason));
+        QVERIFY(!anyMotion(rig.out));
+        rig.step({rig.move(rig.plant.s.actual + Eigen::Vector3d(0.01, 0.0, 0.0))});
+        QVERIFY(rig.runUntil(SystemState::Moving, 5));
+        QVERIFY(rig.runUntil(SystemState::Ready, 200));
+        rig.perturb = nullptr;
+        rig.step({rig.request(Request::EngageTeleop)});
+        QVERIFY(rig.runUntil(SystemState::Teleoperation, 5));
+    }
+
     void aLinkThatStaysDownIsReportedOnce_data()
     {
         QTest::addColumn<bool>("wrist");
