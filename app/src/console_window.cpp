@@ -113,6 +113,10 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     auto *selfTestAge = new QTimer(this); // "passed 12 min ago" ages on the surgeon screen
     selfTestAge->setInterval(10000);
     connect(selfTestAge, &QTimer::timeout, this, &ConsoleWindow::updateSelfTestStatus);
+    auto *logCheck = new QTimer(this);
+    logCheck->setInterval(1000);
+    connect(logCheck, &QTimer::timeout, this, &ConsoleWindow::checkEventLog);
+    logCheck->start();
     selfTestAge->start();
     updateSelfTestStatus();
     connect(m_validationLauncher, &ValidationLauncher::outputLine, m_validation, &ui::ValidationPage::appendLog);
@@ -212,6 +216,9 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
         m_controls->setRecording(false, false);
         if (reason.isEmpty())
             return;
+        // A recording that stopped by itself (disk full, camera lost) is a fault of the record:
+        // in the event log too, not only on the status bar.
+        m_system.eventLog()->log(drivers::EventKind::Fault, QStringLiteral("recorder"), reason);
         // The recorder's reasons mostly say "recording stopped: …" themselves: never twice.
         QString text = reason.startsWith(QLatin1String("recording stopped"), Qt::CaseInsensitive)
                            ? reason : tr("recording stopped: %1").arg(reason);
@@ -226,6 +233,18 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
 ConsoleWindow::~ConsoleWindow()
 {
     qApp->removeEventFilter(this);
+}
+
+void ConsoleWindow::checkEventLog()
+{
+    // The audit trail itself: lost writes (a full or failing disk) are said at once, with the count.
+    const quint64 errors = m_system.eventLog()->writeErrors();
+    if (errors == m_eventLogErrorsShown)
+        return;
+    m_eventLogErrorsShown = errors;
+    m_window->showMessage(tr("Event log: %1 %2 could not be written to %3 (disk full or failing?)")
+                              .arg(errors).arg(errors == 1 ? tr("event") : tr("events"), m_system.eventLog()->path()));
+    m_status->setEventLogProblem(tr("⚠ Event log: %1 lost").arg(errors));
 }
 
 void ConsoleWindow::updateSelfTestStatus()

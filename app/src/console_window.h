@@ -50,6 +50,7 @@ protected:
 private:
     void wireLoop();
     void updateSelfTestStatus();
+    void checkEventLog();
     void onSnapshot(const drivers::ControlSnapshot &snapshot);
     void toggleRecording(bool start);
 
@@ -63,6 +64,7 @@ private:
     ValidationLauncher *m_validationLauncher = nullptr;
     ui::SelfTestPage *m_selfTestPage = nullptr;
     SelfTestLauncher *m_selfTestLauncher = nullptr;
+    quint64 m_eventLogErrorsShown = 0;
     quint32 m_pendingApply = 0;
 };
 

@@ -90,6 +90,29 @@ private slots:
         QVERIFY(written.contains("PLC link"));
     }
 
+    void lostEventLogWritesAreShown()
+    {
+        // The audit trail on a full disk (/dev/full: every write fails with ENOSPC) is not lost
+        // silently: the status panel and the status bar say how many events were not written.
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        QVERIFY(console.status()->eventLogProblemText().isEmpty());
+        QVERIFY(system.eventLog()->open(QStringLiteral("/dev/full")));
+        system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("test"), QStringLiteral("one event the disk refuses"));
+        QTRY_VERIFY_WITH_TIMEOUT(console.status()->eventLogProblemText().contains(QStringLiteral("Event log:")), 3000);
+        QVERIFY(system.eventLog()->writeErrors() >= 1);
+        system.shutdown();
+    }
+
     void selfTestFromTheTechnicianScreen()
     {
         // The technician's Self-test page runs the same checks through the console's own loop:

@@ -88,6 +88,10 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_selfTest->setWordWrap(true);
     m_selfTest->setVisible(false);
     layout->addWidget(m_selfTest);
+    m_eventLogProblem = value(this, QStringLiteral("eventLogProblem"));
+    m_eventLogProblem->setStyleSheet(QStringLiteral("color: #ff8a80; font-size: 11pt; font-weight: bold;"));
+    m_eventLogProblem->setVisible(false);
+    layout->addWidget(m_eventLogProblem);
 
     layout->addWidget(heading(tr("Links"), this));
     auto *links = new QGridLayout;
@@ -162,6 +166,17 @@ void StatusPanel::setSelfTest(const QString &text, bool warn)
     m_selfTest->setText(text);
     m_selfTest->setStyleSheet(warn ? QStringLiteral("color: #ffd54f; font-size: 11pt;") : QStringLiteral("color: #a5d6a7; font-size: 11pt;"));
     m_selfTest->setVisible(!text.isEmpty());
+}
+
+void StatusPanel::setEventLogProblem(const QString &text)
+{
+    m_eventLogProblem->setText(text);
+    m_eventLogProblem->setVisible(!text.isEmpty());
+}
+
+QString StatusPanel::eventLogProblemText() const
+{
+    return m_eventLogProblem->text();
 }
 
 QString StatusPanel::selfTestText() const

@@ -36,6 +36,9 @@ public:
     /// The last self-test in words ("Self-test: passed 12 min ago"); \a warn colours it. "" hides it.
     void setSelfTest(const QString &text, bool warn);
     QString selfTestText() const;
+    /// Writes to the event log were lost: shown in the warning colour ("" hides it).
+    void setEventLogProblem(const QString &text);
+    QString eventLogProblemText() const;
 
 private:
     drivers::Config m_config;
@@ -44,6 +47,7 @@ private:
     QLabel *m_hint = nullptr;
     QLabel *m_security = nullptr;
     QLabel *m_selfTest = nullptr;
+    QLabel *m_eventLogProblem = nullptr;
     std::array<QLabel *, 4> m_links{};
     QLabel *m_homed = nullptr;
     std::array<QProgressBar *, 3> m_jointBars{};
