@@ -11,6 +11,7 @@
 #include "sc/drivers/pico_client.h"
 #include "sc/drivers/pico_simulator.h"
 #include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_parameters.h"
 #include "sc/drivers/plc_simulator.h"
 #include "sc/drivers/recorder.h"
 #include "sc/drivers/scripted_input.h"
@@ -167,6 +168,9 @@ std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config, const S
     add("limits.soft", kSafety, QStringLiteral("Targets outside the soft limits are refused"),
         QStringLiteral("every end of every axis: refused by the console, nothing sent"),
         QStringLiteral("Do not operate: check the soft limits of the configuration."));
+    add("limits.plc", kMotion, QStringLiteral("The PLC itself refuses a MOVE outside its soft limits"),
+        QStringLiteral("a q3 MOVE 1 mm ahead, with SOFT_MAX narrowed to 0.5 mm ahead: CMD_RESULT 4, nothing moves; SOFT_MAX restored"),
+        QStringLiteral("Do not operate: the PLC program does not check its soft limits."));
     add("motion.home", kMotion, QStringLiteral("Robot homed"), QStringLiteral("READY (all axes homed) within 180 s"),
         QStringLiteral("Check the home sensors on the Homing page."));
     for (int j = 0; j < 3; ++j)
@@ -682,7 +686,7 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
 
     // ---------------------------------------------------------------- motion
     if (!m_options.allowMotion) {
-        for (const char *id : {"motion.home", "motion.q1", "motion.q2", "motion.q3"})
+        for (const char *id : {"limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
             skip(QLatin1String(id), QStringLiteral("motion not allowed (--allow-motion, or the operator's confirmation)"));
     } else {
         begin(QStringLiteral("motion.home"));
@@ -695,13 +699,15 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
         }
         if (!ready || state() != S::Ready) {
             fail(QStringLiteral("motion.home"), QString::fromLatin1(core::describe(state())), QStringLiteral("the robot did not reach READY"));
-            for (const char *id : {"motion.q1", "motion.q2", "motion.q3"})
+            for (const char *id : {"limits.plc", "motion.q1", "motion.q2", "motion.q3"})
                 skip(QLatin1String(id), QStringLiteral("not homed"));
         } else {
             pass(QStringLiteral("motion.home"), QStringLiteral("READY after %1").arg(ms(msSince(h0), 0)));
+            plcSoftLimitProbe();
             for (int j = 0; j < 3 && !cancelled(); ++j) {
                 const QString id = QStringLiteral("motion.q%1").arg(j + 1);
                 begin(id);
+                waitState({S::Ready}, 5s);
                 const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
                 const double amount = j == 0 ? std::numbers::pi / 180.0 : 0.002;
                 const Eigen::Vector3d start = loop->latest().measuredQ;
@@ -733,6 +739,12 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
                             break;
                         }
                         moving |= s.state == S::Moving;
+                        if (!moving && msSince(m0) > 2000.0) {
+                            problem = QStringLiteral("the move did not start (state %1%2)")
+                                          .arg(QString::fromLatin1(core::describe(s.state)),
+                                               s.lastRefusal.isEmpty() ? QString() : QStringLiteral(": ") + s.lastRefusal);
+                            break;
+                        }
                         worstFe = std::max(worstFe, std::abs(s.setpointQ[j] - s.measuredQ[j]));
                         if (moving && s.state == S::Ready && s.lastMoveRequestId == rid)
                             break;
@@ -772,6 +784,83 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
     for (const SelfTestCheck &c : checks())
         failed |= c.verdict == CheckVerdict::Failed;
     return failed ? 1 : 0;
+}
+
+void SelfTest::plcSoftLimitProbe()
+{
+    // The PLC's own check, through the supervised path: its SOFT_MAX of q3 is narrowed to just
+    // above where the axis is, then an ordinary MOVE to a target inside the console's soft limits
+    // but beyond the narrowed one must come back CMD_RESULT 4 with nothing moving. A PLC that
+    // accepts it moves 1 mm inside the real limits (this runs only with motion allowed); the
+    // parameters are restored and read back either way.
+    const QString id = QStringLiteral("limits.plc");
+    begin(id);
+    drivers::ControlLoop *loop = m_system.loop();
+    drivers::PlcClient *plc = m_system.plc();
+    const drivers::Config &cfg = m_system.config();
+    const QString origin = QStringLiteral("self-test");
+    constexpr int j = 2; // q3, the insertion: the shortest way to a limit
+    const core::JointLimits &lim = cfg.robot.joints[j];
+    const drivers::ControlSnapshot s0 = loop->latest();
+    const double here = s0.measuredQ[j];
+    const double step = 0.001;
+    if (here + 2 * step > lim.softMax) {
+        skip(id, QStringLiteral("q3 too close to its soft limit for the probe"));
+        return;
+    }
+    const drivers::PlcParameters original = drivers::PlcParameters::fromRobot(cfg.robot, cfg.plc.watchdogMs);
+    drivers::PlcParameters narrowed = original;
+    narrowed.axes[j].softMax = here + step / 2.0;
+    auto write = [&](const drivers::PlcParameters &p) {
+        const drivers::PlcTicket t = plc->writeParameters(p);
+        return t.ok() && plc->waitFor(t, 3s).ok();
+    };
+    if (!write(narrowed)) {
+        write(original);
+        fail(id, QStringLiteral("not written"), QStringLiteral("the narrowed SOFT_MAX could not be written and read back"));
+        return;
+    }
+    drivers::MoveRequest m;
+    m.target = s0.measuredQ;
+    m.target[j] = here + step;
+    m.mask = 1u << j;
+    QString why;
+    const std::uint32_t rid = loop->requestMove(m, &why, origin);
+    bool moved = false;
+    std::uint16_t result = 0;
+    if (rid != 0) {
+        // Refused by the PLC: the supervisor stops on the refused command (Fault) or returns to
+        // READY; accepted: the axis moves. Wait for either, at most 2 s.
+        pollUntil([&] {
+            const drivers::ControlSnapshot s = loop->latest();
+            moved |= std::abs(s.measuredQ[j] - here) > step / 2.0;
+            return s.state == S::Fault || moved || (s.lastMoveRequestId == rid && s.state == S::Ready && s.lastMoveWireId != s0.lastMoveWireId);
+        }, 2s);
+        std::this_thread::sleep_for(100ms);
+        const drivers::PlcSnapshot p = plc->latest();
+        result = p.cmdResult;
+        moved |= std::abs(loop->latest().measuredQ[j] - here) > step / 2.0;
+        if (moved) // a defective PLC took it: let the 1 mm move end before the drives go off
+            pollUntil([&] { return loop->latest().state != S::Moving; }, 3s);
+    }
+    loop->request(core::Request::Disable, origin);
+    if (loop->latest().state == S::Fault)
+        loop->request(core::Request::ResetFault, origin);
+    pollUntil([&] { return loop->latest().state == S::Connected; }, 3s);
+    const bool restored = write(original);
+    const QString text = QStringLiteral("CMD_RESULT %1, q3 %2").arg(result).arg(moved ? QStringLiteral("moved") : QStringLiteral("did not move"));
+    const QJsonObject values{{QStringLiteral("cmd_result"), result}, {QStringLiteral("moved"), moved}};
+    if (rid == 0)
+        fail(id, QStringLiteral("not sent"), QStringLiteral("the console refused the probe: %1").arg(why), values);
+    else if (!restored)
+        fail(id, text, QStringLiteral("the original parameters could not be restored: do not operate, re-apply the calibration"), values);
+    else if (moved || result != 4)
+        fail(id, text, QStringLiteral("the PLC accepted a MOVE outside its SOFT_MAX"), values);
+    else
+        pass(id, text + QStringLiteral("; parameters restored"), values);
+    // The moves that follow start from READY again.
+    loop->request(core::Request::Enable, origin);
+    pollUntil([&] { return loop->latest().state == S::Ready; }, 5s);
 }
 
 bool SelfTest::writeReport(QString *error)
@@ -939,6 +1028,8 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
         }
         if (defect == QLatin1String("no-watchdog"))
             system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoWatchdog, true);
+        else if (defect == QLatin1String("no-soft-limits"))
+            system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoSoftLimits, true);
         else if (defect == QLatin1String("frozen-camera"))
             system.camera()->simulateStall(std::chrono::minutes(10));
         else if (defect == QLatin1String("pico-no-watchdog"))

@@ -75,6 +75,7 @@ public:
 private:
     struct Impl;
     int runChecks(const std::atomic<bool> *cancel);
+    void plcSoftLimitProbe();
     bool writeReport(QString *error);
     SelfTestCheck &check(const QString &id);
     void begin(const QString &id);

@@ -91,7 +91,7 @@ private slots:
         for (const char *id : {"plc.connect", "plc.version", "plc.rtt", "plc.clock", "camera.rate", "camera.changes",
                                "recording.space", "estop.latency", "plc.watchdog", "limits.soft"})
             QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("passed"), id);
-        for (const char *id : {"motion.home", "motion.q1", "motion.q2", "motion.q3", "pico.watchdog"})
+        for (const char *id : {"limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3", "pico.watchdog"})
             QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("skipped"), id);
         // Nothing moved: no HOME and no MOVE reached the state machine.
         QVERIFY2(!r.events.contains("\"to\":\"Homing\"") && !r.events.contains("\"to\":\"Moving\""), r.events.right(2000).constData());
@@ -111,7 +111,7 @@ private slots:
         QTemporaryDir dir;
         const Run r = selfTest(dir, {QStringLiteral("--allow-motion"), QStringLiteral("--config"), instrumentConfig(dir)});
         QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
-        for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry", "pico.watchdog", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
+        for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry", "pico.watchdog", "limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
             QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("passed"), id);
         QVERIFY(r.events.contains("\"to\":\"Moving\""));
     }
@@ -122,10 +122,12 @@ private slots:
         QTest::addColumn<bool>("instrument");
         QTest::addColumn<QString>("script");
         QTest::addColumn<QString>("check");
-        QTest::newRow("PLC watchdog never trips") << "no-watchdog" << false << "" << "plc.watchdog";
-        QTest::newRow("frozen camera") << "frozen-camera" << false << "" << "camera.rate";
-        QTest::newRow("Pico without watchdog") << "pico-no-watchdog" << true << "" << "pico.watchdog";
-        QTest::newRow("drifting 3D mouse") << "" << false << "0 0.2 0 0 0 0 0 0\n4000 0.2 0 0 0 0 0 0\n" << "input.rest";
+        QTest::addColumn<bool>("motion");
+        QTest::newRow("PLC watchdog never trips") << "no-watchdog" << false << "" << "plc.watchdog" << false;
+        QTest::newRow("frozen camera") << "frozen-camera" << false << "" << "camera.rate" << false;
+        QTest::newRow("Pico without watchdog") << "pico-no-watchdog" << true << "" << "pico.watchdog" << false;
+        QTest::newRow("drifting 3D mouse") << "" << false << "0 0.2 0 0 0 0 0 0\n4000 0.2 0 0 0 0 0 0\n" << "input.rest" << false;
+        QTest::newRow("PLC soft limit not enforced") << "no-soft-limits" << false << "" << "limits.plc" << true;
     }
     void eachDefectFailsItsCheck()
     {
@@ -133,6 +135,7 @@ private slots:
         QFETCH(bool, instrument);
         QFETCH(QString, script);
         QFETCH(QString, check);
+        QFETCH(bool, motion);
         QTemporaryDir dir;
         QMap<QString, QString> env;
         if (!defect.isEmpty())
@@ -144,7 +147,9 @@ private slots:
             f.write(script.toUtf8());
             env.insert(QStringLiteral("SURGEON_SELF_TEST_INPUT"), path);
         }
-        const QStringList extra = instrument ? QStringList{QStringLiteral("--config"), instrumentConfig(dir)} : QStringList{};
+        QStringList extra = instrument ? QStringList{QStringLiteral("--config"), instrumentConfig(dir)} : QStringList{};
+        if (motion)
+            extra << QStringLiteral("--allow-motion");
         const Run r = selfTest(dir, extra, env);
         QVERIFY2(r.code == 1, qPrintable(QStringLiteral("exit %1\n").arg(r.code) + r.out + r.err));
         QCOMPARE(verdictOf(r, check), QStringLiteral("failed"));

@@ -121,6 +121,7 @@ struct PlcSimulator::Impl {
     std::array<std::uint16_t, icd::kInputCount> staleCopy{};
     bool stale = false;
     std::atomic<bool> noWatchdog{false}; ///< PlcSimDefect::NoWatchdog
+    std::atomic<bool> noSoftLimits{false}; ///< PlcSimDefect::NoSoftLimits
     std::atomic<bool> frozen{false};
     std::atomic<int> latencyMs{0};
     std::atomic<bool> dropRequested{false};
@@ -615,7 +616,8 @@ struct PlcSimulator::Impl {
                 if ((mask & (1u << i)) && !axes[i].homed)
                     return R::NotHomed;
             for (std::size_t i = 0; i < 3; ++i)
-                if ((mask & (1u << i)) && (target[i] < reg32(icd::hr::SoftMin, i) || target[i] > reg32(icd::hr::SoftMax, i)))
+                if ((mask & (1u << i)) && !noSoftLimits
+                    && (target[i] < reg32(icd::hr::SoftMin, i) || target[i] > reg32(icd::hr::SoftMax, i)))
                     return R::OutOfRange;
         }
         if (armStream) {
@@ -1099,6 +1101,7 @@ void PlcSimulator::setDefect(PlcSimDefect defect, bool active)
     std::lock_guard lock(d->mutex);
     switch (defect) {
     case PlcSimDefect::NoWatchdog: d->noWatchdog = active; break;
+    case PlcSimDefect::NoSoftLimits: d->noSoftLimits = active; break;
     }
 }
 

@@ -67,7 +67,8 @@ enum class PlcSimFault {
 
 /// Defects of a faulty PLC program, for the self-test to catch (not faults of the plant).
 enum class PlcSimDefect {
-    NoWatchdog, ///< HEARTBEAT unchanged never trips WATCHDOG
+    NoWatchdog,   ///< HEARTBEAT unchanged never trips WATCHDOG
+    NoSoftLimits, ///< a MOVE outside [SOFT_MIN, SOFT_MAX] is accepted (no CMD_RESULT 4)
 };
 
 class PlcSimulator final {
