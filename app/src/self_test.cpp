@@ -500,6 +500,22 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
         else
             fail(QStringLiteral("input.rest"), text, QStringLiteral("the 3D mouse drifts: axis %1 at %2 beyond the dead band %3")
                                                         .arg(QLatin1String(axes[worstAxis])).arg(worst, 0, 'f', 3).arg(cfg.input.deadBand, 0, 'f', 2), values);
+        if (input != m_system.script() && m_options.interactive) {
+            // An operator is at the console: ask for the clutch and wait for it (the checklist
+            // line shows the prompt while it runs).
+            {
+                std::lock_guard lock(m_mutex);
+                SelfTestCheck &c = check(QStringLiteral("input.clutch"));
+                c.verdict = CheckVerdict::Running;
+                c.figure = QStringLiteral("press and release the clutch button now (10 s)");
+            }
+            report(check(QStringLiteral("input.clutch")));
+            const bool seen = pollUntil([&] { return input->latest().button(cfg.input.clutchButton); }, 10s);
+            if (seen)
+                pass(QStringLiteral("input.clutch"), QStringLiteral("button %1 seen").arg(cfg.input.clutchButton));
+            else
+                fail(QStringLiteral("input.clutch"), QStringLiteral("not seen in 10 s"), QStringLiteral("the clutch button was not seen when asked for"));
+        }
         if (input == m_system.script()) {
             begin(QStringLiteral("input.clutch"));
             if (clutchSeen)
