@@ -99,12 +99,14 @@ bool ConsoleSystem::start(QString *error)
     m_spaceMouse = std::make_unique<drivers::SpaceMouseInput>(m_config.input.fullScale);
     m_spaceMouse->start();
     m_keyboard = std::make_unique<drivers::KeyboardJogInput>();
-    m_keyboard->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
     m_script = std::make_unique<drivers::ScriptedInput>();
+    // The keyboard, the jog pad and scripts live on this (the GUI) thread: their samples are only
+    // as fresh as its heartbeat, so a blocked GUI with a jog key held makes the loop hold.
+    m_guiHeartbeat = std::make_unique<ThreadHeartbeat>();
     m_input = std::make_unique<MergedInput>();
-    m_input->add(m_spaceMouse.get(), false);
-    m_input->add(m_keyboard.get(), true);
-    m_input->add(m_script.get(), true);
+    m_input->addDevice(m_spaceMouse.get());
+    m_input->addLive(m_keyboard.get(), m_guiHeartbeat.get());
+    m_input->addLive(m_script.get(), m_guiHeartbeat.get());
 
     createLoop();
     m_started = true;
@@ -181,6 +183,11 @@ void ConsoleSystem::createLoop()
 {
     if (m_loop)
         m_loop->stop();
+    // The input follows the configuration: the clutch that gates each source's axes, the
+    // heartbeat's period for the stale-input time.
+    m_keyboard->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
+    m_input->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
+    m_guiHeartbeat->start(heartbeatPeriodFor(m_config.teleop.staleInputMs));
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
     m_loop->setInput(m_input.get());
     m_loop->start();
@@ -239,6 +246,8 @@ void ConsoleSystem::shutdown()
     m_started = false;
     if (m_loop)
         m_loop->stop();
+    if (m_guiHeartbeat)
+        m_guiHeartbeat->stop();
     if (m_script)
         m_script->stop();
     if (m_spaceMouse)

@@ -6,6 +6,7 @@
 
 #include "console_options.h"
 #include "merged_input.h"
+#include "thread_heartbeat.h"
 
 #include "sc/drivers/config.h"
 
@@ -53,6 +54,9 @@ public:
     drivers::KeyboardJogInput *keyboard() const { return m_keyboard.get(); }
     drivers::SpaceMouseInput *spaceMouse() const { return m_spaceMouse.get(); }
     drivers::ScriptedInput *script() const { return m_script.get(); }
+    /// The GUI thread's heartbeat: the keyboard jog, the jog pad and the scripted input are as
+    /// fresh as its last beat (MergedInput::addLive).
+    const ThreadHeartbeat *guiHeartbeat() const { return m_guiHeartbeat.get(); }
     drivers::ControlLoop *loop() const { return m_loop.get(); }
     drivers::PlcSimulator *plcSimulator() const { return m_plcSim.get(); }
     drivers::PicoSimulator *picoSimulator() const { return m_picoSim.get(); }
@@ -86,6 +90,7 @@ private:
     std::unique_ptr<drivers::SpaceMouseInput> m_spaceMouse;
     std::unique_ptr<drivers::KeyboardJogInput> m_keyboard;
     std::unique_ptr<drivers::ScriptedInput> m_script;
+    std::unique_ptr<ThreadHeartbeat> m_guiHeartbeat; ///< outlives m_input, which reads it
     std::unique_ptr<MergedInput> m_input;
     std::unique_ptr<drivers::ControlLoop> m_loop;
     bool m_started = false;

@@ -118,6 +118,8 @@ SupervisorInputs ControlCycle::observe(const CycleInputs &in)
     }
     s.nonFinite = !r.actual.allFinite() || !r.setpoint.allFinite() || in.input.nonFinite || !std::isfinite(in.dt);
     s.estopSourceActive = button(in.input.buttons, m_params.estopButton);
+    // Whatever the link says: a clutch bit still set on a device that dropped would come back held.
+    s.clutchHeld = button(in.input.buttons, m_params.clutchButton);
     return s;
 }
 
@@ -337,6 +339,15 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     // A deflection not refreshed for longer than the stale time while the clutch is held means the
     // device or daemon stalled: hold until the next sample.
     w.inputStale = w.clutch && !in.input.rawNeutral && !(in.input.ageS <= m_params.staleInputS);
+    // A live source (keyboard, jog pad, script) is only as fresh as the thread it lives on, the
+    // console display's: stale, the display stopped with the clutch held. Its key and button
+    // releases may still be queued there and be handled after its first sign of life, so motion
+    // resumes only once the clutch has been released and pressed again, never by itself.
+    const bool wasReclutch = w.reclutchNeeded;
+    if (!w.clutch)
+        w.reclutchNeeded = false;
+    if (w.inputStale && in.input.ageFromLiveSource)
+        w.reclutchNeeded = true;
 
     SupervisorInputs sin = observe(in);
     m_refusal = ReasonText{};
@@ -395,18 +406,34 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     w.slowdown = 1.0;
     // Stale device data is a safety input: teleoperation holds (no target, no wrist SET; the PLC
     // keeps the last target) until it is fresh again; the supervisor faults beyond the ICD's limits.
-    w.holdReason = "";
+    const char *deviceHold = "";
     if (m_params.wristRequired && (!in.wrist.hasTelemetry || !(in.wrist.telemetryAgeS <= m_params.wristHoldAgeS)))
-        w.holdReason = "instrument telemetry stale: holding";
+        deviceHold = "instrument telemetry stale: holding";
     else if (m_stateRefusalSince >= 0.0)
-        w.holdReason = "instrument refused a target: holding";
+        deviceHold = "instrument refused a target: holding";
     else if (!(in.robot.ageS <= m_params.robotHoldAgeS))
-        w.holdReason = "PLC status image stale: holding";
-    const bool holding = *w.holdReason != '\0';
+        deviceHold = "PLC status image stale: holding";
+    const bool holding = *deviceHold != '\0';
+    // Stale input holds as if the clutch were released (the target stands); its reason comes
+    // first, it is what the surgeon acts on.
+    if (w.inputStale)
+        w.holdReason = in.input.ageFromLiveSource ? "console display not responding: holding" : "3D mouse input stale: holding";
+    else if (w.reclutchNeeded)
+        w.holdReason = "console display was not responding: release the clutch to resume";
+    else
+        w.holdReason = deviceHold;
+    if (w.reclutchNeeded && !wasReclutch) {
+        CycleEvent e;
+        e.kind = CycleEventKind::Notice;
+        e.t = in.t;
+        e.text = "console display not responding with the clutch held: teleoperation holds until the clutch is "
+                 "released and pressed again";
+        event(out, e);
+    }
     if (m_supervisor.streamingAllowed() && !holding) {
         TeleopInput ti;
         ti.axes = in.input.axes;
-        ti.clutch = w.clutch && !w.inputStale;
+        ti.clutch = w.clutch && !w.inputStale && !w.reclutchNeeded;
         ti.grip = grip;
         const TeleopOutput t = m_teleop.step(ti, std::clamp(in.dt, 0.0, 0.05));
         w.nearLimits = t.nearLimits;

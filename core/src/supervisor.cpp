@@ -207,6 +207,10 @@ Decision Supervisor::request(Request r, const SupervisorInputs &in, double now)
             return refused(m_state == SystemState::Enabled ? "home the robot first" : "teleoperation needs the Ready state");
         if (!in.allHomed)
             return refused("home the robot first");
+        // A clutch already held when teleoperation engages is a stuck or latched dead-man (or a
+        // hand resting on it): the robot would follow the input at once. Engage from released.
+        if (in.clutchHeld)
+            return refused("release the clutch first");
         return enter(SystemState::Teleoperation, now, "teleoperation engaged", Command::StartStreaming);
 
     case Request::DisengageTeleop:

@@ -680,6 +680,8 @@ void runRandomSequence(std::uint32_t seed, int cycles, RunStats &st)
                 const Request next[] = {Request::EngageTeleop, Request::EngageTeleop, Request::EngageTeleop,
                                         Request::StartMove, Request::StartMove, Request::Home};
                 r = next[pick(0, 5)];
+                if (r == Request::EngageTeleop) // engaging needs the clutch released: an operator lets go first
+                    rig.input.buttons &= ~(1u << cp.clutchButton);
                 break;
             }
             case SystemState::Teleoperation: r = chance(0.3) ? Request::DisengageTeleop : Request::EngageTeleop; break;
@@ -1359,6 +1361,131 @@ private slots:
             QVERIFY2(d.normalized().dot(up) > 0.99, std::to_string(d.normalized().dot(up)).c_str());
             QVERIFY2(std::abs(d.norm() - 0.040 * n * kDt) < 0.1 * 0.040 * n * kDt, std::to_string(d.norm()).c_str());
         }
+    }
+
+    // HZ-002 at the cycle: the clutch bit of the input this cycle (from any source, on any link
+    // state) refuses EngageTeleop with "release the clutch first"; nothing is streamed.
+    void engageNeedsTheClutchReleased_data()
+    {
+        QTest::addColumn<std::uint32_t>("buttons");
+        QTest::addColumn<LinkState>("link");
+        QTest::addColumn<bool>("accepted");
+        QTest::newRow("no button") << 0u << LinkState::Up << true;
+        QTest::newRow("grip only") << 2u << LinkState::Up << true;
+        QTest::newRow("clutch held") << 1u << LinkState::Up << false;
+        QTest::newRow("clutch and grip held") << 3u << LinkState::Up << false;
+        QTest::newRow("clutch bit on an input link that is down") << 1u << LinkState::Down << false;
+    }
+    void engageNeedsTheClutchReleased()
+    {
+        QFETCH(std::uint32_t, buttons);
+        QFETCH(LinkState, link);
+        QFETCH(bool, accepted);
+        Rig rig;
+        QVERIFY(rig.bringTo(SystemState::Ready));
+        rig.input.buttons = buttons;
+        rig.input.link = link;
+        rig.input.axes = {0.0, 0.8, 0.0, 0.0, 0.0, 0.0};
+        rig.input.rawNeutral = false;
+        const CycleOutputs &out = rig.step({rig.request(Request::EngageTeleop, "surgeon")});
+        const CycleEvent *d = findEvent(out, CycleEventKind::RequestDecided);
+        QVERIFY(d);
+        QCOMPARE(d->accepted, accepted);
+        if (accepted) {
+            QCOMPARE(rig.state(), SystemState::Teleoperation);
+            QVERIFY(rig.snap().lastRefusal.empty());
+            return;
+        }
+        QCOMPARE(QString::fromLatin1(d->text), QStringLiteral("release the clutch first"));
+        QCOMPARE(QString::fromLatin1(rig.snap().lastRefusal.c_str()), QStringLiteral("release the clutch first"));
+        QCOMPARE(rig.state(), SystemState::Ready);
+        QVERIFY(!anyMotion(out));
+        for (int i = 0; i < 10; ++i)
+            QVERIFY(!anyMotion(rig.step()));
+        // Released, then engaged: accepted, and the robot stays put until the clutch is pressed.
+        rig.input.buttons = 0;
+        rig.input.link = LinkState::Up;
+        rig.step({rig.request(Request::EngageTeleop, "surgeon")});
+        QCOMPARE(rig.state(), SystemState::Teleoperation);
+        const Eigen::Vector3d engagedAt = rig.snap().targetQ;
+        for (int i = 0; i < 10; ++i)
+            rig.step();
+        QCOMPARE(rig.snap().targetQ, engagedAt);
+    }
+
+    // HZ-028 at the cycle. A live source's age is the display's (the GUI thread's) heartbeat:
+    // stale with the clutch held and a deflection, it holds like a stalled 3D mouse, says why,
+    // and — unlike the 3D mouse, whose next sample resumes — motion comes back only after the
+    // clutch has been released and pressed again (key releases may still be queued on the
+    // display's thread). A clutch held with no deflection holds nothing and latches nothing.
+    void staleLiveInputNeedsTheClutchAgain_data()
+    {
+        QTest::addColumn<bool>("live");
+        QTest::addColumn<bool>("deflected");
+        QTest::addColumn<QString>("staleReason");
+        QTest::addColumn<bool>("resumesAtOnce");
+        QTest::newRow("3D mouse stalled, deflected") << false << true << QStringLiteral("3D mouse input stale: holding") << true;
+        QTest::newRow("display stalled, jog key held")
+            << true << true << QStringLiteral("console display not responding: holding") << false;
+        QTest::newRow("display stalled, clutch only") << true << false << QString() << true;
+    }
+    void staleLiveInputNeedsTheClutchAgain()
+    {
+        QFETCH(bool, live);
+        QFETCH(bool, deflected);
+        QFETCH(QString, staleReason);
+        QFETCH(bool, resumesAtOnce);
+        Rig rig;
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        const std::array<double, 6> jog{0.0, 0.5, 0.0, 0.0, 0.0, 0.0};
+        rig.input.ageFromLiveSource = live;
+        rig.input.buttons = 1u;
+        rig.input.axes = deflected ? jog : std::array<double, 6>{};
+        rig.input.rawNeutral = !deflected;
+        int cyclesWithoutOneTarget = 0; // moving or held: one target a cycle
+        auto run = [&](int cycles, int *notices = nullptr) -> bool {
+            const Eigen::Vector3d from = rig.snap().targetQ;
+            for (int i = 0; i < cycles; ++i) {
+                const CycleOutputs &out = rig.step();
+                cyclesWithoutOneTarget += count(out, RobotOpKind::StreamTarget) == 1 ? 0 : 1;
+                for (const CycleEvent &e : out.events)
+                    if (notices && e.kind == CycleEventKind::Notice)
+                        ++*notices;
+            }
+            return (rig.snap().targetQ - from).norm() > 1e-7;
+        };
+        QCOMPARE(run(20), deflected);
+
+        // The source's thread (or the device) stops: the age passes stale_input_ms (100 ms).
+        rig.input.ageS = 0.101;
+        int notices = 0;
+        QVERIFY(!run(30, &notices));
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), staleReason);
+        QCOMPARE(rig.snap().inputStale, deflected);
+        QCOMPARE(rig.snap().reclutchNeeded, live && deflected);
+        QCOMPARE(notices, live && deflected ? 1 : 0); // one line in the event log, not one per cycle
+        QCOMPARE(rig.state(), SystemState::Teleoperation); // a hold, not a fault
+
+        // Alive again, the clutch and the deflection still held.
+        rig.input.ageS = 0.001;
+        rig.input.axes = jog;
+        rig.input.rawNeutral = false;
+        QCOMPARE(run(20), resumesAtOnce);
+        if (resumesAtOnce) {
+            QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString());
+            QCOMPARE(cyclesWithoutOneTarget, 0);
+            return;
+        }
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason),
+                 QStringLiteral("console display was not responding: release the clutch to resume"));
+        QVERIFY(rig.snap().reclutchNeeded);
+        rig.input.buttons = 0; // released: nothing moves, the latch is gone
+        QVERIFY(!run(5));
+        QVERIFY(!rig.snap().reclutchNeeded);
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString());
+        rig.input.buttons = 1u; // pressed again: the hand is back in control
+        QVERIFY(run(20));
+        QCOMPARE(cyclesWithoutOneTarget, 0);
     }
 
     void eventsReportTransitionsAndRefusals()

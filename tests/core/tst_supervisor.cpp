@@ -173,6 +173,51 @@ private slots:
         }
     }
 
+    // HZ-002: a clutch (dead-man) already held when teleoperation engages is stuck, latched or a
+    // resting hand, and the robot would follow the input at once: engaging is refused until it
+    // is released. The state's own reason comes first.
+    void engageNeedsTheClutchReleased_data()
+    {
+        QTest::addColumn<SystemState>("from");
+        QTest::addColumn<bool>("clutch");
+        QTest::addColumn<bool>("accepted");
+        QTest::addColumn<QString>("reason");
+        QTest::newRow("Ready, clutch released") << SystemState::Ready << false << true << QString();
+        QTest::newRow("Ready, clutch held") << SystemState::Ready << true << false << QStringLiteral("release the clutch first");
+        QTest::newRow("Enabled, clutch held") << SystemState::Enabled << true << false << QStringLiteral("home the robot first");
+        QTest::newRow("Connected, clutch held") << SystemState::Connected << true << false
+                                                << QStringLiteral("teleoperation needs the Ready state");
+    }
+    void engageNeedsTheClutchReleased()
+    {
+        QFETCH(SystemState, from);
+        QFETCH(bool, clutch);
+        QFETCH(bool, accepted);
+        QFETCH(QString, reason);
+        double t = 0;
+        Supervisor s = driveTo(from, t);
+        SupervisorInputs in = inputsFor(from);
+        in.clutchHeld = clutch;
+        QCOMPARE(s.check(Request::EngageTeleop, in).accepted, accepted);
+        const Decision d = s.request(Request::EngageTeleop, in, t + 0.01);
+        QCOMPARE(d.accepted, accepted);
+        if (accepted) {
+            QCOMPARE(s.state(), SystemState::Teleoperation);
+            QCOMPARE(d.command, Command::StartStreaming);
+            return;
+        }
+        QCOMPARE(QString::fromLatin1(d.reason), reason);
+        QCOMPARE(s.state(), from);
+        QCOMPARE(d.command, Command::None);
+        QVERIFY(!d.transition);
+        // Released, the same request is accepted from Ready.
+        if (from == SystemState::Ready) {
+            in.clutchHeld = false;
+            QVERIFY(s.request(Request::EngageTeleop, in, t + 0.02).accepted);
+            QCOMPARE(s.state(), SystemState::Teleoperation);
+        }
+    }
+
     void faultsFromEveryPoweredState_data()
     {
         QTest::addColumn<SystemState>("from");

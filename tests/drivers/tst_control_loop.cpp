@@ -9,6 +9,10 @@
 #include "sc/drivers/plc_client.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/keyboard_jog_input.h"
+
+#include "merged_input.h"
+#include "thread_heartbeat.h"
 
 #include <QElapsedTimer>
 #include <QTest>
@@ -231,6 +235,133 @@ private slots:
         QCOMPARE(wireTargets(*r->plcSim), before);
         QVERIFY(r->loop->latest().inputStale);
         QCOMPARE(r->state(), core::SystemState::Teleoperation);
+    }
+
+    // HZ-028 end to end: the console's merged input (a 3D mouse with its own thread and the
+    // keyboard jog on this thread, under this thread's heartbeat) streaming in teleoperation, and
+    // this thread blocked for 500 ms. Keyboard jog: the commanded target stops changing within
+    // stale_input_ms and a cycle of the block (measured in the loop's own snapshots, and on the
+    // PLC's wire) and stays until the clutch has been released and pressed again after the thread
+    // came back. The 3D mouse, fed from its own thread, keeps moving the robot through the block.
+    void guiThreadStallHolds_data()
+    {
+        QTest::addColumn<bool>("keyboard");
+        QTest::newRow("keyboard jog on the blocked thread") << true;
+        QTest::newRow("3D mouse on its own thread") << false;
+    }
+    void guiThreadStallHolds()
+    {
+        QFETCH(bool, keyboard);
+        using Clock = std::chrono::steady_clock;
+        app::ThreadHeartbeat heartbeat;
+        drivers::KeyboardJogInput keys;
+        app::MergedInput merged;
+        auto r = makeRig(false);
+        QVERIFY(r);
+        merged.addDevice(&r->input);
+        merged.addLive(&keys, &heartbeat);
+        heartbeat.start(app::heartbeatPeriodFor(r->config.teleop.staleInputMs));
+        r->loop->setInput(&merged);
+        QVERIFY(toTeleop(*r, false));
+
+        std::atomic<bool> feeding{!keyboard};
+        std::thread feeder([&] { // a 3D mouse keeps sending while deflected
+            while (feeding) {
+                r->input.set({0.0, 0.55, 0, 0, 0, 0}, kClutch);
+                std::this_thread::sleep_for(5ms);
+            }
+        });
+        struct Join {
+            std::atomic<bool> &run;
+            std::thread &thread;
+            ~Join()
+            {
+                run = false;
+                thread.join();
+            }
+        } joinFeeder{feeding, feeder}; // also when a check fails and returns early
+        if (keyboard) {
+            keys.setActionHeld(drivers::JogAction::Clutch, true);
+            keys.setActionHeld(drivers::JogAction::YPlus, true);
+        }
+        QTest::qWait(300);
+        const Eigen::Vector3d moving = r->loop->latest().targetQ;
+        QTest::qWait(100);
+        QVERIFY2((r->loop->latest().targetQ - moving).norm() > 1e-6, "not streaming before the block");
+
+        struct Seen {
+            Clock::time_point cycle; ///< the snapshot's cycle time
+            Eigen::Vector3d targetQ;
+            std::array<std::int32_t, 3> wire;
+            Clock::time_point at;    ///< when the wire was read
+            bool displayHold;
+        };
+        std::vector<Seen> seen;
+        seen.reserve(4000);
+        std::atomic<bool> watching{true};
+        std::thread watcher([&] {
+            while (watching && seen.size() < seen.capacity()) {
+                const drivers::ControlSnapshot s = r->loop->latest();
+                seen.push_back({s.time, s.targetQ, wireTargets(*r->plcSim), Clock::now(),
+                                s.holdReason == QStringLiteral("console display not responding: holding")});
+                std::this_thread::sleep_for(1ms);
+            }
+        });
+        const Clock::time_point blockStart = Clock::now();
+        std::this_thread::sleep_for(500ms); // the GUI thread hangs
+        const Clock::time_point blockEnd = Clock::now();
+        watching = false;
+        watcher.join();
+
+        const double staleMs = r->config.teleop.staleInputMs, periodMs = 1000.0 / r->config.teleop.loopHz;
+        auto msAfterStart = [&](Clock::time_point t) { return std::chrono::duration<double, std::milli>(t - blockStart).count(); };
+        double lastChangeMs = -1e9;
+        for (std::size_t i = 1; i < seen.size(); ++i)
+            if (seen[i].cycle <= blockEnd && (seen[i].targetQ - seen[i - 1].targetQ).norm() > 0.0)
+                lastChangeMs = msAfterStart(seen[i].cycle);
+        qInfo("%s: the last change of the commanded target %.1f ms into the 500 ms block (stale_input_ms %.0f, cycle %.0f ms), %zu snapshots",
+              keyboard ? "keyboard" : "3D mouse", lastChangeMs, staleMs, periodMs, seen.size());
+        QVERIFY(seen.size() > 200);
+        if (!keyboard) {
+            QVERIFY2(lastChangeMs > 500.0 - 3 * periodMs, qPrintable(QString::number(lastChangeMs)));
+            for (const Seen &x : seen)
+                QVERIFY(!x.displayHold);
+            return;
+        }
+        // The last cycle that moved saw the last beat (before the block) at most stale_input_ms
+        // old; a snapshot skipped by the loop's try-lock shows it with the next cycle's time, a
+        // cycle later and late by that cycle's scheduling delay (5 ms allowed: no SCHED_FIFO here).
+        QVERIFY2(lastChangeMs <= staleMs + periodMs + 5.0, qPrintable(QString::number(lastChangeMs)));
+        // On the wire: nothing new once the hold began (the PLC client writes every 4 ms).
+        const Seen *firstHeld = nullptr;
+        for (const Seen &x : seen)
+            if (!firstHeld && x.at > blockStart + std::chrono::milliseconds(static_cast<int>(staleMs + periodMs + 10.0)))
+                firstHeld = &x;
+        QVERIFY(firstHeld);
+        bool heldReasonSeen = false;
+        for (const Seen &x : seen) {
+            if (&x < firstHeld)
+                continue;
+            QCOMPARE(x.wire, firstHeld->wire);
+            heldReasonSeen = heldReasonSeen || x.displayHold;
+        }
+        QVERIFY2(heldReasonSeen, "the snapshot never said why it held");
+
+        // Alive again, the jog key and the clutch still held: still holding, asking for the clutch.
+        const Eigen::Vector3d held = r->loop->latest().targetQ;
+        QTest::qWait(300);
+        QCOMPARE(r->loop->latest().targetQ, held);
+        QCOMPARE(r->loop->latest().holdReason, QStringLiteral("console display was not responding: release the clutch to resume"));
+        QCOMPARE(r->state(), core::SystemState::Teleoperation); // a hold, not a fault
+        // Released and pressed again: the surgeon is back in control.
+        keys.setActionHeld(drivers::JogAction::Clutch, false);
+        QTest::qWait(50);
+        QCOMPARE(r->loop->latest().targetQ, held);
+        QVERIFY(r->loop->latest().holdReason.isEmpty());
+        keys.setActionHeld(drivers::JogAction::Clutch, true);
+        QTest::qWait(300);
+        QVERIFY2((r->loop->latest().targetQ - held).norm() > 1e-6, "no motion after the clutch was pressed again");
+        keys.releaseAll();
     }
 
     void injectedFaultStopsMotion_data()

@@ -413,9 +413,7 @@ ControlSnapshot ControlLoop::latest() const
     w.clutch = c.clutch;
     w.inputStale = c.inputStale;
     w.nearLimits = c.nearLimits;
-    w.nearLimitText = c.inputStale ? QStringLiteral("3D mouse input stale: holding")
-                    : *c.holdReason ? QString::fromLatin1(c.holdReason)
-                                    : QString::fromLatin1(core::describeNearLimit(c.nearLimits));
+    w.nearLimitText = *c.holdReason ? QString::fromLatin1(c.holdReason) : QString::fromLatin1(core::describeNearLimit(c.nearLimits));
     w.holdReason = QString::fromLatin1(c.holdReason);
     w.slowdown = c.slowdown;
     w.motionScale = c.motionScale;
@@ -491,6 +489,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         in.input.buttons = raw.buttons;
         in.input.ageS = std::chrono::duration<double>(now - raw.time).count();
         in.input.rawNeutral = raw.isNeutral();
+        in.input.ageFromLiveSource = raw.liveSource;
         for (double a : raw.axes)
             in.input.nonFinite = in.input.nonFinite || !std::isfinite(a);
     }

@@ -127,6 +127,10 @@ struct OperatorInput {
     double ageS = 0.0;            ///< since the source produced the sample [s]
     bool rawNeutral = true;       ///< the device reports no deflection
     bool nonFinite = false;       ///< a raw axis was NaN or infinite
+    /// The age is a live source's (keyboard, on-screen jog pad, script): the time since the
+    /// thread it lives on, the console display's, last showed a sign of life — not a device's
+    /// event. Stale, it means the display stopped responding with the clutch held.
+    bool ageFromLiveSource = false;
 };
 
 /// Request::Home masks: the robot's axes and the instrument's wrist.
@@ -268,7 +272,13 @@ struct CycleSnapshot {
     OperatorInput input;
     bool clutch = false;
     bool inputStale = false;
-    const char *holdReason = ""; ///< why teleoperation holds this cycle ("" when it does not)
+    /// Why teleoperation holds this cycle ("" when it does not): the operator's input first
+    /// (the display not responding, a re-clutch needed, 3D-mouse input stale), then the devices'
+    /// data (instrument telemetry, a refused wrist target, the PLC's image).
+    const char *holdReason = "";
+    /// The display stopped responding with the clutch held: motion only after the clutch is
+    /// released and pressed again (set until the clutch is released).
+    bool reclutchNeeded = false;
     Eigen::Vector3d targetQ = Eigen::Vector3d::Zero(); ///< what the console streams
     Eigen::Vector3d tip = Eigen::Vector3d::Zero();     ///< FGM of the measured joints [m]
     bool tipValid = false;

@@ -69,6 +69,7 @@ struct SupervisorInputs {
     bool commandRefused = false; ///< a link refused a command the state depends on (reason in the cycle)
     bool nonFinite = false;      ///< NaN/inf seen in any input of this cycle
     bool estopSourceActive = false; ///< an E-stop button still held (the cause is not gone)
+    bool clutchHeld = false;     ///< the operator's clutch (dead-man) is held this cycle
 };
 
 struct Transition {

@@ -82,7 +82,7 @@ struct ControlSnapshot {
     bool inputStale = false;
     std::uint32_t nearLimits = 0;
     QString nearLimitText;
-    QString holdReason;       ///< why teleoperation holds (stale device data), "" when it does not
+    QString holdReason;       ///< why teleoperation holds (stale input or device data, the display not responding), "" when it does not
     double slowdown = 1.0;
     double motionScale = 0.2;
 

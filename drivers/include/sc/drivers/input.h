@@ -27,6 +27,9 @@ struct InputSample {
     std::array<double, 6> axes{};  ///< x y z rx ry rz, normalised (raw / fullScale), clamped to ±1
     std::uint32_t buttons = 0;     ///< bit n = button n held
     std::uint64_t sequence = 0;    ///< incremented by the source on every change; 0 = never updated
+    /// \a time is a live source's (keyboard, jog pad, script): the last sign of life of the thread
+    /// it lives on, not a device's event (set by the merged input of the console, docs/input.md).
+    bool liveSource = false;
 
     bool button(int n) const { return n >= 0 && n < 32 && (buttons >> n) & 1U; }
     bool isNeutral() const;        ///< all axes exactly zero
@@ -56,7 +59,7 @@ double clampUnit(double v);
 InputSample applyInputSettings(const InputSample &sample, const InputSettings &settings);
 
 /// A thread-safe holder of the latest sample: writers replace it under a short lock, readers copy.
-/// \note The lock is held only for a 72-byte copy; never for I/O.
+/// \note The lock is held only for an 80-byte copy; never for I/O.
 class LatestSample final {
 public:
     InputSample get() const;
