@@ -555,6 +555,27 @@ private slots:
         QCOMPARE(rig->plc->supervisionLapses(), 1u);
     }
 
+    void aStalledLoopLetsThePicoWatchdogTrip()
+    {
+        // The same for the instrument: with the loop stopped, the Pico client sends no PING, so
+        // the enabled Pico trips its 250 ms watchdog and stops its motors.
+        auto rig = makeRig(true);
+        QVERIFY(rig);
+        using S = core::SystemState;
+        QVERIFY(QTest::qWaitFor([&] { return rig->state() == S::Connected; }, 10000));
+        rig->loop->request(core::Request::Enable);
+        QVERIFY(QTest::qWaitFor([&] { return rig->state() == S::Enabled && rig->pico->latest().flags.enabled; }, 5000));
+        QTest::qWait(400); // a running loop keeps it fed
+        QVERIFY(!rig->pico->latest().flags.watchdog);
+        const auto t0 = std::chrono::steady_clock::now();
+        rig->loop->stop();
+        QVERIFY(QTest::qWaitFor([&] { return rig->pico->latest().flags.watchdog; }, 2000));
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        qInfo("Pico watchdog %.0f ms after the loop stopped (supervision timeout %lld ms + 250 ms)", ms,
+              static_cast<long long>(drivers::PicoClient::kSupervisionTimeout.count()));
+        QVERIFY2(ms < drivers::PicoClient::kSupervisionTimeout.count() + 250.0 + 200.0, qPrintable(QString::number(ms)));
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

@@ -116,6 +116,7 @@ PicoAxisFaults PicoAxisFaults::fromBits(std::uint8_t b)
 struct PicoClient::Shared {
     mutable QMutex mutex;
     std::atomic<std::int64_t> keepAliveHeldUntilNs{0}; ///< self-test watchdog probe: no PING before this
+    std::atomic<std::int64_t> supervisedNs{0};          ///< last control-loop cycle that read status() (0: never)
     PicoSettings settings;
     QString clientName = QStringLiteral("surgeon-console");
     PicoSnapshot snapshot;
@@ -537,7 +538,13 @@ void PicoClient::Worker::tick()
         return;
     }
 
-    const bool held = now.time_since_epoch().count() < m_shared->keepAliveHeldUntilNs.load();
+    // The keep-alive follows the supervisor: once a control loop reads this link, a loop that has
+    // not read it for kSupervisionTimeout gets no PING from here, so an enabled Pico trips its
+    // 250 ms watchdog instead of holding the wrist with nobody watching.
+    const std::int64_t seen = m_shared->supervisedNs.load();
+    const bool loopSilent = seen != 0
+        && now.time_since_epoch().count() - seen > std::chrono::nanoseconds(PicoClient::kSupervisionTimeout).count();
+    const bool held = loopSilent || now.time_since_epoch().count() < m_shared->keepAliveHeldUntilNs.load();
     if (now >= m_nextPing && !held) {
         enqueuePing(); // skipped when 4 are unanswered: those time out first
         m_nextPing += m_pingPeriod;
@@ -773,6 +780,11 @@ PicoCommandTicket PicoClient::disable() { return submit(pico::CommandType::Disab
 PicoCommandTicket PicoClient::home() { return submit(pico::CommandType::Home, {}); }
 PicoCommandTicket PicoClient::stop() { return submit(pico::CommandType::Stop, {}); }
 PicoCommandTicket PicoClient::ping() { return submit(pico::CommandType::Ping, {}); }
+
+void PicoClient::markSupervised(std::chrono::steady_clock::time_point now) const
+{
+    m_shared->supervisedNs = now.time_since_epoch().count();
+}
 
 void PicoClient::holdKeepAlive(std::chrono::milliseconds duration)
 {

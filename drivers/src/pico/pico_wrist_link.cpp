@@ -117,6 +117,7 @@ LinkLifecycle PicoClient::lifecycle() const
 
 core::WristLinkStatus PicoClient::status(Clock::time_point now) const
 {
+    markSupervised(now); // the control loop is alive: the keep-alive may go on
     const PicoSnapshot p = latest();
     core::WristLinkStatus s;
     s.link = toLinkState(p.linkState);

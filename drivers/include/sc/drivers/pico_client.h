@@ -185,6 +185,12 @@ public:
     /// enabled Pico must report its watchdog within 250 ms. 0 ends the hold at once.
     void holdKeepAlive(std::chrono::milliseconds duration);
     static constexpr int kMaxKeepAliveHoldMs = 600;
+    /// The keep-alive follows the supervisor: once a control loop has read status() (each
+    /// cycle), no PING is sent while no loop cycle has read it for this long, so a stalled loop
+    /// makes an enabled Pico trip its watchdog. A client no loop ever read keeps pinging.
+    static constexpr std::chrono::milliseconds kSupervisionTimeout{100};
+    /// Marks \a now as a cycle of the supervising loop (status() does it).
+    void markSupervised(std::chrono::steady_clock::time_point now) const;
 
     /// Thread-safe copy of the current state.
     PicoSnapshot latest() const;
