@@ -859,7 +859,8 @@ void TstPlcClient::staleImageDetectedAcrossReads()
     QVERIFY2(m.hasMatch(), qPrintable(reason));
     QVERIFY(m.captured(2).toInt() >= 1);
     if (m.captured(3).isEmpty()) {
-        QVERIFY(m.captured(1).toInt() > 100);
+        // The rule is "more than 100 ms"; the message rounds to whole ms (100.4 ms reads "100").
+        QVERIFY(m.captured(1).toInt() >= 100);
         QVERIFY(m.captured(2).toInt() >= 3);
     }
     QVERIFY2(ms < limitMs, qPrintable(QString::number(ms)));
