@@ -84,17 +84,15 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     auto toRow = [](const SelfTestCheck &c) {
         return ui::ChecklistRow{c.id, c.group, c.title, c.limit, c.figure, c.detail, QString::fromLatin1(toString(c.verdict))};
     };
-    auto showPlan = [this, toRow](bool motion) {
-        SelfTestOptions o;
-        o.allowMotion = motion;
+    auto showPlan = [this, toRow] {
         std::vector<ui::ChecklistRow> rows;
-        for (const SelfTestCheck &c : SelfTest::plan(m_system.config(), o))
+        for (const SelfTestCheck &c : SelfTest::plan(m_system.config()))
             rows.push_back(toRow(c));
         m_selfTestPage->setPlan(rows);
     };
-    showPlan(false);
+    showPlan();
     connect(m_selfTestPage, &ui::SelfTestPage::runRequested, this, [this, showPlan](bool motion) {
-        showPlan(motion);
+        showPlan();
         QString error;
         if (!m_selfTestLauncher->start(motion, &error)) {
             m_selfTestPage->showResult(false, tr("Not started: %1").arg(error));

@@ -113,7 +113,7 @@ const char *toString(CheckVerdict verdict)
     return "?";
 }
 
-std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config, const SelfTestOptions &options)
+std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config)
 {
     const bool wrist = config.robot.activeTool == core::ToolKind::Instrument;
     const int wd = config.plc.watchdogMs;
@@ -184,14 +184,13 @@ std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config, const S
         for (SelfTestCheck &k : c)
             if (k.id.startsWith(QLatin1String("pico.")))
                 k.detail = QStringLiteral("endoscope profile: no instrument wrist");
-    (void)options;
     return c;
 }
 
 SelfTest::SelfTest(ConsoleSystem &system, SelfTestOptions options, Progress progress)
     : m_system(system), m_options(std::move(options)), m_progress(std::move(progress))
 {
-    m_checks = plan(system.config(), m_options);
+    m_checks = plan(system.config());
 }
 
 std::vector<SelfTestCheck> SelfTest::checks() const
@@ -832,8 +831,11 @@ void SelfTest::plcSoftLimitProbe()
         return t.ok() && plc->waitFor(t, 3s).ok();
     };
     if (!write(narrowed)) {
-        write(original);
-        fail(id, QStringLiteral("not written"), QStringLiteral("the narrowed SOFT_MAX could not be written and read back"));
+        const bool restored = write(original);
+        fail(id, QStringLiteral("not written"),
+             restored ? QStringLiteral("the narrowed SOFT_MAX could not be written and read back")
+                      : QStringLiteral("the narrowed SOFT_MAX could not be written, nor the original restored: do not operate, "
+                                       "re-apply the calibration"));
         return;
     }
     drivers::MoveRequest m;

@@ -66,7 +66,7 @@ public:
     /// The checks in order (a copy: safe while running).
     std::vector<SelfTestCheck> checks() const;
     /// The check list before a run: ids, titles and limits (for the GUI checklist).
-    static std::vector<SelfTestCheck> plan(const drivers::Config &config, const SelfTestOptions &options);
+    static std::vector<SelfTestCheck> plan(const drivers::Config &config);
     QString reportJsonPath() const;
     QString reportHtmlPath() const;
     QString reportSha256() const { return m_sha256; }
@@ -112,7 +112,6 @@ public:
     void abort();
     bool isRunning() const { return m_running; }
     QString outputDirectory() const { return m_dir; }
-    /// Test hook: the run's headless-only hooks (a 3D-mouse script) are not used here.
 
 signals:
     /// A check started or ended (on the GUI thread).
