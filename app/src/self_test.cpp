@@ -26,8 +26,9 @@
 #include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
-#include <QSaveFile>
 #include <QPointer>
+#include <QSaveFile>
+#include <QTemporaryDir>
 #include <QTimer>
 
 #include <opencv2/core.hpp>
@@ -169,7 +170,7 @@ std::vector<SelfTestCheck> SelfTest::plan(const drivers::Config &config)
         QStringLiteral("every end of every axis: refused by the console, nothing sent"),
         QStringLiteral("Do not operate: check the soft limits of the configuration."));
     add("limits.plc", kMotion, QStringLiteral("The PLC itself refuses a MOVE outside its soft limits"),
-        QStringLiteral("a q3 MOVE 1 mm ahead, with SOFT_MAX narrowed to 0.5 mm ahead: CMD_RESULT 4, nothing moves; SOFT_MAX restored"),
+        QStringLiteral("each end of each axis, narrowed to 0.5 mm (0.1°) around the axis, a MOVE 1 mm (0.2°) beyond: CMD_RESULT 4, nothing moves; limits restored"),
         QStringLiteral("Do not operate: the PLC program does not check its soft limits."));
     add("motion.home", kMotion, QStringLiteral("Robot homed"), QStringLiteral("READY (all axes homed) within 180 s"),
         QStringLiteral("Check the home sensors on the Homing page."));
@@ -530,12 +531,18 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
     begin(QStringLiteral("recording.space"));
     {
         drivers::RecordingSettings probeSettings = cfg.recording;
-        probeSettings.directory = QDir(m_options.outputDir).filePath(QStringLiteral("recording-probe"));
+        // A fresh directory each run, removed afterwards: a probe left by an earlier run in the
+        // same OUTDIR must not count (it tripled the measured rate once).
+        QTemporaryDir probeDir(QDir(m_options.outputDir).filePath(QStringLiteral("recording-probe-XXXXXX")));
+        probeSettings.directory = probeDir.path();
         probeSettings.minFreeBytes = 1;
         drivers::Recorder probe(probeSettings);
         probe.attach(camera);
         qint64 bytes = 0;
-        if (!probe.start()) {
+        if (!probeDir.isValid()) {
+            fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"),
+                 QStringLiteral("cannot create a probe directory in %1: %2").arg(m_options.outputDir, probeDir.errorString()));
+        } else if (!probe.start()) {
             fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"), probe.errorString());
         } else {
             std::this_thread::sleep_for(2s);
@@ -803,82 +810,139 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
 
 void SelfTest::plcSoftLimitProbe()
 {
-    // The PLC's own check, through the supervised path: its SOFT_MAX of q3 is narrowed to just
-    // above where the axis is, then an ordinary MOVE to a target inside the console's soft limits
-    // but beyond the narrowed one must come back CMD_RESULT 4 with nothing moving. A PLC that
-    // accepts it moves 1 mm inside the real limits (this runs only with motion allowed); the
-    // parameters are restored and read back either way.
+    // The PLC's own check, through the supervised path: its SOFT_MIN and SOFT_MAX of every axis
+    // are narrowed to just around where the axes are, then an ordinary MOVE to each end in turn,
+    // inside the console's soft limits but beyond the narrowed one, must come back CMD_RESULT 4
+    // with nothing moving. A PLC that accepts one moves that axis 1 mm (0.2°) inside the real
+    // limits (this runs only with motion allowed) and back; the parameters are restored and read
+    // back either way.
     const QString id = QStringLiteral("limits.plc");
     begin(id);
     drivers::ControlLoop *loop = m_system.loop();
     drivers::PlcClient *plc = m_system.plc();
     const drivers::Config &cfg = m_system.config();
     const QString origin = QStringLiteral("self-test");
-    constexpr int j = 2; // q3, the insertion: the shortest way to a limit
-    const core::JointLimits &lim = cfg.robot.joints[j];
     const drivers::ControlSnapshot s0 = loop->latest();
-    const double here = s0.measuredQ[j];
-    const double step = 0.001;
-    if (here + 2 * step > lim.softMax) {
-        skip(id, QStringLiteral("q3 too close to its soft limit for the probe"));
+    const Eigen::Vector3d here = s0.measuredQ;
+    auto stepOf = [](int j) { return j == 0 ? 0.2 * std::numbers::pi / 180.0 : 0.001; };
+    // An end the axis stands at (q3 homed fully retracted, say) cannot be probed without moving
+    // towards the real limit: it is left out and named.
+    auto probeable = [&](int j, int end) {
+        const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
+        return end < 0 ? here[j] - 2 * stepOf(j) >= lim.softMin : here[j] + 2 * stepOf(j) <= lim.softMax;
+    };
+    QStringList notProbed;
+    for (int j = 0; j < 3; ++j)
+        for (int end : {-1, +1})
+            if (!probeable(j, end))
+                notProbed << QStringLiteral("%1 %2").arg(jointName(j), end < 0 ? QStringLiteral("SOFT_MIN") : QStringLiteral("SOFT_MAX"));
+    if (notProbed.size() == 6) {
+        skip(id, QStringLiteral("every axis stands at a soft limit"));
         return;
     }
     const drivers::PlcParameters original = drivers::PlcParameters::fromRobot(cfg.robot, cfg.plc.watchdogMs);
     drivers::PlcParameters narrowed = original;
-    narrowed.axes[j].softMax = here + step / 2.0;
+    for (int j = 0; j < 3; ++j) {
+        narrowed.axes[static_cast<std::size_t>(j)].softMin = here[j] - stepOf(j) / 2.0;
+        narrowed.axes[static_cast<std::size_t>(j)].softMax = here[j] + stepOf(j) / 2.0;
+    }
     auto write = [&](const drivers::PlcParameters &p) {
         const drivers::PlcTicket t = plc->writeParameters(p);
         return t.ok() && plc->waitFor(t, 3s).ok();
     };
+    auto toReady = [&] {
+        if (loop->latest().state == S::Fault) {
+            loop->request(core::Request::ResetFault, origin);
+            pollUntil([&] { return loop->latest().state != S::Fault; }, 3s);
+        }
+        if (loop->latest().state == S::Ready)
+            return true;
+        loop->request(core::Request::Enable, origin);
+        return pollUntil([&] { return loop->latest().state == S::Ready; }, 5s);
+    };
     if (!write(narrowed)) {
         const bool restored = write(original);
         fail(id, QStringLiteral("not written"),
-             restored ? QStringLiteral("the narrowed SOFT_MAX could not be written and read back")
-                      : QStringLiteral("the narrowed SOFT_MAX could not be written, nor the original restored: do not operate, "
+             restored ? QStringLiteral("the narrowed soft limits could not be written and read back")
+                      : QStringLiteral("the narrowed soft limits could not be written, nor the original restored: do not operate, "
                                        "re-apply the calibration"));
         return;
     }
-    drivers::MoveRequest m;
-    m.target = s0.measuredQ;
-    m.target[j] = here + step;
-    m.mask = 1u << j;
-    QString why;
-    const std::uint32_t rid = loop->requestMove(m, &why, origin);
-    bool moved = false;
-    std::uint16_t result = 0;
-    if (rid != 0) {
-        // Refused by the PLC: the supervisor stops on the refused command (Fault) or returns to
-        // READY; accepted: the axis moves. Wait for either, at most 2 s.
-        pollUntil([&] {
-            const drivers::ControlSnapshot s = loop->latest();
-            moved |= std::abs(s.measuredQ[j] - here) > step / 2.0;
-            return s.state == S::Fault || moved || (s.lastMoveRequestId == rid && s.state == S::Ready && s.lastMoveWireId != s0.lastMoveWireId);
-        }, 2s);
-        std::this_thread::sleep_for(100ms);
-        const drivers::PlcSnapshot p = plc->latest();
-        result = p.cmdResult;
-        moved |= std::abs(loop->latest().measuredQ[j] - here) > step / 2.0;
-        if (moved) // a defective PLC took it: let the 1 mm move end before the drives go off
-            pollUntil([&] { return loop->latest().state != S::Moving; }, 3s);
+    QStringList accepted, unsent;
+    QJsonArray probes;
+    int refused = 0;
+    for (int j = 0; j < 3; ++j) {
+        for (int end : {-1, +1}) {
+            const QString name = QStringLiteral("%1 %2").arg(jointName(j), end < 0 ? QStringLiteral("SOFT_MIN") : QStringLiteral("SOFT_MAX"));
+            if (!probeable(j, end))
+                continue;
+            if (!toReady()) {
+                unsent << QStringLiteral("%1 (not READY: %2)").arg(name, QString::fromLatin1(core::describe(loop->latest().state)));
+                continue;
+            }
+            const drivers::ControlSnapshot before = loop->latest();
+            drivers::MoveRequest m;
+            m.target = here;
+            m.target[j] = here[j] + end * stepOf(j);
+            m.mask = static_cast<std::uint8_t>(1u << j);
+            QString why;
+            const std::uint32_t rid = loop->requestMove(m, &why, origin);
+            if (rid == 0) {
+                unsent << QStringLiteral("%1 (%2)").arg(name, why);
+                continue;
+            }
+            bool moved = false;
+            // Refused by the PLC: the supervisor stops on the refused command (Fault) or returns
+            // to READY; accepted: the axis moves. Wait for either, at most 2 s.
+            pollUntil([&] {
+                const drivers::ControlSnapshot s = loop->latest();
+                moved |= std::abs(s.measuredQ[j] - here[j]) > stepOf(j) / 2.0;
+                return s.state == S::Fault || moved
+                    || (s.lastMoveRequestId == rid && s.state == S::Ready && s.lastMoveWireId != before.lastMoveWireId);
+            }, 2s);
+            std::this_thread::sleep_for(100ms);
+            const std::uint16_t result = plc->latest().cmdResult;
+            moved |= std::abs(loop->latest().measuredQ[j] - here[j]) > stepOf(j) / 2.0;
+            if (moved) { // a defective PLC took it: let the move end, then bring the axis back
+                pollUntil([&] { return loop->latest().state != S::Moving; }, 3s);
+                if (toReady()) {
+                    drivers::MoveRequest back;
+                    back.target = here;
+                    back.mask = m.mask;
+                    // Back inside the narrowed window, which a defective PLC accepts too.
+                    if (loop->requestMove(back, &why, origin) != 0) {
+                        pollUntil([&] { return loop->latest().state == S::Moving; }, 1s);
+                        pollUntil([&] { return loop->latest().state != S::Moving; }, 3s);
+                    }
+                }
+            }
+            probes.append(QJsonObject{{QStringLiteral("limit"), name}, {QStringLiteral("cmd_result"), result}, {QStringLiteral("moved"), moved}});
+            if (moved || result != 4)
+                accepted << QStringLiteral("%1 (CMD_RESULT %2%3)").arg(name).arg(result).arg(moved ? QStringLiteral(", moved") : QString());
+            else
+                ++refused;
+        }
     }
     loop->request(core::Request::Disable, origin);
     if (loop->latest().state == S::Fault)
         loop->request(core::Request::ResetFault, origin);
     pollUntil([&] { return loop->latest().state == S::Connected; }, 3s);
     const bool restored = write(original);
-    const QString text = QStringLiteral("CMD_RESULT %1, q3 %2").arg(result).arg(moved ? QStringLiteral("moved") : QStringLiteral("did not move"));
-    const QJsonObject values{{QStringLiteral("cmd_result"), result}, {QStringLiteral("moved"), moved}};
-    if (rid == 0)
-        fail(id, QStringLiteral("not sent"), QStringLiteral("the console refused the probe: %1").arg(why), values);
-    else if (!restored)
+    QString text = QStringLiteral("%1 of %2 refused with CMD_RESULT 4").arg(refused).arg(6 - notProbed.size());
+    if (!notProbed.isEmpty())
+        text += QStringLiteral(" (%1 not probed: the axis stands at it)").arg(notProbed.join(QStringLiteral(", ")));
+    const QJsonObject values{{QStringLiteral("refused"), refused}, {QStringLiteral("probes"), probes},
+                             {QStringLiteral("not_probed"), QJsonArray::fromStringList(notProbed)}};
+    if (!restored)
         fail(id, text, QStringLiteral("the original parameters could not be restored: do not operate, re-apply the calibration"), values);
-    else if (moved || result != 4)
-        fail(id, text, QStringLiteral("the PLC accepted a MOVE outside its SOFT_MAX"), values);
+    else if (!accepted.isEmpty())
+        fail(id, text, QStringLiteral("the PLC accepted a MOVE outside its soft limits: %1").arg(accepted.join(QStringLiteral(", "))), values);
+    else if (!unsent.isEmpty())
+        fail(id, text, QStringLiteral("probe not sent: %1").arg(unsent.join(QStringLiteral(", "))), values);
     else
-        pass(id, text + QStringLiteral("; parameters restored"), values);
+        pass(id, text + QStringLiteral(", nothing moved; parameters restored"), values);
     // The moves that follow start from READY again.
-    loop->request(core::Request::Enable, origin);
-    pollUntil([&] { return loop->latest().state == S::Ready; }, 5s);
+    toReady();
 }
 
 bool SelfTest::writeReport(QString *error)
@@ -1048,6 +1112,8 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
             system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoWatchdog, true);
         else if (defect == QLatin1String("no-soft-limits"))
             system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoSoftLimits, true);
+        else if (defect == QLatin1String("no-soft-min"))
+            system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoSoftMin, true);
         else if (defect == QLatin1String("frozen-camera"))
             system.camera()->simulateStall(std::chrono::minutes(10));
         else if (defect == QLatin1String("pico-no-watchdog"))

@@ -7,12 +7,14 @@
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/keyboard_jog_input.h"
+#include "sc/drivers/spacemouse_input.h"
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/self_test_page.h"
 #include "sc/ui/camera_view.h"
+#include "fake_spnavd.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
 #include "sc/drivers/pico_simulator.h"
@@ -25,6 +27,7 @@
 #include <QFile>
 #include <QLineEdit>
 #include <QPushButton>
+#include <QScopeGuard>
 #include <QTabWidget>
 #include <QTemporaryDir>
 #include <QTest>
@@ -176,6 +179,59 @@ private slots:
         system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
         QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Teleoperation, 5000);
         system.loop()->request(core::Request::DisengageTeleop, QStringLiteral("test"));
+        system.shutdown();
+    }
+
+    void selfTestAsksForTheClutch()
+    {
+        // With a 3D mouse connected (a fake spacenavd speaking the libspnav protocol) the page's
+        // clutch check prompts the operator and passes only once the button is pressed.
+        FakeSpnavd spnavd(m_dir.filePath(QStringLiteral("spnavd-clutch.sock")).toStdString());
+        spnavd.setDeviceName("SpaceNavigator (fake)");
+        QVERIFY(spnavd.start());
+        const QByteArray previousSocket = qgetenv("SPNAV_SOCKET");
+        qputenv("SPNAV_SOCKET", QByteArray::fromStdString(spnavd.path()));
+        auto restoreSocket = qScopeGuard([&] { qputenv("SPNAV_SOCKET", previousSocket); });
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.camera.width = 640;
+        config.camera.height = 360;
+        config.recording.directory = m_dir.filePath(QStringLiteral("rec-clutch"));
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        QTRY_COMPARE_WITH_TIMEOUT(system.spaceMouse()->state(), drivers::InputLinkState::Connected, 10000);
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().state, core::SystemState::Connected, 10000);
+
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
+        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
+        tech->pinEdit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
+        ui::SelfTestPage *page = console.selfTestPage();
+        tech->tabs()->setCurrentWidget(page);
+        QTest::mouseClick(page->runButton(), Qt::LeftButton);
+        // The puck at rest passes; then the prompt, and the check waits for the button.
+        QTRY_COMPARE_WITH_TIMEOUT(page->verdictOf(QStringLiteral("input.rest")), QStringLiteral("passed"), 30000);
+        QTRY_COMPARE_WITH_TIMEOUT(page->verdictOf(QStringLiteral("input.clutch")), QStringLiteral("running"), 5000);
+        QVERIFY2(page->figureOf(QStringLiteral("input.clutch")).contains(QStringLiteral("press and release the clutch button now")),
+                 qPrintable(page->figureOf(QStringLiteral("input.clutch"))));
+        QTest::qWait(1000);
+        QCOMPARE(page->verdictOf(QStringLiteral("input.clutch")), QStringLiteral("running")); // not before the press
+        QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_self_test_clutch.png")));
+        QVERIFY(spnavd.sendButton(config.input.clutchButton, true) > 0);
+        QTest::qWait(100);
+        QVERIFY(spnavd.sendButton(config.input.clutchButton, false) > 0);
+        QTRY_COMPARE_WITH_TIMEOUT(page->verdictOf(QStringLiteral("input.clutch")), QStringLiteral("passed"), 5000);
+        QVERIFY(page->figureOf(QStringLiteral("input.clutch")).contains(QStringLiteral("button %1 seen").arg(config.input.clutchButton)));
+        QTRY_VERIFY_WITH_TIMEOUT(page->runButton()->isEnabled(), 60000);
+        QVERIFY2(page->resultLabel()->text().startsWith(QStringLiteral("Self-test passed")), qPrintable(page->resultLabel()->text()));
         system.shutdown();
     }
 

@@ -56,12 +56,18 @@ Run selfTest(const QTemporaryDir &dir, const QStringList &extra, const QMap<QStr
     return r;
 }
 
-QString verdictOf(const Run &r, const QString &id)
+QJsonObject checkOf(const Run &r, const QString &id)
 {
     for (const QJsonValue &v : r.report.value(QStringLiteral("checks")).toArray())
         if (v.toObject().value(QStringLiteral("id")).toString() == id)
-            return v.toObject().value(QStringLiteral("verdict")).toString();
-    return QStringLiteral("(absent)");
+            return v.toObject();
+    return {};
+}
+
+QString verdictOf(const Run &r, const QString &id)
+{
+    const QJsonObject c = checkOf(r, id);
+    return c.isEmpty() ? QStringLiteral("(absent)") : c.value(QStringLiteral("verdict")).toString();
 }
 
 QString instrumentConfig(const QTemporaryDir &dir)
@@ -104,6 +110,9 @@ private slots:
         QVERIFY2(r.events.contains(sha), "the report's SHA-256 is not in the event log");
         QVERIFY(r.report.value(QStringLiteral("config_sha256")).toString().size() == 64);
         QVERIFY(!r.report.value(QStringLiteral("git_revision")).toString().isEmpty());
+        // The probe recording is measured and removed: the report directory holds the report.
+        QCOMPARE(QDir(dir.filePath(QStringLiteral("report"))).entryList(QDir::AllEntries | QDir::NoDotAndDotDot),
+                 QStringList({QStringLiteral("self-test.html"), QStringLiteral("self-test.json")}));
     }
 
     void withMotionHomesAndMovesEachAxis()
@@ -114,6 +123,11 @@ private slots:
         for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry", "pico.watchdog", "limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
             QVERIFY2(verdictOf(r, QLatin1String(id)) == QLatin1String("passed"), id);
         QVERIFY(r.events.contains("\"to\":\"Moving\""));
+        // Every end of every axis was probed on the PLC, each refused.
+        const QJsonObject plcLimits = checkOf(r, QStringLiteral("limits.plc")).value(QStringLiteral("values")).toObject();
+        QCOMPARE(plcLimits.value(QStringLiteral("refused")).toInt(), 6);
+        QCOMPARE(plcLimits.value(QStringLiteral("probes")).toArray().size(), 6);
+        QVERIFY(plcLimits.value(QStringLiteral("not_probed")).toArray().isEmpty());
     }
 
     void eachDefectFailsItsCheck_data()
@@ -128,6 +142,7 @@ private slots:
         QTest::newRow("Pico without watchdog") << "pico-no-watchdog" << true << "" << "pico.watchdog" << false;
         QTest::newRow("drifting 3D mouse") << "" << false << "0 0.2 0 0 0 0 0 0\n4000 0.2 0 0 0 0 0 0\n" << "input.rest" << false;
         QTest::newRow("PLC soft limit not enforced") << "no-soft-limits" << false << "" << "limits.plc" << true;
+        QTest::newRow("PLC checks SOFT_MAX only") << "no-soft-min" << false << "" << "limits.plc" << true;
     }
     void eachDefectFailsItsCheck()
     {

@@ -97,6 +97,12 @@ QString SelfTestPage::verdictOf(const QString &id) const
     return r < 0 ? QString() : m_table->item(r, VerdictColumn)->data(Qt::UserRole).toString();
 }
 
+QString SelfTestPage::figureOf(const QString &id) const
+{
+    const int r = rowOf(id);
+    return r < 0 ? QString() : m_table->item(r, FigureColumn)->text();
+}
+
 void SelfTestPage::setPlan(const std::vector<ChecklistRow> &rows)
 {
     m_table->setRowCount(0);

@@ -122,6 +122,7 @@ struct PlcSimulator::Impl {
     bool stale = false;
     std::atomic<bool> noWatchdog{false}; ///< PlcSimDefect::NoWatchdog
     std::atomic<bool> noSoftLimits{false}; ///< PlcSimDefect::NoSoftLimits
+    std::atomic<bool> noSoftMin{false};    ///< PlcSimDefect::NoSoftMin
     std::atomic<bool> frozen{false};
     std::atomic<int> latencyMs{0};
     std::atomic<bool> dropRequested{false};
@@ -617,7 +618,7 @@ struct PlcSimulator::Impl {
                     return R::NotHomed;
             for (std::size_t i = 0; i < 3; ++i)
                 if ((mask & (1u << i)) && !noSoftLimits
-                    && (target[i] < reg32(icd::hr::SoftMin, i) || target[i] > reg32(icd::hr::SoftMax, i)))
+                    && ((!noSoftMin && target[i] < reg32(icd::hr::SoftMin, i)) || target[i] > reg32(icd::hr::SoftMax, i)))
                     return R::OutOfRange;
         }
         if (armStream) {
@@ -1102,6 +1103,7 @@ void PlcSimulator::setDefect(PlcSimDefect defect, bool active)
     switch (defect) {
     case PlcSimDefect::NoWatchdog: d->noWatchdog = active; break;
     case PlcSimDefect::NoSoftLimits: d->noSoftLimits = active; break;
+    case PlcSimDefect::NoSoftMin: d->noSoftMin = active; break;
     }
 }
 

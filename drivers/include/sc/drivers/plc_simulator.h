@@ -69,6 +69,7 @@ enum class PlcSimFault {
 enum class PlcSimDefect {
     NoWatchdog,   ///< HEARTBEAT unchanged never trips WATCHDOG
     NoSoftLimits, ///< a MOVE outside [SOFT_MIN, SOFT_MAX] is accepted (no CMD_RESULT 4)
+    NoSoftMin,    ///< only SOFT_MAX is checked: a MOVE below SOFT_MIN is accepted
 };
 
 class PlcSimulator final {

@@ -48,6 +48,8 @@ public:
     QLabel *resultLabel() const { return m_result; }       ///< "selfTestResult"
     /// The verdict shown for check \a id ("" when absent).
     QString verdictOf(const QString &id) const;
+    /// The figure shown for check \a id: the measured value, or a prompt while it runs.
+    QString figureOf(const QString &id) const;
 
 signals:
     void runRequested(bool allowMotion);
