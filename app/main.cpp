@@ -7,6 +7,7 @@
 #include "set_pin.h"
 #include "startup.h"
 #include "validation_run.h"
+#include "window_placement.h"
 
 #include "sc/ui/main_window.h"
 
@@ -93,9 +94,9 @@ int main(int argc, char *argv[])
         return 2;
     }
     sc::app::ConsoleWindow ui(system);
-    ui.window()->resize(1280, 720);
-    ui.window()->show();
+    sc::app::showConsoleWindow(ui.window(), parsed.options->fullscreen || config.ui.fullscreen);
     const int code = QApplication::exec();
+    sc::app::saveConsoleWindowGeometry(ui.window());
     system.shutdown();
     return code;
 }

@@ -34,8 +34,10 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         QStringLiteral("OUTDIR"));
     const QCommandLineOption allowMotion(QStringLiteral("allow-motion"),
         QStringLiteral("With --self-test: home and make the small test moves (without it nothing moves)."));
+    const QCommandLineOption fullscreen(QStringLiteral("fullscreen"),
+        QStringLiteral("Open the window full screen on the primary screen (also ui.fullscreen in the configuration)."));
     p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin,
-                  selfTest, allowMotion});
+                  selfTest, allowMotion, fullscreen});
 
     ParseOutcome out;
     if (!p.parse(arguments)) {
@@ -108,11 +110,15 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         return fail(QStringLiteral("--allow-motion needs --self-test OUTDIR"));
     if (o.headless && o.scenario.isEmpty() && o.validateDir.isEmpty() && o.selfTestDir.isEmpty())
         return fail(QStringLiteral("--headless needs --scenario FILE, --validate OUTDIR or --self-test OUTDIR: without a window there is nothing else to run"));
+    o.fullscreen = p.isSet(fullscreen);
+    if (o.fullscreen && (o.headless || !o.validateDir.isEmpty() || !o.selfTestDir.isEmpty()))
+        return fail(QStringLiteral("--fullscreen needs a window: not with --headless, --validate or --self-test"));
     o.setPin = p.isSet(setPin);
     if (o.setPin) {
         if (o.configPath.isEmpty())
             return fail(QStringLiteral("--set-pin needs --config FILE: the PIN is stored in the configuration file"));
-        if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || !o.selfTestDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty())
+        if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || !o.selfTestDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty()
+            || o.fullscreen)
             return fail(QStringLiteral("--set-pin takes only --config FILE"));
     }
     out.options = o;

@@ -25,6 +25,7 @@ struct ConsoleOptions {
     bool headless = false;
     QString selfTestDir;                  ///< --self-test OUTDIR
     bool allowMotion = false;             ///< --allow-motion: the self-test may home and move
+    bool fullscreen = false;              ///< --fullscreen: the window full screen (or ui.fullscreen)
     bool setPin = false;                  ///< --set-pin: set the technician PIN in configPath, then exit
 };
 

@@ -70,6 +70,8 @@ private slots:
         QTest::newRow("self-test with scenario") << QStringList{"--self-test", "x", "--scenario", "y"} << "cannot be combined";
         QTest::newRow("set-pin without config") << QStringList{"--set-pin"} << "--set-pin needs --config FILE";
         QTest::newRow("set-pin with more") << QStringList{"--set-pin", "--config", "x.json", "--simulate"} << "--set-pin takes only --config FILE";
+        QTest::newRow("fullscreen headless") << QStringList{"--fullscreen", "--self-test", "x", "--simulate"} << "--fullscreen needs a window";
+        QTest::newRow("fullscreen set-pin") << QStringList{"--set-pin", "--config", "x.json", "--fullscreen"} << "--set-pin takes only --config FILE";
         // A scenario that is not a regular file is a bad file (exit 2), refused without reading it.
         QTest::newRow("scenario device") << QStringList{"--headless", "--scenario", "/dev/zero"}
                                          << "/dev/zero: cannot read the scenario: it is a character device, not a regular file";

@@ -424,7 +424,12 @@ Config parse(const QJsonObject &root)
             refuse(safety.keyPath(QStringLiteral("require_self_test")), describe(rule), QStringLiteral("must be \"off\", \"warn\" or \"block\""));
         safety.rejectUnknown({QStringLiteral("require_self_test")});
     }
-    top.rejectUnknown({QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
+    if (root.contains(QStringLiteral("ui"))) { // optional, like safety
+        const Reader ui = top.object(QStringLiteral("ui"));
+        c.ui.fullscreen = ui.boolean(QStringLiteral("fullscreen"));
+        ui.rejectUnknown({QStringLiteral("fullscreen")});
+    }
+    top.rejectUnknown({QStringLiteral("ui"), QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
                        QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
                        QStringLiteral("input"), QStringLiteral("teleop"), QStringLiteral("validation"),
                        QStringLiteral("technician")});
@@ -690,6 +695,7 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                 c.safety.requireSelfTest == SafetySettings::SelfTestRule::Off    ? QStringLiteral("off")
                                                 : c.safety.requireSelfTest == SafetySettings::SelfTestRule::Block ? QStringLiteral("block")
                                                                                                                   : QStringLiteral("warn")}}},
+        {QStringLiteral("ui"), QJsonObject{{QStringLiteral("fullscreen"), c.ui.fullscreen}}},
         {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_hash"), c.technician.pinHash},
                                                    {QStringLiteral("max_attempts"), c.technician.maxAttempts},
                                                    {QStringLiteral("lockout_s"), c.technician.lockoutS}}},

@@ -101,6 +101,11 @@ struct SafetySettings {
     SelfTestRule requireSelfTest = SelfTestRule::Warn;
 };
 
+struct UiSettings {
+    /// Open full screen (the operating-room monitor) instead of maximised; `--fullscreen` too.
+    bool fullscreen = false;
+};
+
 struct Config {
     static constexpr int kSchemaVersion = 2; ///< 2: Argon2id PIN hash (1 is read, its PIN dropped)
     int schemaVersion = kSchemaVersion;
@@ -115,6 +120,7 @@ struct Config {
     ValidationSettings validation;
     TechnicianSettings technician;
     SafetySettings safety;
+    UiSettings ui;
 };
 
 /// A configuration refused: which key, what value, and why.
