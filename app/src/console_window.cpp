@@ -20,7 +20,7 @@
 #include "sc/ui/validation_page.h"
 #include "sc/drivers/spacemouse_input.h"
 
-#include <QTabWidget>
+#include "sc/ui/page_navigator.h"
 #include "sc/drivers/plc_client.h"
 #include "sc/drivers/plc_parameters.h"
 
@@ -58,13 +58,13 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     auto *inputPanel = new ui::InputSettingsPanel;
     inputPanel->setSettings(system.config().input);
     inputPanel->setSource(system.spaceMouse());
-    tech->tabs()->addTab(inputPanel, tr("3D &mouse"));
+    tech->pages()->addPage(inputPanel, tr("3D &mouse"));
     auto *jog = new ui::JogPad;
     jog->setInput(system.keyboard());
-    tech->tabs()->addTab(jog, tr("&Jog"));
+    tech->pages()->addPage(jog, tr("&Jog"));
     // The functional validation: in process, through the console's own control loop.
     m_validation = new ui::ValidationPage;
-    tech->tabs()->addTab(m_validation, tr("&Validation"));
+    tech->pages()->addPage(m_validation, tr("&Validation"));
     m_validationLauncher = new ValidationLauncher(system, this);
     connect(m_validation, &ui::ValidationPage::runRequested, this, [this](const QString &mode, bool scurve) {
         QString error;
@@ -79,7 +79,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
             });
     // The pre-operative self-test: the same code as --self-test, through this console's loop.
     m_selfTestPage = new ui::SelfTestPage;
-    tech->tabs()->addTab(m_selfTestPage, tr("Self-&test"));
+    tech->pages()->addPage(m_selfTestPage, tr("Self-&test"));
     m_selfTestLauncher = new SelfTestLauncher(system, this);
     auto toRow = [](const SelfTestCheck &c) {
         return ui::ChecklistRow{c.id, c.group, c.title, c.limit, c.figure, c.detail, QString::fromLatin1(toString(c.verdict))};

@@ -28,7 +28,7 @@
 #include <QLineEdit>
 #include <QPushButton>
 #include <QScopeGuard>
-#include <QTabWidget>
+#include "sc/ui/page_navigator.h"
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -158,7 +158,7 @@ private slots:
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
         ui::SelfTestPage *page = console.selfTestPage();
-        tech->tabs()->setCurrentWidget(page);
+        tech->pages()->setCurrentWidget(page);
         QCOMPARE(page->verdictOf(QStringLiteral("plc.watchdog")), QStringLiteral("pending"));
         QTest::mouseClick(page->runButton(), Qt::LeftButton);
         QVERIFY(!page->runButton()->isEnabled());
@@ -215,7 +215,7 @@ private slots:
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
         ui::SelfTestPage *page = console.selfTestPage();
-        tech->tabs()->setCurrentWidget(page);
+        tech->pages()->setCurrentWidget(page);
         QTest::mouseClick(page->runButton(), Qt::LeftButton);
         // The puck at rest passes; then the prompt, and the check waits for the button.
         QTRY_COMPARE_WITH_TIMEOUT(page->verdictOf(QStringLiteral("input.rest")), QStringLiteral("passed"), 30000);
@@ -280,7 +280,7 @@ private slots:
 
         // Calibration: an invalid value is refused naming its key and nothing reaches the PLC; a
         // valid one is written to the PLC and read back.
-        tech->tabs()->setCurrentWidget(tech->calibrationPage());
+        tech->pages()->setCurrentWidget(tech->calibrationPage());
         auto *softMax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q3.soft_max_mm")));
         auto *vmax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q1.max_velocity_deg_s")));
         QVERIFY(softMax && vmax);

@@ -22,7 +22,7 @@
 #include <QLineEdit>
 #include <QPlainTextEdit>
 #include <QPushButton>
-#include <QTabWidget>
+#include "sc/ui/page_navigator.h"
 #include <QTableWidget>
 #include <QImage>
 #include <QJsonArray>
@@ -265,7 +265,7 @@ private slots:
         app::ValidationLauncher *launcher = console.validationLauncher();
         QVERIFY(page && launcher);
         auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
-        QCOMPARE(tech->tabs()->tabText(tech->tabs()->indexOf(page)), QStringLiteral("&Validation"));
+        QCOMPARE(tech->pages()->pageTitle(tech->pages()->indexOf(page)), QStringLiteral("&Validation"));
         const int plcClients = system.plcSimulator()->connectionCount();
 
         QSignalSpy finished(launcher, &app::ValidationLauncher::finished);
@@ -322,7 +322,7 @@ private slots:
         tech->pinEdit()->setText(QStringLiteral("246810"));
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
-        tech->tabs()->setCurrentWidget(page);
+        tech->pages()->setCurrentWidget(page);
         QTest::qWait(200);
         QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));
 

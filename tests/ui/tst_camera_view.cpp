@@ -3,6 +3,9 @@
 // overlay; no repaint while hidden. Grabs go to SURGEON_TEST_ARTIFACTS.
 #include "sc/drivers/camera_source.h"
 #include "sc/ui/camera_view.h"
+#include "sc/drivers/synthetic_scene.h"
+
+#include <cmath>
 
 #include <QApplication>
 #include <QRegularExpression>
@@ -225,6 +228,57 @@ private slots:
         o.recording = false;
         view.setOverlay(o);
         QVERIFY(!view.overlayLines().join(QLatin1Char(' ')).contains(QLatin1String("REC")));
+    }
+
+    void sceneMarkingsClearOfTheOverlay_data()
+    {
+        QTest::addColumn<QSize>("frame");
+        QTest::addColumn<QSize>("view");
+        // The console's camera area at 1280×720 and 1920×1080, a 4:3 camera, a narrow window.
+        QTest::newRow("1280x720 in 822x556") << QSize(1280, 720) << QSize(822, 556);
+        QTest::newRow("1920x1080 in 1460x900") << QSize(1920, 1080) << QSize(1460, 900);
+        QTest::newRow("640x480 in 822x556") << QSize(640, 480) << QSize(822, 556);
+        QTest::newRow("1280x720 in 560x420") << QSize(1280, 720) << QSize(560, 420);
+    }
+    void sceneMarkingsClearOfTheOverlay()
+    {
+        // The synthetic scene's frame number, time and index code sit where no overlay box does,
+        // with every box shown (state, recording, frame rate, insertion, the longest tip text).
+        QFETCH(QSize, frame);
+        QFETCH(QSize, view);
+        CameraSettings settings = smallSynthetic();
+        settings.width = frame.width();
+        settings.height = frame.height();
+        CameraSource cam(settings);
+        CameraView v;
+        v.resize(view);
+        v.setSource(&cam);
+        CameraOverlay o;
+        o.stateText = QStringLiteral("TELEOPERATION");
+        o.insertion_mm = -123.4;
+        o.tip_mm = {-300.0, -300.0, -300.0};
+        o.recording = true;
+        o.recordingSeconds = 3600.0 * 9;
+        v.setOverlay(o);
+        v.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&v));
+        QVERIFY(cam.start());
+        QTRY_COMPARE_WITH_TIMEOUT(v.display(), CameraView::Display::Picture, 5000);
+        const QRect image = v.imageRect();
+        const cv::Rect m = sc::drivers::SyntheticScene::markingsRect(frame.width(), frame.height());
+        const double sx = double(image.width()) / frame.width(), sy = double(image.height()) / frame.height();
+        const QRect markings(image.left() + int(m.x * sx), image.top() + int(m.y * sy), int(std::ceil(m.width * sx)),
+                             int(std::ceil(m.height * sy)));
+        QVERIFY(image.contains(markings));
+        const QList<QRect> boxes = v.overlayRects();
+        QCOMPARE(boxes.size(), 5);
+        for (const QRect &b : boxes)
+            QVERIFY2(!b.intersects(markings), qPrintable(QStringLiteral("overlay box %1,%2 %3x%4 covers the scene's markings %5,%6 %7x%8")
+                                                              .arg(b.x()).arg(b.y()).arg(b.width()).arg(b.height())
+                                                              .arg(markings.x()).arg(markings.y()).arg(markings.width()).arg(markings.height())));
+        // The markings are really there: the index code decodes from the frame shown.
+        QTRY_VERIFY_WITH_TIMEOUT(v.shownFrameIndex() > 0, 5000);
+        grabTo(v, QStringLiteral("camera-view-markings-%1x%2.png").arg(view.width()).arg(view.height()));
     }
 
     void noRepaintWhileHidden()

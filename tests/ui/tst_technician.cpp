@@ -20,7 +20,7 @@
 #include <QListWidget>
 #include <QPushButton>
 #include <QSignalSpy>
-#include <QTabWidget>
+#include "sc/ui/page_navigator.h"
 #include <QTableWidget>
 #include <QTemporaryDir>
 #include <QTest>
@@ -78,7 +78,7 @@ private slots:
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         QVERIFY(!panel.isUnlocked());
         QVERIFY(panel.pinPage()->isVisible());
-        QVERIFY(!panel.tabs()->isVisible());
+        QVERIFY(!panel.pages()->isVisible());
 
         // Only digits are accepted by the field.
         QTest::keyClicks(panel.pinEdit(), QStringLiteral("12ab"));
@@ -105,7 +105,7 @@ private slots:
         typePin(panel, kPin);
         QVERIFY(panel.isUnlocked());
         QCOMPARE(unlocked.count(), 1);
-        QVERIFY(panel.tabs()->isVisible());
+        QVERIFY(panel.pages()->isVisible());
 
         // Logout button (keyboard mnemonic Alt+O) locks again.
         QTest::mouseClick(panel.logoutButton(), Qt::LeftButton);
@@ -211,7 +211,7 @@ private slots:
 
         change(kPin, QStringLiteral("975310"), QStringLiteral("975310"));
         QCOMPARE(finished.takeLast().at(0).toBool(), true);
-        QVERIFY(panel.tabs()->isVisible());
+        QVERIFY(panel.pages()->isVisible());
         // Saved: the file now verifies the new PIN only, is owner-only, and no PIN is in it or in the log.
         auto reloaded = sc::drivers::ConfigStore::load(path);
         QVERIFY(std::holds_alternative<sc::drivers::Config>(reloaded));
@@ -270,7 +270,7 @@ private slots:
         panel.show();
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         typePin(panel, kPin);
-        panel.tabs()->setCurrentWidget(panel.calibrationPage());
+        panel.pages()->setCurrentWidget(panel.calibrationPage());
         QSignalSpy saved(&panel, &TechnicianPanel::configSaved);
         QSignalSpy apply(&panel, &TechnicianPanel::applyToPlcRequested);
 
@@ -346,7 +346,7 @@ private slots:
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         typePin(panel, kPin);
         QVERIFY(panel.isUnlocked());
-        panel.tabs()->setCurrentWidget(panel.homingPage());
+        panel.pages()->setCurrentWidget(panel.homingPage());
 
         sc::drivers::ControlSnapshot s;
         s.state = sc::core::SystemState::Connected;
@@ -411,7 +411,7 @@ private slots:
         panel.show();
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         typePin(panel, kPin);
-        panel.tabs()->setCurrentWidget(panel.diagnosticsPage());
+        panel.pages()->setCurrentWidget(panel.diagnosticsPage());
         sc::drivers::ControlSnapshot s;
         for (int a = 0; a < 44; ++a)
             s.plcRegisters[static_cast<std::size_t>(a)] = static_cast<std::uint16_t>(a * 1000 + 7);
@@ -466,7 +466,7 @@ private slots:
         QCOMPARE(plot->pointCount(), 0); // hidden: nothing drawn
         QVERIFY(plot->sampleCount() <= plot->capacity());
         QVERIFY2(plot->sampleCount() >= 200 && plot->sampleCount() <= 310, qPrintable(QString::number(plot->sampleCount())));
-        panel.tabs()->setCurrentWidget(panel.plotsPage());
+        panel.pages()->setCurrentWidget(panel.plotsPage());
         QTRY_VERIFY(plot->pointCount() > 0);
         QVERIFY(plot->pointCount() <= 6 * plot->capacity());
         // 5000 more: the buffer does not grow.
@@ -497,6 +497,35 @@ private slots:
         QVERIFY(panel.grab().save(artifact("technician_plots.png")));
     }
 
+    void plotDerivativesNeedHistory()
+    {
+        // q1 turns at 0.5 rad/s, stops during a 2 s gap in the samples (a hidden window, a
+        // stalled loop), then turns the other way. The acceleration is differentiated only
+        // between close samples: no −14 rad/s² artifact across the gap, and the axis scales to
+        // the real data (0), not to it.
+        sc::ui::JointPlot plot(nullptr, 10.0, 30.0);
+        plot.resize(600, 500);
+        plot.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&plot));
+        const auto t0 = std::chrono::steady_clock::now();
+        auto sample = [&](int ms, double qd) {
+            sc::drivers::ControlSnapshot s;
+            s.time = t0 + std::chrono::milliseconds(ms);
+            s.measuredQd = {qd, 0.0, 0.0};
+            s.setpointQd = s.measuredQd;
+            plot.append(s);
+        };
+        for (int ms = 0; ms <= 2000; ms += 40)
+            sample(ms, 0.5);
+        for (int ms = 4000; ms <= 6000; ms += 40)
+            sample(ms, -0.5);
+        plot.refresh();
+        const auto [lo, hi] = plot.yRange(2);
+        QVERIFY2(lo >= -1.0 && hi <= 1.0, qPrintable(QStringLiteral("acceleration axis %1..%2 °/s²").arg(lo).arg(hi)));
+        const auto [vlo, vhi] = plot.yRange(1);
+        QVERIFY(vlo < -28.0 && vhi > 28.0); // ±0.5 rad/s = ±28.6 °/s is drawn
+    }
+
     void eventLogFilters()
     {
         sc::drivers::EventLog log;
@@ -508,7 +537,7 @@ private slots:
         panel.show();
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         typePin(panel, kPin);
-        panel.tabs()->setCurrentWidget(panel.logPage());
+        panel.pages()->setCurrentWidget(panel.logPage());
         log.log(sc::drivers::EventKind::Link, QStringLiteral("pico"), QStringLiteral("Pico link lost"));
         QListWidget *list = panel.eventList();
         auto visible = [list] {

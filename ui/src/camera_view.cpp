@@ -28,15 +28,6 @@ QString reasonFor(CameraSource::State state, const QString &reason)
     return reason;
 }
 
-/// Text with a translucent dark box behind it, readable over any picture.
-void boxedText(QPainter &p, const QPoint &topLeft, const QString &text, const QColor &colour)
-{
-    const QFontMetrics fm(p.font());
-    const QRect r(topLeft, QSize(fm.horizontalAdvance(text) + 12, fm.height() + 6));
-    p.fillRect(r, QColor(0, 0, 0, 150));
-    p.setPen(colour);
-    p.drawText(r, Qt::AlignCenter, text);
-}
 
 } // namespace
 
@@ -231,18 +222,25 @@ void CameraView::paintEvent(QPaintEvent *)
     paintOverlay(p);
 }
 
-void CameraView::paintOverlay(QPainter &p)
+QFont CameraView::overlayFont() const
 {
     QFont f = font();
     f.setPixelSize(std::clamp(height() / 26, 11, 22));
     f.setBold(true);
-    p.setFont(f);
-    const QFontMetrics fm(f);
+    return f;
+}
+
+QList<CameraView::OverlayBox> CameraView::overlayBoxes() const
+{
+    const QFontMetrics fm(overlayFont());
     const int lineH = fm.height() + 10;
     const int margin = 8;
-
+    auto box = [&](const QPoint &topLeft, const QString &text, const QColor &colour) {
+        return OverlayBox{QRect(topLeft, QSize(fm.horizontalAdvance(text) + 12, fm.height() + 6)), text, colour};
+    };
+    QList<OverlayBox> boxes;
     if (!m_overlay.stateText.isEmpty())
-        boxedText(p, QPoint(margin, margin), m_overlay.stateText, m_overlay.stateColor);
+        boxes << box(QPoint(margin, margin), m_overlay.stateText, m_overlay.stateColor);
 
     // Top right: recording indicator, then the measured frame rate.
     int y = margin;
@@ -250,29 +248,49 @@ void CameraView::paintOverlay(QPainter &p)
         const QString rec = QStringLiteral("REC %1").arg(clockText(m_overlay.recordingSeconds));
         const int w = fm.horizontalAdvance(rec) + 12;
         const int dot = fm.height() - 4;
-        const QRect box(width() - margin - w - dot - 8, y, w + dot + 8, fm.height() + 6);
-        p.fillRect(box, QColor(0, 0, 0, 150));
-        p.setRenderHint(QPainter::Antialiasing, true);
-        p.setPen(Qt::NoPen);
-        p.setBrush(QColor(230, 20, 20));
-        p.drawEllipse(QRect(box.left() + 6, box.top() + (box.height() - dot) / 2, dot, dot));
-        p.setRenderHint(QPainter::Antialiasing, false);
-        p.setPen(Qt::white);
-        p.drawText(box.adjusted(dot + 8, 0, 0, 0), Qt::AlignCenter, rec);
+        boxes << OverlayBox{QRect(width() - margin - w - dot - 8, y, w + dot + 8, fm.height() + 6), rec, Qt::white, true};
         y += lineH;
     }
     if (m_source) {
         const QString fps = QStringLiteral("%1 fps").arg(m_fps, 0, 'f', 1);
-        boxedText(p, QPoint(width() - margin - fm.horizontalAdvance(fps) - 12, y), fps, QColor(200, 255, 200));
+        boxes << box(QPoint(width() - margin - fm.horizontalAdvance(fps) - 12, y), fps, QColor(200, 255, 200));
     }
 
     // Bottom left: insertion depth and tip position.
     if (m_overlay.showKinematics) {
         const QStringList lines = overlayLines();
-        const QString depth = lines.value(lines.size() - 2);
-        const QString tip = lines.value(lines.size() - 1);
-        boxedText(p, QPoint(margin, height() - margin - 2 * lineH), depth, Qt::white);
-        boxedText(p, QPoint(margin, height() - margin - lineH), tip, Qt::white);
+        boxes << box(QPoint(margin, height() - margin - 2 * lineH), lines.value(lines.size() - 2), Qt::white);
+        boxes << box(QPoint(margin, height() - margin - lineH), lines.value(lines.size() - 1), Qt::white);
+    }
+    return boxes;
+}
+
+QList<QRect> CameraView::overlayRects() const
+{
+    QList<QRect> rects;
+    for (const OverlayBox &b : overlayBoxes())
+        rects << b.rect;
+    return rects;
+}
+
+void CameraView::paintOverlay(QPainter &p)
+{
+    p.setFont(overlayFont());
+    const QFontMetrics fm(p.font());
+    for (const OverlayBox &b : overlayBoxes()) {
+        p.fillRect(b.rect, QColor(0, 0, 0, 150));
+        QRect textRect = b.rect;
+        if (b.recordingDot) {
+            const int dot = fm.height() - 4;
+            p.setRenderHint(QPainter::Antialiasing, true);
+            p.setPen(Qt::NoPen);
+            p.setBrush(QColor(230, 20, 20));
+            p.drawEllipse(QRect(b.rect.left() + 6, b.rect.top() + (b.rect.height() - dot) / 2, dot, dot));
+            p.setRenderHint(QPainter::Antialiasing, false);
+            textRect.adjust(dot + 8, 0, 0, 0);
+        }
+        p.setPen(b.colour);
+        p.drawText(textRect, Qt::AlignCenter, b.text);
     }
 }
 

@@ -3,7 +3,6 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
-#include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
 #include <QHBoxLayout>
@@ -37,7 +36,7 @@ class AxisBar final : public QWidget {
 public:
     explicit AxisBar(QWidget *parent = nullptr) : QWidget(parent)
     {
-        setMinimumSize(160, 28);
+        setMinimumSize(160, 22);
         setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
     }
     void setValue(double v)
@@ -89,32 +88,44 @@ void InputSettingsPanel::buildUi()
     setStyleSheet(QStringLiteral(
         "QCheckBox::indicator { width: 24px; height: 24px; border: 2px solid #5c8fb3; border-radius: 4px;"
         " background: #1b242d; }"
-        "QCheckBox::indicator:checked { background: #3d9be9; border-color: #9fd0ff; }"));
+        "QCheckBox::indicator:checked { background: #3d9be9; border-color: #9fd0ff; }"
+        // Compact rows: the whole page fits the technician area at 1280×720.
+        "QComboBox, QDoubleSpinBox { font-size: 11pt; min-height: 22px; max-height: 26px; }"
+        "QGroupBox { font-size: 11pt; margin-top: 16px; padding: 0px 4px 0px 4px; }"));
     auto *root = new QVBoxLayout(this);
+    root->setContentsMargins(0, 0, 0, 0);
+    root->setSpacing(2);
 
     auto *scaleBox = new QGroupBox(tr("Scale"), this);
-    auto *scaleForm = new QFormLayout(scaleBox);
+    auto *scaleForm = new QGridLayout(scaleBox);
     m_fullScale = new QDoubleSpinBox(scaleBox);
     m_fullScale->setObjectName(QStringLiteral("fullScale"));
     m_fullScale->setRange(10.0, 10000.0);
     m_fullScale->setDecimals(0);
     m_fullScale->setSingleStep(10.0);
     m_fullScale->setToolTip(tr("Raw device value that gives full deflection (spacenavd reports about ±350)"));
-    scaleForm->addRow(tr("Full scale (raw units)"), m_fullScale);
+    scaleForm->addWidget(new QLabel(tr("Full scale (raw units)"), scaleBox), 0, 0);
+    scaleForm->addWidget(m_fullScale, 0, 1);
     m_deadBand = new QDoubleSpinBox(scaleBox);
     m_deadBand->setObjectName(QStringLiteral("deadBand"));
     m_deadBand->setRange(0.0, 0.5);
     m_deadBand->setDecimals(2);
     m_deadBand->setSingleStep(0.01);
     m_deadBand->setToolTip(tr("Normalised deflection ignored around zero; the rest is rescaled to reach ±1"));
-    scaleForm->addRow(tr("Dead band"), m_deadBand);
-    m_dominant = new QCheckBox(tr("Dominant axis only (largest translation and largest rotation)"), scaleBox);
+    scaleForm->addWidget(new QLabel(tr("Dead band"), scaleBox), 0, 2);
+    scaleForm->addWidget(m_deadBand, 0, 3);
+    m_dominant = new QCheckBox(tr("Dominant axis only"), scaleBox);
+    m_dominant->setToolTip(tr("Pass only the largest translation and the largest rotation"));
+    m_dominant->setMinimumWidth(m_dominant->sizeHint().width());
     m_dominant->setObjectName(QStringLiteral("dominantAxis"));
-    scaleForm->addRow(m_dominant);
+    scaleForm->addWidget(m_dominant, 0, 4);
+    scaleForm->setColumnStretch(1, 1);
+    scaleForm->setColumnStretch(3, 1);
     root->addWidget(scaleBox);
 
     auto *axesBox = new QGroupBox(tr("Axes"), this);
     auto *grid = new QGridLayout(axesBox);
+    grid->setVerticalSpacing(0);
     grid->addWidget(new QLabel(tr("Output"), axesBox), 0, 0);
     grid->addWidget(new QLabel(tr("Takes device axis"), axesBox), 0, 1);
     grid->addWidget(new QLabel(tr("Invert"), axesBox), 0, 2);
@@ -145,7 +156,7 @@ void InputSettingsPanel::buildUi()
 
     auto *buttonsBox = new QGroupBox(tr("Buttons"), this);
     auto *buttonsLayout = new QVBoxLayout(buttonsBox);
-    auto *assign = new QFormLayout;
+    auto *assign = new QHBoxLayout;
     auto makeButtonCombo = [&](const QString &objectName) {
         auto *box = new QComboBox(buttonsBox);
         box->setObjectName(objectName);
@@ -157,34 +168,37 @@ void InputSettingsPanel::buildUi()
     m_clutch = makeButtonCombo(QStringLiteral("clutchButton"));
     m_grip = makeButtonCombo(QStringLiteral("gripButton"));
     m_estop = makeButtonCombo(QStringLiteral("estopButton"));
-    assign->addRow(tr("Clutch (hold to move)"), m_clutch);
-    assign->addRow(tr("Grip"), m_grip);
-    assign->addRow(tr("E-stop"), m_estop);
+    for (auto [label, box] : {std::pair{tr("Clutch (hold to move)"), m_clutch}, std::pair{tr("Grip"), m_grip}, std::pair{tr("E-stop"), m_estop}}) {
+        assign->addWidget(new QLabel(label, buttonsBox));
+        assign->addWidget(box, 1);
+    }
     buttonsLayout->addLayout(assign);
     auto *leds = new QHBoxLayout;
     for (int b = 0; b < kIndicatedButtons; ++b) {
         m_indicators[b] = new QLabel(QString::number(b), buttonsBox);
         m_indicators[b]->setAlignment(Qt::AlignCenter);
-        m_indicators[b]->setMinimumSize(56, 36);
+        m_indicators[b]->setMinimumSize(48, 24);
         m_indicators[b]->setFrameShape(QFrame::Box);
         leds->addWidget(m_indicators[b]);
     }
     buttonsLayout->addLayout(leds);
     root->addWidget(buttonsBox);
 
+    // The live source, the outcome of the last apply, and the actions on one row.
+    auto *actions = new QHBoxLayout;
+    auto *texts = new QVBoxLayout;
     m_sourceLabel = new QLabel(tr("No input attached"), this);
-    root->addWidget(m_sourceLabel);
+    m_sourceLabel->setWordWrap(true);
+    texts->addWidget(m_sourceLabel);
     m_message = new QLabel(this);
     m_message->setObjectName(QStringLiteral("inputSettingsMessage"));
     m_message->setWordWrap(true);
-    root->addWidget(m_message);
-
-    auto *actions = new QHBoxLayout;
-    actions->addStretch(1);
+    texts->addWidget(m_message);
+    actions->addLayout(texts, 1);
     m_revert = new QPushButton(tr("Revert"), this);
     m_apply = new QPushButton(tr("Apply"), this);
-    m_revert->setMinimumHeight(44);
-    m_apply->setMinimumHeight(44);
+    m_revert->setMinimumHeight(36);
+    m_apply->setMinimumHeight(36);
     actions->addWidget(m_revert);
     actions->addWidget(m_apply);
     root->addLayout(actions);

@@ -49,6 +49,9 @@ JointPlot::JointPlot(QWidget *parent, double windowS, double rateHz)
     m_charts[0] = makeChart(tr("Position"));
     m_charts[1] = makeChart(tr("Velocity"));
     m_charts[2] = makeChart(tr("Acceleration"));
+    // The time axis is the same in the three: its title only under the last.
+    m_charts[0].x->setTitleVisible(false);
+    m_charts[1].x->setTitleVisible(false);
     for (const Chart &c : m_charts)
         layout->addWidget(c.view, 1);
     updateTitles();
@@ -74,7 +77,7 @@ JointPlot::Chart JointPlot::makeChart(const QString &title)
     chart->setMargins(QMargins(4, 4, 4, 4));
     chart->setAnimationOptions(QChart::NoAnimation);
     QFont titleFont = font();
-    titleFont.setPointSize(12);
+    titleFont.setPointSize(10);
     titleFont.setBold(true);
     chart->setTitleFont(titleFont);
 
@@ -86,7 +89,7 @@ JointPlot::Chart JointPlot::makeChart(const QString &title)
     chart->addSeries(c.measured);
 
     QFont axisFont = font();
-    axisFont.setPointSize(10);
+    axisFont.setPointSize(9);
     c.x = new QValueAxis;
     c.y = new QValueAxis;
     for (QValueAxis *a : {c.x, c.y}) {
@@ -110,7 +113,7 @@ JointPlot::Chart JointPlot::makeChart(const QString &title)
 
     c.view = new QChartView(chart, this);
     c.view->setRenderHint(QPainter::Antialiasing);
-    c.view->setMinimumHeight(140);
+    c.view->setMinimumHeight(120);
     c.view->setFocusPolicy(Qt::NoFocus);
     return c;
 }
@@ -157,14 +160,16 @@ void JointPlot::append(const drivers::ControlSnapshot &s)
     Sample x;
     x.t = m_count == 0 ? 0.0 : t;
     Sample *prev = m_count > 0 ? &m_ring[(m_head + m_ring.size() - 1) % m_ring.size()] : nullptr;
+    x.qddValid = prev && x.t > prev->t && x.t - prev->t <= kMaxDerivativeGapS;
     for (int j = 0; j < 3; ++j) {
         x.setQ[j] = s.setpointQ[j];
         x.setQd[j] = s.setpointQd[j];
         x.setQdd[j] = s.setpointQdd[j];
         x.q[j] = s.measuredQ[j];
         x.qd[j] = s.measuredQd[j];
-        // The snapshot has no measured acceleration: differentiate the measured velocity.
-        x.qdd[j] = prev && x.t > prev->t ? (x.qd[j] - prev->qd[j]) / (x.t - prev->t) : 0.0;
+        // The snapshot has no measured acceleration: differentiate the measured velocity, where
+        // there is history for it (the first sample and one after a gap have none: not drawn).
+        x.qdd[j] = x.qddValid ? (x.qd[j] - prev->qd[j]) / (x.t - prev->t) : 0.0;
     }
     m_ring[m_head] = x;
     m_head = (m_head + 1) % m_ring.size();
@@ -205,9 +210,13 @@ void JointPlot::refresh()
         const std::array<double, 3> m{x.q[m_joint], x.qd[m_joint], x.qdd[m_joint]};
         for (int k = 0; k < 3; ++k) {
             planned[k].append(QPointF(age, p[k] * scale));
+            lo[k] = std::min(lo[k], p[k] * scale);
+            hi[k] = std::max(hi[k], p[k] * scale);
+            if (k == 2 && !x.qddValid)
+                continue; // no derivative without history: neither drawn nor scaled to
             measured[k].append(QPointF(age, m[k] * scale));
-            lo[k] = std::min({lo[k], p[k] * scale, m[k] * scale});
-            hi[k] = std::max({hi[k], p[k] * scale, m[k] * scale});
+            lo[k] = std::min(lo[k], m[k] * scale);
+            hi[k] = std::max(hi[k], m[k] * scale);
         }
     }
     for (int k = 0; k < 3; ++k) {
@@ -221,6 +230,12 @@ void JointPlot::refresh()
         const double pad = std::max(0.05 * (hi[k] - lo[k]), 0.5);
         c.y->setRange(lo[k] - pad, hi[k] + pad);
     }
+}
+
+std::pair<double, double> JointPlot::yRange(int k) const
+{
+    const QValueAxis *y = m_charts[static_cast<std::size_t>(std::clamp(k, 0, 2))].y;
+    return {y->min(), y->max()};
 }
 
 void JointPlot::showEvent(QShowEvent *event)

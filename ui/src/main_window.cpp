@@ -19,6 +19,9 @@ QLabel { background: transparent; }
 QFrame#statusPanel, QFrame#controlsPanel { background: #18222b; border: 1px solid #2c3a46; border-radius: 6px; }
 QLabel[role="heading"] { font-size: 13pt; font-weight: bold; color: #9fb3c4; }
 QLabel[role="value"] { font-family: "DejaVu Sans Mono"; }
+QLabel[role="name"] { color: #9fb3c4; }
+QWidget#statusView QLabel { font-size: 11pt; }
+QWidget#statusView QLabel[role="heading"] { font-size: 11pt; padding-top: 4px; }
 QPushButton { background: #26435a; border: 2px solid #3c6683; border-radius: 6px; padding: 6px 10px; min-height: 36px; font-size: 12pt; }
 QPushButton:focus { border-color: #ffd54f; }
 QPushButton:disabled { color: #6c7a86; background: #1c2630; border-color: #2c3a46; }
@@ -56,10 +59,9 @@ MainWindow::MainWindow(QWidget *parent) : QMainWindow(parent)
     auto *status = new QFrame(central);
     status->setObjectName(QStringLiteral("statusPanel"));
     status->setMinimumWidth(430);
+    // The status view's state banner is its heading.
     auto *statusLayout = new QVBoxLayout(status);
-    auto *heading = new QLabel(tr("System status"), status);
-    heading->setProperty("role", "heading");
-    statusLayout->addWidget(heading);
+    statusLayout->setContentsMargins(0, 0, 0, 0);
     statusLayout->addStretch(1);
     m_statusPanel = status;
 
@@ -106,7 +108,7 @@ void MainWindow::setStatusWidget(QWidget *widget)
 {
     auto *layout = static_cast<QVBoxLayout *>(m_statusPanel->layout());
     widget->setParent(m_statusPanel);
-    layout->insertWidget(1, widget, 1);
+    layout->insertWidget(0, widget, 1);
 }
 
 void MainWindow::setControlsWidget(QWidget *widget)

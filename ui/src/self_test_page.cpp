@@ -40,7 +40,9 @@ SelfTestPage::SelfTestPage(QWidget *parent) : QWidget(parent)
     auto *row = new QHBoxLayout;
     m_run = new QPushButton(tr("&Run self-test"), this);
     m_run->setObjectName(QStringLiteral("selfTestRunButton"));
-    m_motion = new QCheckBox(tr("Allow &motion (home, then move each axis 1° / 2 mm and back)"), this);
+    m_motion = new QCheckBox(tr("Allow &motion (homing, small moves)"), this);
+    m_motion->setToolTip(tr("Home, probe the PLC's soft limits, then move each axis 1° / 2 mm and back"));
+    m_motion->setMinimumWidth(m_motion->sizeHint().width());
     m_motion->setObjectName(QStringLiteral("selfTestAllowMotion"));
     m_abort = new QPushButton(tr("&Abort"), this);
     m_abort->setObjectName(QStringLiteral("selfTestAbortButton"));

@@ -2,9 +2,12 @@
 
 #include "sc/drivers/technician_access.h"
 
+#include <QFontMetrics>
 #include <QGridLayout>
+#include <QHBoxLayout>
 #include <QLabel>
 #include <QProgressBar>
+#include <QRegularExpression>
 #include <QVBoxLayout>
 
 #include <cmath>
@@ -72,7 +75,7 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_state = new QLabel(this);
     m_state->setObjectName(QStringLiteral("stateBanner"));
     m_state->setAlignment(Qt::AlignCenter);
-    m_state->setMinimumHeight(56);
+    m_state->setMinimumHeight(48);
     layout->addWidget(m_state);
     m_fault = value(this, QStringLiteral("faultText"));
     m_fault->setWordWrap(true);
@@ -93,48 +96,59 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_eventLogProblem->setVisible(false);
     layout->addWidget(m_eventLogProblem);
 
-    layout->addWidget(heading(tr("Links"), this));
-    auto *links = new QGridLayout;
+    // Links, joints, tip and wrist in one grid: a name column and a value column, so that every
+    // row is one line of text at 1280×720 (the panel has about 560 px there).
+    auto *facts = new QGridLayout;
+    facts->setHorizontalSpacing(10);
+    facts->setVerticalSpacing(2);
+    int row = 0;
+    auto addRow = [&](const QString &name, QWidget *v) {
+        auto *l = new QLabel(name, this);
+        l->setProperty("role", "name");
+        facts->addWidget(l, row, 0, Qt::AlignTop | Qt::AlignLeft);
+        facts->addWidget(v, row, 1);
+        ++row;
+    };
+    auto addHeading = [&](const QString &text) {
+        facts->addWidget(heading(text, this), row, 0, 1, 2);
+        ++row;
+    };
+    addHeading(tr("Links"));
     const char *names[] = {"PLC", "Instrument", "3D mouse", "Camera"};
     for (int i = 0; i < 4; ++i) {
-        links->addWidget(new QLabel(QString::fromLatin1(names[i]), this), i, 0, Qt::AlignTop);
         m_links[i] = value(this, QStringLiteral("link%1").arg(i));
         m_links[i]->setWordWrap(true);
-        m_links[i]->setStyleSheet(QStringLiteral("font-size: 11pt;"));
-        links->addWidget(m_links[i], i, 1);
+        addRow(QString::fromLatin1(names[i]), m_links[i]);
     }
-    links->setColumnStretch(1, 1);
-    layout->addLayout(links);
-
-    layout->addWidget(heading(tr("Joints"), this));
+    addHeading(tr("Joints"));
     m_homed = value(this, QStringLiteral("homedAxes"));
-    m_homed->setWordWrap(true);
-    layout->addWidget(m_homed);
-    auto *joints = new QGridLayout;
+    addRow(tr("Homed"), m_homed);
     for (int j = 0; j < 3; ++j) {
-        joints->addWidget(new QLabel(QStringLiteral("q%1").arg(j + 1), this), j, 0);
-        m_jointBars[j] = new QProgressBar(this);
+        auto *bar = new QWidget(this);
+        auto *barLayout = new QHBoxLayout(bar);
+        barLayout->setContentsMargins(0, 0, 0, 0);
+        barLayout->setSpacing(8);
+        m_jointBars[j] = new QProgressBar(bar);
         m_jointBars[j]->setRange(0, 1000);
         m_jointBars[j]->setTextVisible(false);
-        m_jointBars[j]->setFixedHeight(14);
-        joints->addWidget(m_jointBars[j], j, 1);
-        m_jointValues[j] = value(this, QStringLiteral("joint%1").arg(j + 1));
-        m_jointValues[j]->setMinimumWidth(130);
+        m_jointBars[j]->setFixedHeight(12);
+        barLayout->addWidget(m_jointBars[j], 1);
+        m_jointValues[j] = value(bar, QStringLiteral("joint%1").arg(j + 1));
+        m_jointValues[j]->setMinimumWidth(QFontMetrics(m_jointValues[j]->font()).horizontalAdvance(QStringLiteral("-180.00 mm")) + 8);
         m_jointValues[j]->setAlignment(Qt::AlignRight | Qt::AlignVCenter);
-        joints->addWidget(m_jointValues[j], j, 2);
+        barLayout->addWidget(m_jointValues[j]);
+        addRow(QStringLiteral("q%1").arg(j + 1), bar);
     }
-    joints->setColumnStretch(1, 1);
-    layout->addLayout(joints);
-
-    layout->addWidget(heading(tr("Tool tip"), this));
     m_tip = value(this, QStringLiteral("tipPosition"));
+    m_tip->setWordWrap(true);
+    addRow(tr("Tip"), m_tip);
     m_insertion = value(this, QStringLiteral("insertionDepth"));
-    layout->addWidget(m_tip);
-    layout->addWidget(m_insertion);
-    layout->addWidget(heading(tr("Wrist"), this));
+    addRow(QString(), m_insertion);
     m_wrist = value(this, QStringLiteral("wrist"));
     m_wrist->setWordWrap(true);
-    layout->addWidget(m_wrist);
+    addRow(tr("Wrist"), m_wrist);
+    facts->setColumnStretch(1, 1);
+    layout->addLayout(facts);
     m_limit = value(this, QStringLiteral("nearLimit"));
     m_limit->setWordWrap(true);
     layout->addWidget(m_limit);
@@ -152,11 +166,20 @@ void StatusPanel::setConfig(const drivers::Config &config)
 {
     m_config = config;
     const QStringList warnings = drivers::securityWarnings(config);
-    // On the panel the first sentence of each (it must fit at 1280×720); all of it on hover.
-    QStringList shortText;
-    for (const QString &w : warnings)
-        shortText << QStringLiteral("⚠ ") + w.section(QLatin1Char(':'), 0, 0);
-    m_security->setText(shortText.join(QLatin1Char('\n')));
+    // On the panel one line (it must fit at 1280×720): "⚠ Default in use: technician PIN, Pico
+    // token", else the first clause of each; all of it on hover.
+    static const QRegularExpression defaultInUse(QStringLiteral("^The default (.+) is in use$"));
+    QStringList defaults, others;
+    for (const QString &w : warnings) {
+        const QString first = w.section(QLatin1Char(':'), 0, 0);
+        if (const QRegularExpressionMatch m = defaultInUse.match(first); m.hasMatch())
+            defaults << m.captured(1);
+        else
+            others << first;
+    }
+    if (!defaults.isEmpty())
+        others.prepend(tr("Default in use: %1").arg(defaults.join(QStringLiteral(", "))));
+    m_security->setText(others.isEmpty() ? QString() : QStringLiteral("⚠ ") + others.join(QStringLiteral(" · ")));
     m_security->setToolTip(warnings.join(QLatin1Char('\n')));
     m_security->setVisible(!warnings.isEmpty());
 }
@@ -195,7 +218,7 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
         return;
     const QColor c = stateColor(s.state);
     m_state->setText(QString::fromLatin1(core::describe(s.state)).toUpper());
-    m_state->setStyleSheet(QStringLiteral("background: %1; color: #0b1014; font-size: 24pt; font-weight: bold; border-radius: 6px;")
+    m_state->setStyleSheet(QStringLiteral("background: %1; color: #0b1014; font-size: 20pt; font-weight: bold; border-radius: 6px;")
                                .arg(c.name()));
     m_fault->setText(s.faultText.isEmpty() ? (s.lastRefusal.isEmpty() ? QString() : tr("Refused: %1").arg(s.lastRefusal.toHtmlEscaped()))
                                            : QStringLiteral("<span style='color:#ff8a80; font-weight:bold'>%1</span>").arg(s.faultText.toHtmlEscaped()));
@@ -219,7 +242,7 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
     for (int j = 0; j < 3; ++j)
         homed << QStringLiteral("q%1 %2").arg(j + 1).arg((s.homedMask >> j) & 1 ? QStringLiteral("<span style='color:#66bb6a'>✔</span>")
                                                                                 : QStringLiteral("<span style='color:#ffca28'>✘</span>"));
-    m_homed->setText(tr("Homed: %1").arg(homed.join(QStringLiteral("  "))));
+    m_homed->setText(homed.join(QStringLiteral("  ")));
     for (int j = 0; j < 3; ++j) {
         const core::JointLimits &l = m_config.robot.joints[j];
         const bool known = (s.homedMask >> j) & 1;
@@ -235,11 +258,11 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
         m_tip->setText(QStringLiteral("X %1  Y %2  Z %3 mm").arg(s.tip.x() * 1e3, 0, 'f', 1).arg(s.tip.y() * 1e3, 0, 'f', 1).arg(s.tip.z() * 1e3, 0, 'f', 1));
         m_insertion->setText(tr("Insertion %1 mm").arg(s.insertion * 1e3, 0, 'f', 1));
     } else {
-        m_tip->setText(tr("Tip unknown: home the robot"));
+        m_tip->setText(tr("unknown: home the robot"));
         m_insertion->setText(QString());
     }
     if (s.tool == core::ToolKind::Endoscope) {
-        m_wrist->setText(tr("Endoscope profile: no instrument wrist"));
+        m_wrist->setText(tr("none (endoscope profile)"));
     } else {
         m_wrist->setText(QStringLiteral("roll %1° pitch %2° yaw %3° · grip %4 %")
                              .arg(s.wristMeasured.roll * kRadToDeg, 0, 'f', 1)

@@ -3,6 +3,7 @@
 #include "sc/drivers/pico_codec.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/joint_plot.h"
+#include "sc/ui/page_navigator.h"
 
 #include <QComboBox>
 #include <QCoreApplication>
@@ -23,7 +24,6 @@
 #include <QScrollArea>
 #include <QSpinBox>
 #include <QStackedWidget>
-#include <QTabWidget>
 #include <QTableWidget>
 #include <QThreadPool>
 #include <QTimer>
@@ -196,19 +196,19 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     m_logoutButton->setObjectName(QStringLiteral("logoutButton"));
     header->addWidget(m_logoutButton);
     unlockedLayout->addLayout(header);
-    m_tabs = new QTabWidget(m_unlockedPage);
-    m_tabs->setObjectName(QStringLiteral("technicianTabs"));
+    m_pages = new PageNavigator(m_unlockedPage);
+    m_pages->setObjectName(QStringLiteral("technicianPages"));
     m_homingPage = buildHomingPage();
     m_calibrationPage = buildCalibrationPage();
     m_diagnosticsPage = buildDiagnosticsPage();
     m_plotsPage = buildPlotsPage();
     m_logPage = buildLogPage();
-    m_tabs->addTab(m_homingPage, tr("&Homing"));
-    m_tabs->addTab(m_calibrationPage, tr("&Calibration"));
-    m_tabs->addTab(m_diagnosticsPage, tr("&Diagnostics"));
-    m_tabs->addTab(m_plotsPage, tr("&Plots"));
-    m_tabs->addTab(m_logPage, tr("&Event log"));
-    unlockedLayout->addWidget(m_tabs, 1);
+    m_pages->addPage(m_homingPage, tr("&Homing"));
+    m_pages->addPage(m_calibrationPage, tr("&Calibration"));
+    m_pages->addPage(m_diagnosticsPage, tr("&Diagnostics"));
+    m_pages->addPage(m_plotsPage, tr("&Plots"));
+    m_pages->addPage(m_logPage, tr("&Event log"));
+    unlockedLayout->addWidget(m_pages, 1);
     m_stack->addWidget(m_unlockedPage);
     m_changePinPage = buildChangePinPage();
     m_stack->addWidget(m_changePinPage);
@@ -216,7 +216,7 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
 
     connect(m_logoutButton, &QPushButton::clicked, this, &TechnicianPanel::logout);
     connect(m_changePinButton, &QPushButton::clicked, this, &TechnicianPanel::showChangePin);
-    connect(m_tabs, &QTabWidget::currentChanged, this, [this] { refreshVisiblePage(); });
+    connect(m_pages, &PageNavigator::currentChanged, this, [this] { refreshVisiblePage(); });
 
     m_refreshTimer = new QTimer(this);
     m_refreshTimer->setInterval(100); // the visible page at 10 Hz
@@ -410,8 +410,8 @@ void TechnicianPanel::finishPinCheck(const drivers::TechnicianAccess::Outcome &o
         m_pinMessage->clear();
         repolish(m_pinMessage);
         m_stack->setCurrentWidget(m_unlockedPage);
-        m_tabs->setCurrentIndex(0);
-        m_tabs->setFocus();
+        m_pages->setCurrentIndex(0);
+        m_pages->list()->setFocus();
         m_refreshTimer->start();
         refreshVisiblePage();
         if (m_log)
@@ -1080,8 +1080,12 @@ QWidget *TechnicianPanel::buildDiagnosticsPage()
     m_registerTable->resizeColumnToContents(0);
     m_registerTable->setColumnWidth(2, 90);
     m_registerTable->setColumnWidth(3, 80);
-    m_registerTable->setMinimumWidth(460);
-    layout->addWidget(m_registerTable, 1);
+    m_registerTable->setMinimumWidth(360);
+    // Left: the PLC's input registers (scrolled: 44 rows) above the links; right: the Pico's
+    // telemetry and the loop, wide enough to read at 1280×720.
+    auto *left = new QVBoxLayout;
+    left->addWidget(m_registerTable, 1);
+    layout->addLayout(left, 3);
 
     auto *right = new QVBoxLayout;
     auto *links = new QGroupBox(tr("Links"), page);
@@ -1092,10 +1096,11 @@ QWidget *TechnicianPanel::buildDiagnosticsPage()
     m_linkTable->setVerticalHeaderLabels({tr("PLC"), tr("Pico"), tr("Input"), tr("Camera")});
     m_linkTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
     m_linkTable->horizontalHeader()->setSectionResizeMode(0, QHeaderView::Stretch);
-    m_linkTable->verticalHeader()->setDefaultSectionSize(28);
-    m_linkTable->setFixedHeight(4 * 28 + 40);
+    m_linkTable->verticalHeader()->setDefaultSectionSize(24);
+    m_linkTable->setStyleSheet(QStringLiteral("font-size: 11pt;"));
+    m_linkTable->setFixedHeight(4 * 24 + 32);
     linksLayout->addWidget(m_linkTable);
-    right->addWidget(links);
+    left->addWidget(links);
 
     auto *pico = new QGroupBox(tr("Pico telemetry"), page);
     auto *picoLayout = new QVBoxLayout(pico);
@@ -1115,7 +1120,9 @@ QWidget *TechnicianPanel::buildDiagnosticsPage()
     loopLayout->addWidget(m_loopLabel);
     right->addWidget(loop);
     right->addStretch();
-    layout->addLayout(right, 1);
+    for (QLabel *l : {m_telemetry, m_loopLabel})
+        l->setStyleSheet(QStringLiteral("font-size: 11pt;"));
+    layout->addLayout(right, 2);
     return page;
 }
 
@@ -1259,7 +1266,7 @@ void TechnicianPanel::refreshVisiblePage()
 {
     if (!m_unlocked)
         return;
-    QWidget *page = m_tabs->currentWidget();
+    QWidget *page = m_pages->currentWidget();
     if (page == m_homingPage)
         refreshHoming();
     else if (page == m_diagnosticsPage)

@@ -80,9 +80,10 @@ ValidationPage::ValidationPage(QWidget *parent) : QWidget(parent)
     m_mode->addItem(tr("Both"), QStringLiteral("both"));
     m_mode->setCurrentIndex(2);
     controls->addWidget(m_mode);
-    m_scurve = new QCheckBox(tr("S-curve run (PROFILE 1)"), this);
+    m_scurve = new QCheckBox(tr("S-curve run"), this);
+    m_scurve->setMinimumWidth(m_scurve->sizeHint().width());
     m_scurve->setObjectName(QStringLiteral("validationSCurve"));
-    m_scurve->setToolTip(tr("Also run the simultaneous plan with the jerk-limited S-curve"));
+    m_scurve->setToolTip(tr("Also run the simultaneous plan with the jerk-limited S-curve (PROFILE 1)"));
     controls->addWidget(m_scurve);
     m_run = new QPushButton(tr("&Run validation"), this);
     m_run->setObjectName(QStringLiteral("validationRun"));

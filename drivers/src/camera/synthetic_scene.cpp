@@ -23,11 +23,26 @@ struct CodeGeometry {
     int blockW, blockH, x0, y0;
 };
 
+/// The index code: in the bottom-right corner (the overlay uses the other three and the
+/// bottom left), one block from the right edge.
 CodeGeometry codeGeometry(int width, int height)
 {
     const int bw = std::max(6, width / 64);
     const int bh = std::max(8, height / 30);
-    return {bw, bh, bw, height - bh - bh / 2};
+    return {bw, bh, width - (kCodeBlocks + 1) * bw, height - bh - bh / 2};
+}
+
+/// The two text lines above the code: font scale, thickness, line height.
+struct TextGeometry {
+    double fontScale;
+    int thick, lineH;
+};
+
+TextGeometry textGeometry(int height)
+{
+    const double scale = height / 1080.0;
+    const double fontScale = std::max(0.35, 1.1 * scale);
+    return {fontScale, std::max(1, cvRound(2 * scale)), cvRound(40 * fontScale) + 4};
 }
 
 /// Smooth noise in [-1, 1]: random values on a coarse grid, interpolated up.
@@ -155,13 +170,17 @@ void SyntheticScene::render(cv::Mat &out, std::int64_t index, double t) const
     char line2[64];
     std::snprintf(line1, sizeof line1, "#%06lld  t=%.3f s", static_cast<long long>(index), t);
     std::snprintf(line2, sizeof line2, "%02d:%02d:%02d.%03d SYNTHETIC", local.tm_hour, local.tm_min, local.tm_sec, ms);
-    const double fontScale = std::max(0.35, 1.1 * scale);
-    const int thick = std::max(1, cvRound(2 * scale));
-    const int lineH = cvRound(40 * fontScale) + 4;
-    cv::putText(out, line1, cv::Point(cvRound(12 * scale) + 2, lineH), cv::FONT_HERSHEY_SIMPLEX, fontScale,
-                cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
-    cv::putText(out, line2, cv::Point(cvRound(12 * scale) + 2, 2 * lineH), cv::FONT_HERSHEY_SIMPLEX, fontScale,
-                cv::Scalar(200, 255, 255), thick, cv::LINE_AA);
+    // Right-aligned above the index code, in the bottom-right corner.
+    const TextGeometry tg = textGeometry(height());
+    const CodeGeometry cg = codeGeometry(width(), height());
+    int y = cg.y0 - cg.blockH / 2 - 2 * tg.lineH - tg.lineH / 4;
+    for (const char *line : {line1, line2}) {
+        int baseline = 0;
+        const cv::Size size = cv::getTextSize(line, cv::FONT_HERSHEY_SIMPLEX, tg.fontScale, tg.thick, &baseline);
+        cv::putText(out, line, cv::Point(width() - cg.blockW - size.width, y + tg.lineH - baseline), cv::FONT_HERSHEY_SIMPLEX,
+                    tg.fontScale, line == line1 ? cv::Scalar(255, 255, 255) : cv::Scalar(200, 255, 255), tg.thick, cv::LINE_AA);
+        y += tg.lineH;
+    }
 
     // Index code: white guard, black guard, kIndexBits bits MSB first, white guard.
     const CodeGeometry g = codeGeometry(width(), height());
@@ -180,6 +199,20 @@ void SyntheticScene::render(cv::Mat &out, std::int64_t index, double t) const
             cv::rectangle(out, cv::Rect(g.x0 + b * g.blockW, g.y0, g.blockW, g.blockH), cv::Scalar(255, 255, 255),
                           cv::FILLED);
     }
+}
+
+cv::Rect SyntheticScene::markingsRect(int width, int height)
+{
+    const CodeGeometry cg = codeGeometry(width, height);
+    const TextGeometry tg = textGeometry(height);
+    // As wide as the code or the longer text line ("#000000  t=00000.000 s"), whichever is wider.
+    int baseline = 0;
+    const int textW = cv::getTextSize("#000000  t=00000.000 s", cv::FONT_HERSHEY_SIMPLEX, tg.fontScale, tg.thick, &baseline).width;
+    const int right = width - cg.blockW / 2 + 1;
+    const int left = std::min(cg.x0 - cg.blockW / 2, width - cg.blockW - textW);
+    const int top = cg.y0 - cg.blockH / 2 - 2 * tg.lineH - tg.lineH / 4;
+    const int bottom = cg.y0 - cg.blockH / 2 + 2 * cg.blockH;
+    return cv::Rect(left, top, right - left, bottom - top);
 }
 
 std::optional<std::int64_t> SyntheticScene::decodeFrameIndex(const cv::Mat &frame)

@@ -32,6 +32,10 @@ public:
     /// after lossy JPEG compression). Returns nothing when no valid code is found.
     static std::optional<std::int64_t> decodeFrameIndex(const cv::Mat &frame);
 
+    /// The corner of a frame of \a width × \a height that render() writes its frame number, time
+    /// and index code into: bottom right, where the console's overlay draws nothing.
+    static cv::Rect markingsRect(int width, int height);
+
     /// Number of bits of the index code: indices are drawn modulo 2^kIndexBits.
     static constexpr int kIndexBits = 24;
 

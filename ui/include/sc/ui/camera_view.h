@@ -54,6 +54,9 @@ public:
     QString noSignalText() const;
     /// The overlay's text lines as painted (for tests and accessibility).
     QStringList overlayLines() const;
+    /// The boxes the overlay paints (state, recording, frame rate, insertion, tip), in widget
+    /// coordinates, as paintOverlay() draws them.
+    QList<QRect> overlayRects() const;
     /// Where the frame is drawn in widget coordinates (empty without a frame).
     QRect imageRect() const;
     std::int64_t shownFrameIndex() const { return m_frame ? m_frame->index : -1; }
@@ -75,6 +78,15 @@ private:
     void onStateChanged(sc::drivers::CameraSource::State state, const QString &reason);
     void refreshDisplay();
     void paintOverlay(class QPainter &p);
+    /// One box of the overlay: where, what, in which colour (a red dot before a recording's text).
+    struct OverlayBox {
+        QRect rect;
+        QString text;
+        QColor colour;
+        bool recordingDot = false;
+    };
+    QFont overlayFont() const;
+    QList<OverlayBox> overlayBoxes() const;
 
     QPointer<sc::drivers::CameraSource> m_source;
     QList<QMetaObject::Connection> m_connections;

@@ -9,6 +9,7 @@
 #include <QWidget>
 
 #include <chrono>
+#include <utility>
 #include <vector>
 
 class QChart;
@@ -44,6 +45,11 @@ public:
     void refresh();
 
     QComboBox *jointSelector() const { return m_selector; }
+    /// The y range of chart \a k (0 position, 1 velocity, 2 acceleration) as last drawn, in the
+    /// joint's display unit.
+    std::pair<double, double> yRange(int k) const;
+    /// Largest time between two samples over which the acceleration is still differentiated.
+    static constexpr double kMaxDerivativeGapS = 0.25;
 
 protected:
     void showEvent(QShowEvent *event) override;
@@ -53,6 +59,9 @@ private:
     struct Sample {
         double t = 0.0; ///< [s] since the first sample
         std::array<double, 3> setQ{}, setQd{}, setQdd{}, q{}, qd{}, qdd{};
+        /// The measured acceleration is a derivative of the measured velocity: valid only with a
+        /// previous sample close enough in time (not the first one, not across a gap).
+        bool qddValid = false;
     };
     struct Chart {
         QChartView *view = nullptr;

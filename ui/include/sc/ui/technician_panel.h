@@ -26,13 +26,13 @@ class QListWidget;
 class QPushButton;
 class QSpinBox;
 class QStackedWidget;
-class QTabWidget;
 class QTableWidget;
 class QTimer;
 
 namespace sc::ui {
 
 class JointPlot;
+class PageNavigator;
 
 class TechnicianPanel final : public QWidget {
     Q_OBJECT
@@ -92,7 +92,7 @@ public:
     QLineEdit *pinEdit() const { return m_pinEdit; }             ///< "pinEdit"
     QPushButton *unlockButton() const { return m_unlockButton; } ///< "unlockButton"
     QLabel *pinMessage() const { return m_pinMessage; }          ///< "pinMessage"
-    QTabWidget *tabs() const { return m_tabs; }                  ///< "technicianTabs"
+    PageNavigator *pages() const { return m_pages; }             ///< "technicianPages": the side list of pages
     QPushButton *logoutButton() const { return m_logoutButton; } ///< "logoutButton"
     QPushButton *changePinButton() const { return m_changePinButton; } ///< "changePinButton"
     QWidget *changePinPage() const { return m_changePinPage; }   ///< "changePinPage"
@@ -198,7 +198,7 @@ private:
     QLabel *m_pinMessage = nullptr;
     QTimer *m_lockTimer = nullptr;
     QWidget *m_unlockedPage = nullptr;
-    QTabWidget *m_tabs = nullptr;
+    PageNavigator *m_pages = nullptr;
     QPushButton *m_logoutButton = nullptr;
     QPushButton *m_changePinButton = nullptr;
     QWidget *m_changePinPage = nullptr;
