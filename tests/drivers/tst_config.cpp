@@ -80,6 +80,10 @@ private slots:
         QTest::newRow("missing key") << editedJson("robot.joints.q2.max_velocity_mm_s", QJsonValue::Undefined)
                                      << "robot.joints.q2.max_velocity_mm_s" << "missing key";
         QTest::newRow("missing section") << editedJson("plc", QJsonValue::Undefined) << "plc" << "missing key";
+        QTest::newRow("fullscreen not a boolean") << editedJson("ui", QJsonObject{{QStringLiteral("fullscreen"), 1}})
+                                                  << "ui.fullscreen" << "expected true or false";
+        QTest::newRow("unknown ui key") << editedJson("ui", QJsonObject{{QStringLiteral("fullscreen"), true}, {QStringLiteral("kiosk"), true}})
+                                        << "ui.kiosk" << "unknown key";
         QTest::newRow("wrong type string") << editedJson("robot.rail_radius_mm", QStringLiteral("300"))
                                            << "robot.rail_radius_mm" << "expected a number";
         QTest::newRow("wrong type object") << editedJson("robot.joints", 3) << "robot.joints" << "expected an object";
@@ -298,6 +302,10 @@ private slots:
         QCOMPARE(ConfigStore::toJson(again), ConfigStore::toJson(c));
         for (int j = 0; j < 3; ++j)
             QVERIFY(std::abs(again.robot.joints[j].softMax - c.robot.joints[j].softMax) < 1e-12);
+        Config full = c;
+        full.ui.fullscreen = true;
+        QVERIFY(std::get<Config>(ConfigStore::fromJson(ConfigStore::toJson(full))).ui.fullscreen);
+        QVERIFY(!again.ui.fullscreen);
     }
 
     void endpointParsing_data()
