@@ -4,6 +4,7 @@
 // frame (MJPG in .mkv, the default).
 #include "bench.h"
 
+#include "sc/core/stats.h"
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/recorder.h"
 #include "sc/drivers/synthetic_scene.h"
@@ -24,14 +25,6 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double percentile(std::vector<double> v, double p)
-{
-    if (v.empty())
-        return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
-}
 
 double mean(const std::vector<double> &v)
 {
@@ -55,7 +48,7 @@ void benchCamera(sc::bench::Reporter &r)
             ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
         }
         r.figure("synthetic_render_1080p_mean_ms", mean(ms), "ms");
-        r.figure("synthetic_render_1080p_p95_ms", percentile(ms, 0.95), "ms");
+        r.figure("synthetic_render_1080p_p95_ms", sc::core::percentile(ms, 0.95), "ms");
     }
 
     // 2. Capture → display-ready latency through CameraSource's latest-frame slot and the
@@ -93,7 +86,7 @@ void benchCamera(sc::bench::Reporter &r)
         const auto stats = source.stats();
         source.stop();
         r.figure("capture_to_display_ready_mean_ms", mean(latencyMs), "ms");
-        r.figure("capture_to_display_ready_p95_ms", percentile(latencyMs, 0.95), "ms");
+        r.figure("capture_to_display_ready_p95_ms", sc::core::percentile(latencyMs, 0.95), "ms");
         r.figure("draw_1080p_to_720p_mean_ms", mean(drawMs), "ms");
         r.figure("source_1080p_measured_fps", stats.measuredFps, "fps");
         r.figure("source_1080p_dropped_frames", double(stats.framesDropped), "frames");
