@@ -5,7 +5,7 @@
 
 namespace sc::core {
 
-double percentile(std::vector<double> values, double p)
+double percentileInPlace(std::span<double> values, double p)
 {
     if (values.empty())
         return 0.0;
@@ -13,6 +13,11 @@ double percentile(std::vector<double> values, double p)
     const auto k = std::min(values.size() - 1, static_cast<std::size_t>(rank + 0.5));
     std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
     return values[k];
+}
+
+double percentile(std::vector<double> values, double p)
+{
+    return percentileInPlace(values, p);
 }
 
 } // namespace sc::core

@@ -1,5 +1,7 @@
 #include "sc/drivers/control_loop.h"
 
+#include "sc/core/stats.h"
+
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/pico_codec.h"
 #include "sc/drivers/plc_icd.h"
@@ -51,16 +53,6 @@ core::LinkState inputLinkState(InputLinkState s)
     case InputLinkState::Disconnected: return core::LinkState::Down;
     }
     return core::LinkState::Down;
-}
-
-/// Nearest-rank quantile of the first \a n values of \a scratch (reordered in place).
-double quantile(double *scratch, std::size_t n, double p)
-{
-    if (n == 0)
-        return 0.0;
-    const auto k = static_cast<std::size_t>(std::clamp(std::ceil(p * static_cast<double>(n)) - 1.0, 0.0, static_cast<double>(n - 1)));
-    std::nth_element(scratch, scratch + k, scratch + n);
-    return scratch[k];
 }
 
 QString axisList(std::uint8_t bits, const char *const *names, int count)
@@ -565,13 +557,13 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     if (sh.local.cycles % 64 == 0) {
         const std::size_t n = std::min(sh.periodCount, sh.periods.size());
         std::copy_n(sh.periods.begin(), n, sh.scratch.begin());
-        sh.local.periodP50Us = quantile(sh.scratch.data(), n, 0.5);
+        sh.local.periodP50Us = core::percentileInPlace(std::span<double>(sh.scratch.data(), n), 0.5);
         std::copy_n(sh.periods.begin(), n, sh.scratch.begin());
-        sh.local.periodP99Us = quantile(sh.scratch.data(), n, 0.99);
+        sh.local.periodP99Us = core::percentileInPlace(std::span<double>(sh.scratch.data(), n), 0.99);
         const double nominal = 1e6 / std::clamp(m_config.teleop.loopHz, 1, 1000);
         for (std::size_t i = 0; i < n; ++i)
             sh.scratch[i] = std::abs(sh.periods[i] - nominal);
-        sh.local.jitterP99Us = quantile(sh.scratch.data(), n, 0.99);
+        sh.local.jitterP99Us = core::percentileInPlace(std::span<double>(sh.scratch.data(), n), 0.99);
     }
     sh.local.outputOverflow = snap.eventOverflow;
     if (counter)
