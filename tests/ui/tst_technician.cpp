@@ -7,6 +7,8 @@
 #include "sc/ui/main_window.h"
 #include "sc/drivers/technician_access.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/technician/event_log_page.h"
+#include "sc/ui/page_navigator.h"
 
 #include <QAbstractSpinBox>
 #include <QApplication>
@@ -17,10 +19,9 @@
 #include <QFileInfo>
 #include <QLabel>
 #include <QLineEdit>
-#include <QListWidget>
 #include <QPushButton>
 #include <QSignalSpy>
-#include "sc/ui/page_navigator.h"
+#include <QTableView>
 #include <QTableWidget>
 #include <QTemporaryDir>
 #include <QTest>
@@ -526,6 +527,28 @@ private slots:
         QVERIFY(vlo < -28.0 && vhi > 28.0); // ±0.5 rad/s = ±28.6 °/s is drawn
     }
 
+    void eventLogModelKeepsTheNewest()
+    {
+        // Bounded: the oldest events go, the newest stay, and the filter follows.
+        sc::ui::EventLogModel model(3);
+        sc::ui::EventFilterProxy proxy;
+        proxy.setSourceModel(&model);
+        proxy.setKind(static_cast<int>(sc::drivers::EventKind::Fault));
+        for (int i = 0; i < 5; ++i) {
+            sc::drivers::Event e;
+            e.kind = i % 2 ? sc::drivers::EventKind::Fault : sc::drivers::EventKind::Info;
+            e.source = QStringLiteral("src%1").arg(i);
+            e.message = QStringLiteral("event %1").arg(i);
+            model.append(e);
+        }
+        QCOMPARE(model.rowCount(), 3);
+        QCOMPARE(model.event(0).message, QStringLiteral("event 2"));
+        QCOMPARE(model.event(2).message, QStringLiteral("event 4"));
+        QCOMPARE(proxy.rowCount(), 1); // event 3; event 1 fell out
+        QCOMPARE(proxy.index(0, sc::ui::EventLogModel::MessageColumn).data().toString(), QStringLiteral("event 3"));
+        QCOMPARE(model.origins().size(), 5);
+    }
+
     void eventLogFilters()
     {
         sc::drivers::EventLog log;
@@ -539,22 +562,33 @@ private slots:
         typePin(panel, kPin);
         panel.pages()->setCurrentWidget(panel.logPage());
         log.log(sc::drivers::EventKind::Link, QStringLiteral("pico"), QStringLiteral("Pico link lost"));
-        QListWidget *list = panel.eventList();
-        auto visible = [list] {
-            int n = 0;
-            for (int i = 0; i < list->count(); ++i)
-                n += !list->item(i)->isHidden();
-            return n;
-        };
-        QTRY_VERIFY(list->count() >= 4); // 2 before, the login, 1 live
+        sc::ui::EventLogPage *page = panel.logPage();
+        QTableView *view = page->view();
+        auto visible = [view] { return view->model()->rowCount(); };
+        QTRY_VERIFY(page->model()->rowCount() >= 4); // 2 before, the login, 1 live
         const int all = visible();
-        panel.eventKindFilter()->setCurrentIndex(panel.eventKindFilter()->findData(static_cast<int>(sc::drivers::EventKind::Fault)));
+        QCOMPARE(all, page->model()->rowCount());
+        // By kind: the one fault.
+        page->kindFilter()->setCurrentIndex(page->kindFilter()->findData(static_cast<int>(sc::drivers::EventKind::Fault)));
         QCOMPARE(visible(), 1);
-        panel.eventKindFilter()->setCurrentIndex(0);
+        QCOMPARE(view->model()->index(0, sc::ui::EventLogModel::MessageColumn).data().toString(), QStringLiteral("following error on q2"));
+        page->kindFilter()->setCurrentIndex(0);
         QCOMPARE(visible(), all);
-        QTest::keyClicks(panel.eventTextFilter(), QStringLiteral("pico"));
+        // By origin: every origin seen is offered, "pico" shows only the Pico's line.
+        QTRY_VERIFY(page->originFilter()->findData(QStringLiteral("pico")) > 0);
+        QVERIFY(page->originFilter()->findData(QStringLiteral("supervisor")) > 0);
+        page->originFilter()->setCurrentIndex(page->originFilter()->findData(QStringLiteral("pico")));
         QCOMPARE(visible(), 1);
-        panel.eventTextFilter()->clear();
+        QCOMPARE(view->model()->index(0, sc::ui::EventLogModel::OriginColumn).data().toString(), QStringLiteral("pico"));
+        page->originFilter()->setCurrentIndex(0);
+        // By text, in origin or message, case-insensitive; combined with the kind.
+        QTest::keyClicks(page->textFilter(), QStringLiteral("Q2"));
+        QCOMPARE(visible(), 1);
+        page->kindFilter()->setCurrentIndex(page->kindFilter()->findData(static_cast<int>(sc::drivers::EventKind::Link)));
+        QCOMPARE(visible(), 0);
+        page->kindFilter()->setCurrentIndex(0);
+        page->textFilter()->clear();
+        QCOMPARE(visible(), all);
         QVERIFY(panel.grab().save(artifact("technician_log.png")));
     }
 };

@@ -4,6 +4,7 @@
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/joint_plot.h"
 #include "sc/ui/page_navigator.h"
+#include "sc/ui/technician/event_log_page.h"
 
 #include <QComboBox>
 #include <QCoreApplication>
@@ -55,9 +56,9 @@ QTabBar::tab:selected { background: #26435a; border-color: #ffd54f; }
 QGroupBox { border: 1px solid #2c3a46; border-radius: 6px; margin-top: 20px; padding: 10px 6px 6px 6px;
             font-weight: bold; color: #9fb3c4; }
 QGroupBox::title { subcontrol-origin: margin; left: 10px; padding: 0 4px; }
-QTableWidget, QListWidget { background: #0b1014; gridline-color: #2c3a46; font-size: 12pt;
+QTableWidget, QTableView, QListWidget { background: #0b1014; gridline-color: #2c3a46; font-size: 12pt;
                             alternate-background-color: #131b22; }
-QListWidget#eventList { font-family: "DejaVu Sans Mono"; }
+QTableView#eventTable { font-family: "DejaVu Sans Mono"; font-size: 11pt; }
 QHeaderView::section { background: #18222b; color: #9fb3c4; border: 1px solid #2c3a46; padding: 4px;
                        font-size: 12pt; font-weight: bold; }
 QLabel[lamp="true"] { border-radius: 6px; padding: 4px 8px; font-size: 12pt; font-weight: bold;
@@ -202,7 +203,7 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     m_calibrationPage = buildCalibrationPage();
     m_diagnosticsPage = buildDiagnosticsPage();
     m_plotsPage = buildPlotsPage();
-    m_logPage = buildLogPage();
+    m_logPage = new EventLogPage(m_log, this);
     m_pages->addPage(m_homingPage, tr("&Homing"));
     m_pages->addPage(m_calibrationPage, tr("&Calibration"));
     m_pages->addPage(m_diagnosticsPage, tr("&Diagnostics"));
@@ -223,11 +224,6 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     connect(m_refreshTimer, &QTimer::timeout, this, &TechnicianPanel::refreshVisiblePage);
 
     loadFields(m_config);
-    if (m_log) {
-        for (const drivers::Event &e : m_log->recent())
-            addEvent(e);
-        connect(m_log, &drivers::EventLog::eventLogged, this, &TechnicianPanel::addEvent);
-    }
 }
 
 TechnicianPanel::~TechnicianPanel()
@@ -1179,78 +1175,6 @@ QWidget *TechnicianPanel::buildPlotsPage()
 }
 
 // ---------------------------------------------------------------- Event log
-
-QWidget *TechnicianPanel::buildLogPage()
-{
-    auto *page = new QWidget(this);
-    page->setObjectName(QStringLiteral("logPage"));
-    auto *layout = new QVBoxLayout(page);
-    auto *filters = new QHBoxLayout;
-    auto *kindLabel = new QLabel(tr("&Kind:"), page);
-    m_kindFilter = new QComboBox(page);
-    m_kindFilter->setObjectName(QStringLiteral("eventKindFilter"));
-    m_kindFilter->addItem(tr("All"), -1);
-    for (auto kind : {drivers::EventKind::Transition, drivers::EventKind::Command, drivers::EventKind::Fault,
-                      drivers::EventKind::Operator, drivers::EventKind::Link, drivers::EventKind::Config,
-                      drivers::EventKind::Info})
-        m_kindFilter->addItem(QString::fromLatin1(drivers::toString(kind)), static_cast<int>(kind));
-    kindLabel->setBuddy(m_kindFilter);
-    auto *textLabel = new QLabel(tr("&Find:"), page);
-    m_textFilter = new QLineEdit(page);
-    m_textFilter->setObjectName(QStringLiteral("eventTextFilter"));
-    m_textFilter->setPlaceholderText(tr("text in source or message"));
-    m_textFilter->setClearButtonEnabled(true);
-    textLabel->setBuddy(m_textFilter);
-    filters->addWidget(kindLabel);
-    filters->addWidget(m_kindFilter);
-    filters->addWidget(textLabel);
-    filters->addWidget(m_textFilter, 1);
-    layout->addLayout(filters);
-    m_eventList = new QListWidget(page);
-    m_eventList->setObjectName(QStringLiteral("eventList"));
-    m_eventList->setAlternatingRowColors(true);
-    m_eventList->setUniformItemSizes(true);
-    layout->addWidget(m_eventList, 1);
-
-    connect(m_kindFilter, &QComboBox::currentIndexChanged, this, &TechnicianPanel::applyEventFilter);
-    connect(m_textFilter, &QLineEdit::textChanged, this, &TechnicianPanel::applyEventFilter);
-    return page;
-}
-
-void TechnicianPanel::addEvent(const drivers::Event &e)
-{
-    const QString when = QDateTime::fromMSecsSinceEpoch(e.wallMs).toString(QStringLiteral("HH:mm:ss.zzz"));
-    auto *item = new QListWidgetItem(QStringLiteral("%1  %2  %3: %4")
-                                         .arg(when, QString::fromLatin1(drivers::toString(e.kind)).leftJustified(10), e.source, e.message));
-    item->setData(Qt::UserRole, static_cast<int>(e.kind));
-    if (e.kind == drivers::EventKind::Fault)
-        item->setForeground(QColor(0xff, 0x8a, 0x80));
-    else if (e.kind == drivers::EventKind::Config)
-        item->setForeground(QColor(0xa5, 0xd6, 0xa7));
-    m_eventList->addItem(item);
-    while (m_eventList->count() > static_cast<int>(drivers::EventLog::kRecent))
-        delete m_eventList->takeItem(0);
-    const int row = m_eventList->count() - 1;
-    m_eventList->item(row)->setHidden(!eventMatches(row));
-    if (m_eventList->isVisible())
-        m_eventList->scrollToBottom();
-}
-
-bool TechnicianPanel::eventMatches(int row) const
-{
-    const QListWidgetItem *item = m_eventList->item(row);
-    const int kind = m_kindFilter->currentData().toInt();
-    if (kind >= 0 && item->data(Qt::UserRole).toInt() != kind)
-        return false;
-    const QString text = m_textFilter->text().trimmed();
-    return text.isEmpty() || item->text().contains(text, Qt::CaseInsensitive);
-}
-
-void TechnicianPanel::applyEventFilter()
-{
-    for (int row = 0; row < m_eventList->count(); ++row)
-        m_eventList->item(row)->setHidden(!eventMatches(row));
-}
 
 // ---------------------------------------------------------------- Snapshots
 

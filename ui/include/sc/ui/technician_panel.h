@@ -22,7 +22,6 @@ class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
 class QLineEdit;
-class QListWidget;
 class QPushButton;
 class QSpinBox;
 class QStackedWidget;
@@ -33,6 +32,7 @@ namespace sc::ui {
 
 class JointPlot;
 class PageNavigator;
+class EventLogPage;
 
 class TechnicianPanel final : public QWidget {
     Q_OBJECT
@@ -104,7 +104,7 @@ public:
     QWidget *calibrationPage() const { return m_calibrationPage; } ///< "calibrationPage"
     QWidget *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
     QWidget *plotsPage() const { return m_plotsPage; }           ///< "plotsPage"
-    QWidget *logPage() const { return m_logPage; }               ///< "logPage"
+    EventLogPage *logPage() const { return m_logPage; }          ///< "logPage"
     /// \a axis 0..2 ("homeQ1Button".."homeQ3Button").
     QPushButton *homeButton(int axis) const { return m_homeButtons.at(static_cast<std::size_t>(axis)); }
     QPushButton *homeAllButton() const { return m_homeAllButton; } ///< "homeAllButton"
@@ -127,9 +127,6 @@ public:
     QLabel *telemetryLabel() const { return m_telemetry; }         ///< "picoTelemetry"
     QLabel *loopLabel() const { return m_loopLabel; }              ///< "loopPeriod"
     JointPlot *jointPlot() const { return m_plot; }
-    QListWidget *eventList() const { return m_eventList; }         ///< "eventList"
-    QComboBox *eventKindFilter() const { return m_kindFilter; }    ///< "eventKindFilter"
-    QLineEdit *eventTextFilter() const { return m_textFilter; }    ///< "eventTextFilter"
 
     /// Redraws the visible page from the latest snapshot now (the timer does it at 10 Hz).
     void refreshVisiblePage();
@@ -158,7 +155,6 @@ private:
     QWidget *buildCalibrationPage();
     QWidget *buildDiagnosticsPage();
     QWidget *buildPlotsPage();
-    QWidget *buildLogPage();
     QDoubleSpinBox *addField(const QString &key, double min, double max, int decimals, const QString &suffix);
     void loadFields(const drivers::Config &config);
     void clearFieldErrors();
@@ -172,9 +168,6 @@ private:
     void trackHoming(const drivers::ControlSnapshot &s);
     void refreshHoming();
     void refreshDiagnostics();
-    void addEvent(const drivers::Event &event);
-    void applyEventFilter();
-    bool eventMatches(int row) const;
 
     drivers::EventLog *m_log;
     drivers::TechnicianAccess m_access;
@@ -237,10 +230,7 @@ private:
     QWidget *m_plotsPage = nullptr;
     JointPlot *m_plot = nullptr;
 
-    QWidget *m_logPage = nullptr;
-    QListWidget *m_eventList = nullptr;
-    QComboBox *m_kindFilter = nullptr;
-    QLineEdit *m_textFilter = nullptr;
+    EventLogPage *m_logPage = nullptr;
 };
 
 } // namespace sc::ui
