@@ -1,6 +1,7 @@
 // The configuration file: every kind of bad file is refused with its own message, nothing is
 // half-applied, saving is atomic and keeps the previous version.
 #include "sc/drivers/config.h"
+#include "sc/drivers/config_schema.h"
 
 #include <QElapsedTimer>
 #include <QFile>
@@ -293,6 +294,28 @@ private slots:
         QFile f(path);
         QVERIFY(f.open(QIODevice::ReadOnly));
         QCOMPARE(f.readAll(), before);
+    }
+
+    void docJointTableIsTheSchema()
+    {
+        // docs/configuration.md's joint key table is the schema's, row for row.
+        QFile doc(QStringLiteral(SURGEON_SOURCE_DIR "/docs/configuration.md"));
+        QVERIFY(doc.open(QIODevice::ReadOnly));
+        const QString text = QString::fromUtf8(doc.readAll());
+        const qsizetype begin = text.indexOf(QStringLiteral("<!-- joint-keys:"));
+        const qsizetype end = text.indexOf(QStringLiteral("<!-- /joint-keys -->"));
+        QVERIFY2(begin >= 0 && end > begin, "the joint-keys markers are missing from docs/configuration.md");
+        QStringList lines = text.mid(begin, end - begin).split(QLatin1Char('\n'));
+        lines = lines.mid(3); // the marker, the header, the separator
+        QCOMPARE(lines.join(QLatin1Char('\n')), sc::drivers::jointFieldsMarkdown());
+        // And the schema is the parser's: each of its keys, for each joint, is in the defaults.
+        const QJsonObject joints = defaultsObject().value(QStringLiteral("robot")).toObject().value(QStringLiteral("joints")).toObject();
+        for (int axis = 0; axis < 3; ++axis) {
+            const QJsonObject j = joints.value(QStringLiteral("q%1").arg(axis + 1)).toObject();
+            QCOMPARE(j.size(), static_cast<qsizetype>(sc::drivers::jointFields().size()));
+            for (const sc::drivers::JointFieldSpec &f : sc::drivers::jointFields())
+                QVERIFY2(j.contains(sc::drivers::jointFieldKey(axis, f)), qPrintable(sc::drivers::jointFieldKey(axis, f)));
+        }
     }
 
     void roundTripIsLossless()

@@ -1,5 +1,6 @@
 #include "sc/ui/technician_panel.h"
 
+#include "sc/drivers/config_schema.h"
 #include "sc/drivers/pico_codec.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/joint_plot.h"
@@ -810,24 +811,9 @@ QWidget *TechnicianPanel::buildCalibrationPage()
 
     auto *joints = new QGroupBox(tr("Joints (q1 in degrees, q2 and q3 in mm, as in the configuration file)"), content);
     auto *j = new QGridLayout(joints);
-    struct Quantity {
-        const char *name;
-        QString label;
-        const char *suffix; ///< after "_deg" / "_mm"
-        double angular, linear; ///< |range| of the spin box
-        bool signedValue;
-    };
-    const Quantity quantities[] = {
-        {"travel_min", tr("Travel min"), "", 360.0, 5000.0, true},
-        {"travel_max", tr("Travel max"), "", 360.0, 5000.0, true},
-        {"soft_min", tr("Soft limit min"), "", 360.0, 5000.0, true},
-        {"soft_max", tr("Soft limit max"), "", 360.0, 5000.0, true},
-        {"max_velocity", tr("Max velocity"), "_s", 1000.0, 100000.0, false},
-        {"max_acceleration", tr("Max acceleration"), "_s2", 100000.0, 1.0e6, false},
-        {"max_jerk", tr("Max jerk"), "_s3", 1.0e7, 1.0e8, false},
-        {"max_following_error", tr("Following-error limit"), "", 100.0, 1000.0, false},
-        {"home_offset", tr("Home offset"), "", 360.0, 5000.0, true},
-    };
+    // The rows come from the configuration's schema (config_schema.h): the same keys, units and
+    // order as the file.
+    const std::span<const drivers::JointFieldSpec> fields = drivers::jointFields();
     for (int i = 0; i < 3; ++i) {
         auto *head = new QLabel(QString::fromLatin1(kAxisNames[i]), joints);
         head->setProperty("role", QStringLiteral("heading"));
@@ -835,20 +821,14 @@ QWidget *TechnicianPanel::buildCalibrationPage()
         j->addWidget(head, 0, i + 1);
     }
     // Fields are created column by column so that Tab walks one joint at a time.
-    for (int r = 0; r < static_cast<int>(std::size(quantities)); ++r)
-        j->addWidget(new QLabel(quantities[r].label, joints), r + 1, 0);
+    for (int r = 0; r < static_cast<int>(fields.size()); ++r)
+        j->addWidget(new QLabel(tr(fields[static_cast<std::size_t>(r)].label), joints), r + 1, 0);
     for (int i = 0; i < 3; ++i) {
-        const bool angular = i == 0;
-        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
-        for (int r = 0; r < static_cast<int>(std::size(quantities)); ++r) {
-            const Quantity &q = quantities[r];
-            const QString key = QStringLiteral("robot.joints.%1.%2_%3%4")
-                                    .arg(QString::fromLatin1(kAxisNames[i]), QString::fromLatin1(q.name), u, QString::fromLatin1(q.suffix));
-            const double range = angular ? q.angular : q.linear;
-            QString suffix = u;
-            if (q.suffix[0] != '\0')
-                suffix += QStringLiteral("/s") + (q.suffix[2] == '2' ? QStringLiteral("²") : q.suffix[2] == '3' ? QStringLiteral("³") : QString());
-            auto *f = addField(key, q.signedValue ? -range : 0.0, range, 3, suffix);
+        for (int r = 0; r < static_cast<int>(fields.size()); ++r) {
+            const drivers::JointFieldSpec &q = fields[static_cast<std::size_t>(r)];
+            const QString key = QStringLiteral("robot.joints.%1.%2").arg(QString::fromLatin1(kAxisNames[i]), drivers::jointFieldKey(i, q));
+            const double range = i == 0 ? q.angularSpan : q.linearSpan;
+            auto *f = addField(key, q.signedValue ? -range : 0.0, range, 3, drivers::jointFieldUnit(i, q));
             f->setParent(joints);
             j->addWidget(f, r + 1, i + 1);
         }
@@ -902,19 +882,9 @@ void TechnicianPanel::loadFields(const drivers::Config &c)
     set(QStringLiteral("robot.tools.instrument.offset_m_mm"), c.robot.instrument.offsetM / kMm);
     for (int i = 0; i < 3; ++i) {
         const core::JointLimits &l = c.robot.joints[static_cast<std::size_t>(i)];
-        const bool angular = i == 0;
-        const double k = angular ? kDeg : kMm;
         const QString p = QStringLiteral("robot.joints.%1.").arg(QString::fromLatin1(kAxisNames[i]));
-        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
-        set(p + QStringLiteral("travel_min_") + u, l.travelMin / k);
-        set(p + QStringLiteral("travel_max_") + u, l.travelMax / k);
-        set(p + QStringLiteral("soft_min_") + u, l.softMin / k);
-        set(p + QStringLiteral("soft_max_") + u, l.softMax / k);
-        set(p + QStringLiteral("max_velocity_") + u + QStringLiteral("_s"), l.maxVelocity / k);
-        set(p + QStringLiteral("max_acceleration_") + u + QStringLiteral("_s2"), l.maxAcceleration / k);
-        set(p + QStringLiteral("max_jerk_") + u + QStringLiteral("_s3"), l.maxJerk / k);
-        set(p + QStringLiteral("max_following_error_") + u, l.maxFollowingError / k);
-        set(p + QStringLiteral("home_offset_") + u, l.homeOffset / k);
+        for (const drivers::JointFieldSpec &f : drivers::jointFields())
+            set(p + drivers::jointFieldKey(i, f), l.*f.member / drivers::jointFieldScale(i));
     }
     m_watchdog->setValue(c.plc.watchdogMs);
     m_loadingFields = false;
@@ -944,19 +914,9 @@ drivers::Config TechnicianPanel::editedConfig() const
     take(c.robot.instrument.offsetM, QStringLiteral("robot.tools.instrument.offset_m_mm"), kMm);
     for (int i = 0; i < 3; ++i) {
         core::JointLimits &l = c.robot.joints[static_cast<std::size_t>(i)];
-        const bool angular = i == 0;
-        const double k = angular ? kDeg : kMm;
         const QString p = QStringLiteral("robot.joints.%1.").arg(QString::fromLatin1(kAxisNames[i]));
-        const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
-        take(l.travelMin, p + QStringLiteral("travel_min_") + u, k);
-        take(l.travelMax, p + QStringLiteral("travel_max_") + u, k);
-        take(l.softMin, p + QStringLiteral("soft_min_") + u, k);
-        take(l.softMax, p + QStringLiteral("soft_max_") + u, k);
-        take(l.maxVelocity, p + QStringLiteral("max_velocity_") + u + QStringLiteral("_s"), k);
-        take(l.maxAcceleration, p + QStringLiteral("max_acceleration_") + u + QStringLiteral("_s2"), k);
-        take(l.maxJerk, p + QStringLiteral("max_jerk_") + u + QStringLiteral("_s3"), k);
-        take(l.maxFollowingError, p + QStringLiteral("max_following_error_") + u, k);
-        take(l.homeOffset, p + QStringLiteral("home_offset_") + u, k);
+        for (const drivers::JointFieldSpec &f : drivers::jointFields())
+            take(l.*f.member, p + drivers::jointFieldKey(i, f), drivers::jointFieldScale(i));
     }
     c.plc.watchdogMs = m_watchdog->value();
     return c;

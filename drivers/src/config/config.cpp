@@ -1,6 +1,7 @@
 #include "sc/drivers/config.h"
 
 #include "sc/drivers/bounded_file.h"
+#include "sc/drivers/config_schema.h"
 #include "sc/drivers/technician_access.h"
 
 #include <QDir>
@@ -194,28 +195,34 @@ Endpoint readEndpoint(const Reader &r)
     return e;
 }
 
-core::JointLimits readJoint(const Reader &r, bool angular, double travelLo, double travelHi)
+/// One joint from its object, by the schema (config_schema.h): keys carry the unit of the file,
+/// memory is SI. \a axis 0 q1 (deg), 1 q2 and 2 q3 (mm); travel within [travelLo, travelHi].
+core::JointLimits readJoint(const Reader &r, int axis, double travelLo, double travelHi)
 {
-    // Keys carry the unit of the file; memory is SI.
-    const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
-    const double k = angular ? kDeg : kMm;
-    auto key = [&](const char *name, const QString &suffix) { return QLatin1String(name) + QLatin1Char('_') + suffix; };
+    using B = JointFieldSpec::Bound;
+    const double k = jointFieldScale(axis);
     core::JointLimits j;
-    j.travelMin = r.number(key("travel_min", u), travelLo, travelHi) * k;
-    j.travelMax = r.number(key("travel_max", u), travelLo, travelHi) * k;
-    if (j.travelMax <= j.travelMin)
-        refuse(r.keyPath(key("travel_max", u)), QString::number(j.travelMax / k),
-               QStringLiteral("out of range: must be greater than travel_min"));
-    j.softMin = r.number(key("soft_min", u), j.travelMin / k, j.travelMax / k) * k;
-    j.softMax = r.number(key("soft_max", u), j.softMin / k, j.travelMax / k) * k;
-    j.maxVelocity = r.positive(key("max_velocity", u + QStringLiteral("_s")), angular ? 114.0 : 2000.0) * k;
-    j.maxAcceleration = r.positive(key("max_acceleration", u + QStringLiteral("_s2")), angular ? 1145.0 : 20000.0) * k;
-    j.maxJerk = r.positive(key("max_jerk", u + QStringLiteral("_s3")), angular ? 114591.0 : 2.0e6) * k;
-    j.maxFollowingError = r.positive(key("max_following_error", u), angular ? 5.72 : 100.0) * k;
-    j.homeOffset = r.number(key("home_offset", u), j.travelMin / k, j.travelMax / k) * k;
-    r.rejectUnknown({key("travel_min", u), key("travel_max", u), key("soft_min", u), key("soft_max", u),
-                     key("max_velocity", u + QStringLiteral("_s")), key("max_acceleration", u + QStringLiteral("_s2")),
-                     key("max_jerk", u + QStringLiteral("_s3")), key("max_following_error", u), key("home_offset", u)});
+    QStringList known;
+    double previous = 0.0;
+    for (const JointFieldSpec &f : jointFields()) {
+        const QString key = jointFieldKey(axis, f);
+        known << key;
+        double v = 0.0;
+        switch (f.bound) {
+        case B::Travel: v = r.number(key, travelLo, travelHi); break;
+        case B::AfterMin:
+            v = r.number(key, travelLo, travelHi);
+            if (v <= previous)
+                refuse(r.keyPath(key), QString::number(v), QStringLiteral("out of range: must be greater than %1").arg(known.value(known.size() - 2)));
+            break;
+        case B::WithinTravel: v = r.number(key, j.travelMin / k, j.travelMax / k); break;
+        case B::AboveSoftMin: v = r.number(key, j.softMin / k, j.travelMax / k); break;
+        case B::Positive: v = r.positive(key, axis == 0 ? f.angularCap : f.linearCap); break;
+        }
+        j.*f.member = v * k;
+        previous = v;
+    }
+    r.rejectUnknown(known);
     return j;
 }
 
@@ -255,11 +262,11 @@ Config parse(const QJsonObject &root)
     c.robot.instrument = readTool(tools.object(QStringLiteral("instrument")), true);
     tools.rejectUnknown({QStringLiteral("endoscope"), QStringLiteral("instrument")});
     const Reader joints = robot.object(QStringLiteral("joints"));
-    c.robot.joints[0] = readJoint(joints.object(QStringLiteral("q1")), true, -180.0, 180.0);
+    c.robot.joints[0] = readJoint(joints.object(QStringLiteral("q1")), 0, -180.0, 180.0);
     // q2 is an arc length on the rail: at most a half circle (ψ from −90° to +90°).
     const double halfArcMm = std::numbers::pi * c.robot.railRadius / kMm;
-    c.robot.joints[1] = readJoint(joints.object(QStringLiteral("q2")), false, 0.0, halfArcMm + 1e-6);
-    c.robot.joints[2] = readJoint(joints.object(QStringLiteral("q3")), false, 0.0, 2000.0);
+    c.robot.joints[1] = readJoint(joints.object(QStringLiteral("q2")), 1, 0.0, halfArcMm + 1e-6);
+    c.robot.joints[2] = readJoint(joints.object(QStringLiteral("q3")), 2, 0.0, 2000.0);
     joints.rejectUnknown({QStringLiteral("q1"), QStringLiteral("q2"), QStringLiteral("q3")});
     robot.rejectUnknown({QStringLiteral("rail_radius_mm"), QStringLiteral("rcm_mm"), QStringLiteral("active_tool"),
                          QStringLiteral("tools"), QStringLiteral("joints")});
@@ -532,20 +539,12 @@ QJsonArray vec(const Eigen::Vector3d &v, double unit)
     return QJsonArray{v.x() / unit, v.y() / unit, v.z() / unit};
 }
 
-QJsonObject jointJson(const core::JointLimits &j, bool angular)
+QJsonObject jointJson(const core::JointLimits &j, int axis)
 {
-    const QString u = angular ? QStringLiteral("deg") : QStringLiteral("mm");
-    const double k = angular ? kDeg : kMm;
-    auto key = [&](const char *name, const QString &suffix) { return QLatin1String(name) + QLatin1Char('_') + suffix; };
-    return QJsonObject{
-        {key("travel_min", u), j.travelMin / k}, {key("travel_max", u), j.travelMax / k},
-        {key("soft_min", u), j.softMin / k}, {key("soft_max", u), j.softMax / k},
-        {key("max_velocity", u + QStringLiteral("_s")), j.maxVelocity / k},
-        {key("max_acceleration", u + QStringLiteral("_s2")), j.maxAcceleration / k},
-        {key("max_jerk", u + QStringLiteral("_s3")), j.maxJerk / k},
-        {key("max_following_error", u), j.maxFollowingError / k},
-        {key("home_offset", u), j.homeOffset / k},
-    };
+    QJsonObject o;
+    for (const JointFieldSpec &f : jointFields())
+        o.insert(jointFieldKey(axis, f), j.*f.member / jointFieldScale(axis));
+    return o;
 }
 
 QJsonObject endpointJson(const Endpoint &e)
@@ -633,9 +632,9 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                       {QStringLiteral("min_insertion_mm"), r.endoscope.minInsertion / kMm}}},
             {QStringLiteral("instrument"), QJsonObject{{QStringLiteral("offset_m_mm"), r.instrument.offsetM / kMm},
                                                        {QStringLiteral("min_insertion_mm"), r.instrument.minInsertion / kMm}}}}},
-        {QStringLiteral("joints"), QJsonObject{{QStringLiteral("q1"), jointJson(r.joints[0], true)},
-                                               {QStringLiteral("q2"), jointJson(r.joints[1], false)},
-                                               {QStringLiteral("q3"), jointJson(r.joints[2], false)}}},
+        {QStringLiteral("joints"), QJsonObject{{QStringLiteral("q1"), jointJson(r.joints[0], 0)},
+                                               {QStringLiteral("q2"), jointJson(r.joints[1], 1)},
+                                               {QStringLiteral("q3"), jointJson(r.joints[2], 2)}}},
     };
     QJsonObject plc = endpointJson(c.plc.endpoint);
     plc.insert(QStringLiteral("cycle_hz"), c.plc.cycleHz);
