@@ -32,6 +32,8 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium>=1.0.18)
+# The session review reads containers without decoding (frame count of a killed recording).
+pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)
 find_library(SPNAV_LIBRARY spnav REQUIRED)
 find_path(SPNAV_INCLUDE_DIR spnav.h REQUIRED)
 find_package(X11 REQUIRED)

@@ -2,6 +2,7 @@
 #include "console_options.h"
 #include "console_system.h"
 #include "console_window.h"
+#include "replay_command.h"
 #include "scenario.h"
 #include "self_test.h"
 #include "set_pin.h"
@@ -40,6 +41,18 @@ int main(int argc, char *argv[])
         QCoreApplication::setApplicationName(QStringLiteral("surgeon-console"));
         QTextStream err(stderr);
         return sc::app::runSetPin(parsed.options->configPath, sc::app::dataDirectory(), stdin, err);
+    }
+    if (!parsed.options->replay.isEmpty()) {
+        QTextStream out(stdout), err(stderr);
+        if (parsed.options->summary || !parsed.options->exportCsv.isEmpty()) {
+            QCoreApplication app(argc, argv); // headless: files only, no display
+            QCoreApplication::setApplicationName(QStringLiteral("surgeon-console"));
+            return sc::app::runReplayHeadless(*parsed.options, out, err);
+        }
+        QApplication app(argc, argv);
+        QApplication::setApplicationName(QStringLiteral("surgeon-console"));
+        app.setStyleSheet(sc::ui::consoleStyleSheet());
+        return sc::app::runReplayWindow(*parsed.options, err);
     }
     const auto resolved = sc::app::resolveConfig(*parsed.options);
     if (const auto *err = std::get_if<QString>(&resolved)) {

@@ -12,4 +12,4 @@ set_target_properties(surgeon_drivers PROPERTIES AUTOMOC ON)
 target_include_directories(surgeon_drivers PUBLIC include PRIVATE src ${SPNAV_INCLUDE_DIR})
 target_link_libraries(surgeon_drivers
     PUBLIC Surgeon::core Qt6::Core Qt6::Network ${OpenCV_LIBS} Threads::Threads
-    PRIVATE Surgeon::warnings PkgConfig::MODBUS PkgConfig::SODIUM ${SPNAV_LIBRARY} X11::X11 m)
+    PRIVATE Surgeon::warnings PkgConfig::MODBUS PkgConfig::SODIUM PkgConfig::AVFORMAT ${SPNAV_LIBRARY} X11::X11 m)

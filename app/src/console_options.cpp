@@ -2,6 +2,8 @@
 
 #include <QCommandLineParser>
 
+#include <cmath>
+
 namespace sc::app {
 
 ParseOutcome parseConsoleArguments(const QStringList &arguments)
@@ -34,8 +36,17 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         QStringLiteral("OUTDIR"));
     const QCommandLineOption allowMotion(QStringLiteral("allow-motion"),
         QStringLiteral("With --self-test: home and make the small test moves (without it nothing moves)."));
+    const QCommandLineOption replay(QStringLiteral("replay"),
+        QStringLiteral("Review a recording (a recording directory, one video file, or DIR/rec-yyyyMMdd-HHmmss): video, telemetry, "
+                       "event markers (docs/replay.md)."),
+        QStringLiteral("PATH"));
+    const QCommandLineOption exportCsv(QStringLiteral("export-csv"),
+        QStringLiteral("With --replay: write the telemetry as CSV (one row per frame; --from S --to S: a range of session time), no window."),
+        QStringLiteral("FILE"));
+    const QCommandLineOption summary(QStringLiteral("summary"),
+        QStringLiteral("With --replay: print duration, frames, gaps, time in each state, faults, tip path and speed; no window."));
     p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin,
-                  selfTest, allowMotion});
+                  selfTest, allowMotion, replay, exportCsv, summary});
 
     ParseOutcome out;
     if (!p.parse(arguments)) {
@@ -62,6 +73,39 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         return out;
     };
     ConsoleOptions o;
+    o.replay = p.value(replay);
+    if (p.isSet(replay) && o.replay.isEmpty())
+        return fail(QStringLiteral("--replay: the recording path is empty"));
+    o.exportCsv = p.value(exportCsv);
+    if (p.isSet(exportCsv) && o.exportCsv.isEmpty())
+        return fail(QStringLiteral("--export-csv: the file name is empty"));
+    o.summary = p.isSet(summary);
+    if ((p.isSet(exportCsv) || o.summary) && o.replay.isEmpty())
+        return fail(QStringLiteral("--export-csv and --summary need --replay PATH"));
+    if (!o.replay.isEmpty()) {
+        // A review reads files only: nothing of the robot applies.
+        for (const QCommandLineOption *other : {&simulate, &plc, &pico, &camera, &scenario, &validate, &selfTest, &headless, &setPin,
+                                                &mode, &scurve, &allowMotion, &config}) {
+            if (p.isSet(*other))
+                return fail(QStringLiteral("--replay cannot be combined with --%1").arg(other->names().constLast()));
+        }
+        for (const auto &[opt, target] : {std::pair{&from, &o.replayFromS}, std::pair{&to, &o.replayToS}}) {
+            if (!p.isSet(*opt))
+                continue;
+            bool ok = false;
+            const double v = p.value(*opt).toDouble(&ok);
+            if (!ok || !std::isfinite(v) || v < 0)
+                return fail(QStringLiteral("--%1 '%2': expected seconds since the recording's start (a number ≥ 0)")
+                                .arg(opt->names().first(), p.value(*opt)));
+            *target = v;
+        }
+        if ((o.replayFromS || o.replayToS) && o.exportCsv.isEmpty())
+            return fail(QStringLiteral("--from and --to with --replay need --export-csv FILE"));
+        if (o.replayFromS && o.replayToS && *o.replayFromS > *o.replayToS)
+            return fail(QStringLiteral("--from %1 is after --to %2").arg(*o.replayFromS).arg(*o.replayToS));
+        out.options = o;
+        return out;
+    }
     o.simulate = p.isSet(simulate);
     o.configPath = p.value(config);
     if (p.isSet(config) && o.configPath.isEmpty())

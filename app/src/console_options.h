@@ -26,6 +26,10 @@ struct ConsoleOptions {
     QString selfTestDir;                  ///< --self-test OUTDIR
     bool allowMotion = false;             ///< --allow-motion: the self-test may home and move
     bool setPin = false;                  ///< --set-pin: set the technician PIN in configPath, then exit
+    QString replay;                       ///< --replay PATH: a recording to review (docs/replay.md)
+    QString exportCsv;                    ///< with --replay: write its telemetry as CSV, no window
+    bool summary = false;                 ///< with --replay: print its summary, no window
+    std::optional<double> replayFromS, replayToS; ///< with --export-csv: session time range [s]
 };
 
 /// What parsing decided: run, or exit now with a code and a text (help, version, error).

@@ -13,10 +13,28 @@
 #include "sc/drivers/spacemouse_input.h"
 
 #include <QDateTime>
+
+#include <limits>
 #include <QDir>
 #include <QStandardPaths>
 
 namespace sc::app {
+
+drivers::RecordingTelemetry recordingTelemetry(const drivers::ControlSnapshot &s)
+{
+    drivers::RecordingTelemetry t;
+    t.state = QString::fromLatin1(core::describe(s.state)).toUpper();
+    t.q = {s.measuredQ[0], s.measuredQ[1], s.measuredQ[2]};
+    t.qd = {s.measuredQd[0], s.measuredQd[1], s.measuredQd[2]};
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    t.tip = s.tipValid ? std::array<double, 3>{s.tip.x(), s.tip.y(), s.tip.z()} : std::array<double, 3>{nan, nan, nan};
+    t.insertion_m = s.tipValid ? s.insertion : nan;
+    t.wrist = {s.wristMeasured.roll, s.wristMeasured.pitch, s.wristMeasured.yaw, s.wristMeasured.grip};
+    t.clutch = s.clutch;
+    t.motionScale = s.motionScale;
+    t.fault = s.faultText;
+    return t;
+}
 
 QString dataDirectory()
 {
@@ -205,6 +223,12 @@ void ConsoleSystem::createLoop()
     m_guiHeartbeat->start(heartbeatPeriodFor(m_config.teleop.staleInputMs));
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
     m_loop->setInput(m_input.get());
+    // Every recording gets the robot's data with each frame, with a window or without (scenario
+    // `record start`): straight from the reporter thread, without a trip through the GUI queue
+    // (setTelemetry is thread-safe and short), so the sidecar lags the loop by ≤ one publish period.
+    connect(m_loop.get(), &drivers::ControlLoop::snapshotPublished, m_recorder.get(),
+            [recorder = m_recorder.get()](const drivers::ControlSnapshot &s) { recorder->setTelemetry(recordingTelemetry(s)); },
+            Qt::DirectConnection);
     updateTeleopBlock();
     m_loop->start();
     emit loopRecreated();

@@ -28,6 +28,8 @@ class KeyboardJogInput;
 class ScriptedInput;
 class ControlLoop;
 class EventLog;
+struct ControlSnapshot;
+struct RecordingTelemetry;
 } // namespace sc::drivers
 
 namespace sc::app {
@@ -115,6 +117,9 @@ private:
     std::chrono::steady_clock::time_point m_plcLinkLogged{};
     quint64 m_plcLinkRepeats = 0;
 };
+
+/// What a recording keeps of \a snapshot with each frame (the sidecar line, docs/camera.md).
+drivers::RecordingTelemetry recordingTelemetry(const drivers::ControlSnapshot &snapshot);
 
 /// Where the console keeps its files (event log, recordings): $XDG_STATE_HOME-like, or
 /// SURGEON_DATA_DIR when set (tests).

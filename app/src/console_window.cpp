@@ -318,9 +318,6 @@ void ConsoleWindow::onSnapshot(const drivers::ControlSnapshot &snapshot)
     o.recording = rec->isRecording();
     o.recordingSeconds = rec->stats().elapsedS;
     m_camera->setOverlay(o);
-    rec->setTelemetry(drivers::RecordingTelemetry{o.stateText, {s.measuredQ[0], s.measuredQ[1], s.measuredQ[2]},
-                                                  {s.tip.x(), s.tip.y(), s.tip.z()},
-                                                  {s.wristMeasured.roll, s.wristMeasured.pitch, s.wristMeasured.yaw, s.wristMeasured.grip}});
 }
 
 bool ConsoleWindow::eventFilter(QObject *watched, QEvent *event)

@@ -7,6 +7,7 @@
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/pico_simulator.h"
 #include "sc/drivers/plc_icd.h"
+#include "sc/drivers/recorder.h"
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 
@@ -327,6 +328,17 @@ bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
         if (on)
             step.on = *on;
         return done(on.has_value());
+    }
+    if (cmd == QLatin1String("record")) {
+        step.op = ScenarioOp::Record;
+        if (!p.count(1, 1, "record start|stop"))
+            return done(false);
+        if (t[1] != QLatin1String("start") && t[1] != QLatin1String("stop")) {
+            error = QStringLiteral("record: expected start or stop, got '%1'").arg(quoteInput(t[1]));
+            return false;
+        }
+        step.on = t[1] == QLatin1String("start");
+        return true;
     }
     if (cmd == QLatin1String("jog")) {
         step.op = ScenarioOp::Jog;
@@ -1080,6 +1092,29 @@ std::optional<QString> Runner::execute(std::size_t index)
             return QStringLiteral("expected the wrist homed, but the tool profile has no wrist");
         if (!(s.picoFlags & drivers::pico::kFlagHomed))
             return QStringLiteral("expected the wrist homed, the instrument reports flags 0x%1").arg(s.picoFlags, 2, 16, QLatin1Char('0'));
+        return std::nullopt;
+    }
+    case ScenarioOp::Record: {
+        // The camera recording, as the Record button: recording.directory, telemetry per frame.
+        drivers::Recorder *rec = m_system.recorder();
+        if (step.on) {
+            if (rec->isRecording())
+                return QStringLiteral("expected to start a recording, got one already running");
+            if (!rec->start())
+                return QStringLiteral("expected the recording to start, got: %1").arg(rec->errorString());
+            m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
+                                     QStringLiteral("recording started in %1").arg(rec->directory()));
+            m_note = QStringLiteral("recording in %1").arg(rec->directory());
+        } else {
+            if (!rec->isRecording())
+                return QStringLiteral("expected a recording to stop, got none running");
+            rec->stop();
+            const drivers::Recorder::Stats st = rec->stats();
+            m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"), QStringLiteral("recording stopped"));
+            m_note = QStringLiteral("%1 frames, %2 dropped, %3 part(s)").arg(st.framesWritten).arg(st.framesDropped).arg(st.part);
+        }
+        if (m_window)
+            m_window->controls()->setRecording(rec->isRecording(), false);
         return std::nullopt;
     }
     case ScenarioOp::Tool: {

@@ -43,6 +43,8 @@ enum class ScenarioOp {
     ExpectStayed, ExpectWithinLimits, ExpectWristHomed,
     // the tool profile (drives off) and the simulated devices (with --simulate only)
     Tool, Sim,
+    // the camera recording (record start|stop)
+    Record,
 };
 
 /// What `expect moved` and `expect stayed` measure.
@@ -63,7 +65,7 @@ struct ScenarioStep {
     double value = 0.0;                ///< scale; tolerance [m]; lower bound [SI]
     std::optional<double> upper;       ///< upper bound [SI] (expect moved, expect stayed)
     int durationMs = 0;                ///< jog hold, wait, wait_state timeout [ms]
-    bool on = true;                    ///< clutch/grip on|off, plc_bit on|off
+    bool on = true;                    ///< clutch/grip on|off, plc_bit on|off, record start|stop
     QString word;                      ///< fault/refusal/near-limit substring, plc bit name, file
     std::uint16_t bit = 0;             ///< expect plc_bit: STATUS bit mask
     ScenarioQuantity quantity = ScenarioQuantity::TipNorm;

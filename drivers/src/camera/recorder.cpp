@@ -663,7 +663,20 @@ void Recorder::writerLoop()
         appendNumber(line, t.wrist[2]);
         line += ",\"grip\":";
         appendNumber(line, t.wrist[3]);
-        line += "}}\n";
+        line += "},\"qd\":[";
+        for (int i = 0; i < 3; ++i) {
+            if (i)
+                line += ',';
+            appendNumber(line, t.qd[i]);
+        }
+        line += "],\"insertion_m\":";
+        appendNumber(line, t.insertion_m);
+        line += t.clutch ? ",\"clutch\":true" : ",\"clutch\":false";
+        line += ",\"scale\":";
+        appendNumber(line, t.motionScale);
+        line += ",\"fault\":";
+        appendString(line, t.fault);
+        line += "}\n";
         if (const WriteResult w = writeAll(part->sidecar.fd, line); w.error != 0) {
             // Drop the partial line: the sidecar ends with its last complete line.
             if (w.written > 0 && ::ftruncate(part->sidecar.fd, part->sidecar.bytes) != 0) {

@@ -587,6 +587,9 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
 void ControlLoop::logEvent(const core::CycleEvent &e)
 {
     const QString text = QString::fromUtf8(e.text);
+    // The event's own instant (the cycle's time), not the reporter's, which writes it up to a
+    // reporter period later: the replay puts markers on frames by this time (docs/replay.md).
+    const auto when = m_shared->start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(e.t));
     switch (e.kind) {
     case core::CycleEventKind::Transition: {
         const QString from = QString::fromLatin1(core::describe(e.from));
@@ -597,7 +600,7 @@ void ControlLoop::logEvent(const core::CycleEvent &e)
         else if (!e.detail.empty())
             cause += QStringLiteral(": ") + QString::fromUtf8(e.detail.c_str());
         if (m_log)
-            m_log->log(e.to == core::SystemState::Fault ? EventKind::Fault : EventKind::Transition, QStringLiteral("supervisor"),
+            m_log->logAt(when, e.to == core::SystemState::Fault ? EventKind::Fault : EventKind::Transition, QStringLiteral("supervisor"),
                        QStringLiteral("%1 → %2: %3").arg(from, to, cause),
                        QJsonObject{{QStringLiteral("from"), from}, {QStringLiteral("to"), to}, {QStringLiteral("cause"), cause},
                                    {QStringLiteral("t"), e.t}});
@@ -608,7 +611,7 @@ void ControlLoop::logEvent(const core::CycleEvent &e)
         const QString origin = originOf(e.origin);
         const QString what = QStringLiteral("%1 by %2").arg(QString::fromLatin1(core::describe(e.request)), origin);
         if (m_log)
-            m_log->log(EventKind::Operator, origin,
+            m_log->logAt(when, EventKind::Operator, origin,
                        QStringLiteral("%1: %2").arg(what, e.accepted ? QStringLiteral("accepted") : QStringLiteral("refused, ") + text),
                        QJsonObject{{QStringLiteral("request_id"), static_cast<qint64>(e.requestId)}, {QStringLiteral("t"), e.t}});
         emit requestDecided(e.request, e.accepted, text);
@@ -616,20 +619,20 @@ void ControlLoop::logEvent(const core::CycleEvent &e)
     }
     case core::CycleEventKind::CommandSent:
         if (m_log)
-            m_log->log(EventKind::Command, QStringLiteral("control"),
+            m_log->logAt(when, EventKind::Command, QStringLiteral("control"),
                        QStringLiteral("%1 (%2%3)").arg(QString::fromLatin1(core::describe(e.command)), text,
                                                        e.origin.empty() ? QString() : QStringLiteral(" by ") + originOf(e.origin)),
                        QJsonObject{{QStringLiteral("t"), e.t}});
         break;
     case core::CycleEventKind::CommandFailed:
         if (m_log)
-            m_log->log(EventKind::Command, e.wrist ? QStringLiteral("pico") : QStringLiteral("plc"),
+            m_log->logAt(when, EventKind::Command, e.wrist ? QStringLiteral("pico") : QStringLiteral("plc"),
                        QStringLiteral("%1 refused: %2").arg(text, QString::fromUtf8(e.detail.c_str())),
                        QJsonObject{{QStringLiteral("t"), e.t}});
         break;
     case core::CycleEventKind::Notice:
         if (m_log)
-            m_log->log(EventKind::Info, QStringLiteral("control"),
+            m_log->logAt(when, EventKind::Info, QStringLiteral("control"),
                        e.detail.empty() ? text : QStringLiteral("%1: %2").arg(text, QString::fromUtf8(e.detail.c_str())));
         break;
     }

@@ -5,6 +5,7 @@
 #include <QFile>
 #include <QFileInfo>
 #include <QJsonDocument>
+#include <QJsonValue>
 
 #include <chrono>
 
@@ -27,7 +28,8 @@ const char *toString(EventKind kind)
 QByteArray Event::toJsonLine() const
 {
     QJsonObject o{
-        {QStringLiteral("mono_ns"), static_cast<double>(monotonicNs)},
+        // An integer, not a double: QJson would print a double near 1e12 as "1e+12".
+        {QStringLiteral("mono_ns"), QJsonValue(monotonicNs)},
         {QStringLiteral("wall"), QDateTime::fromMSecsSinceEpoch(wallMs, Qt::UTC).toString(Qt::ISODateWithMs)},
         {QStringLiteral("kind"), QString::fromLatin1(toString(kind))},
         {QStringLiteral("source"), source},
@@ -67,10 +69,18 @@ QString EventLog::path() const
 
 void EventLog::log(EventKind kind, const QString &source, const QString &message, const QJsonObject &data)
 {
+    logAt(std::chrono::steady_clock::now(), kind, source, message, data);
+}
+
+void EventLog::logAt(std::chrono::steady_clock::time_point when, EventKind kind, const QString &source,
+                     const QString &message, const QJsonObject &data)
+{
     Event e;
-    e.monotonicNs = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                        std::chrono::steady_clock::now().time_since_epoch()).count();
-    e.wallMs = QDateTime::currentMSecsSinceEpoch();
+    const auto now = std::chrono::steady_clock::now();
+    e.monotonicNs = std::chrono::duration_cast<std::chrono::nanoseconds>(when.time_since_epoch()).count();
+    // The wall clock of the same instant (the steady clock cannot be converted after a reboot).
+    e.wallMs = QDateTime::currentMSecsSinceEpoch()
+             - std::chrono::duration_cast<std::chrono::milliseconds>(now - when).count();
     e.kind = kind;
     e.source = source;
     e.message = message;

@@ -7,6 +7,7 @@
 #include <QObject>
 #include <QString>
 
+#include <chrono>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -19,7 +20,9 @@ enum class EventKind { Transition, Command, Fault, Operator, Link, Config, Info 
 const char *toString(EventKind kind);
 
 struct Event {
-    qint64 monotonicNs = 0;  ///< steady clock since an arbitrary epoch [ns]
+    /// When it happened: std::chrono::steady_clock (CLOCK_MONOTONIC, since boot) [ns] — the
+    /// clock of the recorder's sidecar `capture_ns` (docs/replay.md).
+    qint64 monotonicNs = 0;
     qint64 wallMs = 0;       ///< ms since the Unix epoch, UTC
     EventKind kind = EventKind::Info;
     QString source;          ///< "supervisor", "plc", "pico", "operator", …
@@ -40,6 +43,11 @@ public:
 
     /// Logs one event; safe from any thread. Write errors are counted, never thrown.
     void log(EventKind kind, const QString &source, const QString &message, const QJsonObject &data = {});
+    /// Logs one event that happened at \a when (steady clock), e.g. in a control cycle whose event
+    /// is written later by the reporter thread: the log keeps the instant of the event, not of
+    /// the writing, so that a replay puts its marker on the right video frame.
+    void logAt(std::chrono::steady_clock::time_point when, EventKind kind, const QString &source, const QString &message,
+               const QJsonObject &data = {});
 
     /// The most recent events (at most kRecent), oldest first.
     std::deque<Event> recent() const;

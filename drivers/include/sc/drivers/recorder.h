@@ -26,6 +26,11 @@ struct RecordingTelemetry {
     std::array<double, 3> q{};      ///< q1 [rad], q2 [m], q3 [m]
     std::array<double, 3> tip{};    ///< tip position x, y, z [m] (robot base frame)
     std::array<double, 4> wrist{};  ///< roll, pitch, yaw [rad], grip [0 open .. 1 closed]
+    std::array<double, 3> qd{};     ///< measured joint velocities q1 [rad/s], q2, q3 [m/s]
+    double insertion_m = 0.0;       ///< insertion beyond the RCM [m]
+    bool clutch = false;            ///< the clutch (dead-man) held
+    double motionScale = 0.0;       ///< teleoperation motion scale 0.05..1
+    QString fault;                  ///< the fault in plain words, "" without one
 };
 
 /// Video + sidecar recorder.
