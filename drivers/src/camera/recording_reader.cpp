@@ -12,6 +12,7 @@
 #include <QStandardPaths>
 #include <QTemporaryDir>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
 extern "C" {
@@ -256,10 +257,83 @@ std::optional<VideoProbe> probeVideo(const QString &path, QString *error)
     return v;
 }
 
+/// The picture of one part at a time. MJPEG (the recorder's default) is demuxed with
+/// libavformat and each packet decoded as the JPEG it is: that seeks by timestamp also in a file
+/// without an index (a killed recording), where OpenCV's frame seek lands on the first frame.
+/// Other codecs play through OpenCV.
 struct RecordingReader::Video {
     int part = -1;
+    std::int64_t next = 0; ///< local index of the frame the next read returns
+    // MJPEG through libavformat
+    AVFormatContext *ctx = nullptr;
+    AVPacket *pkt = nullptr;
+    int stream = -1;
+    double timeBase = 0.0; ///< [s] per pts unit
+    std::int64_t start = 0;
+    double fps = 30.0;
+    // everything else through OpenCV
     cv::VideoCapture capture;
-    std::int64_t next = 0; ///< local index of the frame the next read() returns
+
+    ~Video() { close(); }
+    void close()
+    {
+        if (pkt)
+            av_packet_free(&pkt);
+        if (ctx)
+            avformat_close_input(&ctx);
+        capture.release();
+        part = -1;
+    }
+    bool openDemux(const QString &path)
+    {
+        const QByteArray name = QFile::encodeName(path);
+        if (avformat_open_input(&ctx, name.constData(), nullptr, nullptr) < 0)
+            return false;
+        if (avformat_find_stream_info(ctx, nullptr) < 0)
+            return false;
+        stream = av_find_best_stream(ctx, AVMEDIA_TYPE_VIDEO, -1, -1, nullptr, 0);
+        if (stream < 0)
+            return false;
+        AVStream *st = ctx->streams[stream];
+        timeBase = av_q2d(st->time_base);
+        start = st->start_time != AV_NOPTS_VALUE ? st->start_time : 0;
+        pkt = av_packet_alloc();
+        return pkt != nullptr;
+    }
+    /// The next packet of the video stream and its frame index, or -1 at the end.
+    std::int64_t readPacket()
+    {
+        while (av_read_frame(ctx, pkt) >= 0) {
+            const std::int64_t t = pkt->pts != AV_NOPTS_VALUE ? pkt->pts : pkt->dts;
+            if (pkt->stream_index == stream && pkt->size > 0 && t != AV_NOPTS_VALUE)
+                return std::llround(double(t - start) * timeBase * fps);
+            av_packet_unref(pkt);
+        }
+        return -1;
+    }
+    cv::Mat demuxFrame(std::int64_t local)
+    {
+        if (local != next) {
+            const std::int64_t pts = start + std::llround(double(local) / fps / timeBase);
+            if (av_seek_frame(ctx, stream, pts, AVSEEK_FLAG_BACKWARD) < 0)
+                return {};
+        }
+        for (;;) {
+            const std::int64_t index = readPacket();
+            if (index < 0)
+                return {};
+            if (index < local) {
+                av_packet_unref(pkt);
+                continue;
+            }
+            cv::Mat image;
+            if (index == local)
+                image = cv::imdecode(cv::Mat(1, pkt->size, CV_8U, pkt->data), cv::IMREAD_COLOR);
+            av_packet_unref(pkt);
+            next = index + 1;
+            return image; // empty if the file has no such frame (index > local) or it is damaged
+        }
+    }
 };
 
 RecordingReader::RecordingReader() = default;
@@ -831,12 +905,22 @@ cv::Mat RecordingReader::frame(std::int64_t frame)
     Video &v = *m_video;
     const RecordingPart &p = m_parts[std::size_t(pi)];
     const std::int64_t local = frame - p.firstFrame;
+    const bool mjpeg = p.codec == QLatin1String("mjpeg");
     if (v.part != pi) {
-        v.capture.release();
-        if (!v.capture.open(p.video.toStdString(), cv::CAP_FFMPEG))
+        v.close();
+        v.fps = p.fps;
+        if (mjpeg ? !v.openDemux(p.video) : !v.capture.open(p.video.toStdString(), cv::CAP_FFMPEG)) {
+            v.close();
             return {};
+        }
         v.part = pi;
         v.next = 0;
+    }
+    if (mjpeg) {
+        cv::Mat image = v.demuxFrame(local);
+        if (image.empty())
+            v.close(); // reopen next time
+        return image;
     }
     if (local != v.next) {
         if (local > v.next && local - v.next <= 4) {
@@ -849,7 +933,7 @@ cv::Mat RecordingReader::frame(std::int64_t frame)
     }
     cv::Mat image;
     if (!v.capture.read(image) || image.empty()) {
-        v.part = -1; // reopen next time
+        v.close();
         return {};
     }
     ++v.next;
