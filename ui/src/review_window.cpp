@@ -120,10 +120,17 @@ void paintReviewOverlay(QPainter &p, const QRect &target, const QStringList &lin
     p.setFont(f);
     const QFontMetrics fm(f);
     const int pad = fm.height() / 3;
+    // At most half the picture wide: a long fault text is cut with "…" (the timeline has it whole).
+    const int maxW = std::max(80, target.width() / 2 - 2 * pad);
+    QStringList shown;
     int w = 0;
-    for (const QString &s : lines)
-        w = std::max(w, fm.horizontalAdvance(s));
-    const QRect box(target.left() + pad, target.top() + pad, w + 2 * pad, int(lines.size()) * fm.height() + 2 * pad);
+    for (const QString &s : lines) {
+        shown << fm.elidedText(s, Qt::ElideRight, maxW);
+        w = std::max(w, fm.horizontalAdvance(shown.back()));
+    }
+    // Top right: the camera's own burnt-in text (the synthetic endoscope's, a real camera's) is
+    // usually top left, and the frame code bottom left.
+    const QRect box(target.right() - pad - (w + 2 * pad), target.top() + pad, w + 2 * pad, int(lines.size()) * fm.height() + 2 * pad);
     p.fillRect(box, QColor(0, 0, 0, 150));
     int y = box.top() + pad + fm.ascent();
     for (qsizetype i = 0; i < lines.size(); ++i) {
@@ -133,7 +140,7 @@ void paintReviewOverlay(QPainter &p, const QRect &target, const QStringList &lin
         else if (lines[i].startsWith(QLatin1String("FAULT")))
             c = QColor(0xff, 0x6b, 0x60);
         p.setPen(c);
-        p.drawText(box.left() + pad, y, lines[i]);
+        p.drawText(box.left() + pad, y, shown[i]);
         y += fm.height();
     }
     p.restore();
@@ -182,7 +189,7 @@ ReplayTimeline::ReplayTimeline(QWidget *parent) : QWidget(parent)
 {
     setObjectName(QStringLiteral("replayTimeline"));
     setMouseTracking(true);
-    setMinimumHeight(64);
+    setMinimumHeight(96);
 }
 
 void ReplayTimeline::setSession(std::int64_t frames, const std::vector<drivers::ReplayMarker> &markers)
@@ -198,16 +205,20 @@ void ReplayTimeline::setPosition(std::int64_t frame)
     update();
 }
 
+namespace {
+constexpr int kLabelWidth = 110; ///< row names left of the bar [px]
+}
+
 int ReplayTimeline::xOf(std::int64_t frame) const
 {
-    const int w = std::max(1, width() - 16);
-    return 8 + int(double(frame) / double(std::max<std::int64_t>(1, m_frames - 1)) * w);
+    const int w = std::max(1, width() - kLabelWidth - 8);
+    return kLabelWidth + int(double(frame) / double(std::max<std::int64_t>(1, m_frames - 1)) * w);
 }
 
 std::int64_t ReplayTimeline::frameOf(int x) const
 {
-    const int w = std::max(1, width() - 16);
-    return std::clamp<std::int64_t>(std::llround(double(x - 8) / w * double(std::max<std::int64_t>(1, m_frames - 1))), 0,
+    const int w = std::max(1, width() - kLabelWidth - 8);
+    return std::clamp<std::int64_t>(std::llround(double(x - kLabelWidth) / w * double(std::max<std::int64_t>(1, m_frames - 1))), 0,
                                     std::max<std::int64_t>(0, m_frames - 1));
 }
 
@@ -226,8 +237,15 @@ void ReplayTimeline::paintEvent(QPaintEvent *)
     p.fillRect(rect(), QColor(0x10, 0x16, 0x1c));
     const int rows = 4;
     const int rowH = std::max(8, (height() - 8) / rows);
-    for (int r = 0; r < rows; ++r)
-        p.fillRect(QRect(8, 4 + r * rowH + 1, width() - 16, rowH - 2), QColor(0x1c, 0x26, 0x30));
+    const QString names[rows] = {tr("state"), tr("fault / E-stop"), tr("clutch"), tr("split / gap")};
+    QFont f = font();
+    f.setPixelSize(std::clamp(rowH - 6, 9, 14));
+    p.setFont(f);
+    for (int r = 0; r < rows; ++r) {
+        p.fillRect(QRect(kLabelWidth, 4 + r * rowH + 1, width() - kLabelWidth - 8, rowH - 2), QColor(0x1c, 0x26, 0x30));
+        p.setPen(QColor(0x9e, 0xae, 0xba));
+        p.drawText(QRect(4, 4 + r * rowH, kLabelWidth - 10, rowH), Qt::AlignVCenter | Qt::AlignRight, names[r]);
+    }
     for (const auto &m : m_markers) {
         const int x = xOf(m.frame);
         const int r = rowOf(m.kind);
@@ -289,7 +307,7 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
 
     m_timeline = new ReplayTimeline(this);
     layout->addWidget(m_timeline);
-    auto *key = new QLabel(tr("rows: <span style='color:#4fc3f7'>state</span> · <span style='color:#ff3b30'>E-stop</span> / "
+    auto *key = new QLabel(tr("<span style='color:#4fc3f7'>state</span> · <span style='color:#ff3b30'>E-stop</span> / "
                               "<span style='color:#ff9500'>fault</span> · <span style='color:#34c759'>clutch on</span> / off · "
                               "<span style='color:#bb86fc'>split</span> / <span style='color:#ffeb3b'>gap</span> — hover for the text"), this);
     layout->addWidget(key);
@@ -304,11 +322,12 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
         bar->addWidget(b);
         return b;
     };
-    button(QStringLiteral("⏮"), tr("Previous event (Page Up)"), [this] { previousEvent(); });
+    button(tr("◀ event"), tr("Previous event (Page Up)"), [this] { previousEvent(); });
     button(QStringLiteral("◀|"), tr("One frame back (Left)"), [this] { step(-1); });
-    m_playButton = button(QStringLiteral("▶"), tr("Play / pause (Space)"), [this] { playing() ? pause() : play(); });
+    m_playButton = button(tr("Play ▶"), tr("Play / pause (Space)"), [this] { playing() ? pause() : play(); });
+    m_playButton->setMinimumWidth(80);
     button(QStringLiteral("|▶"), tr("One frame on (Right)"), [this] { step(1); });
-    button(QStringLiteral("⏭"), tr("Next event (Page Down)"), [this] { nextEvent(); });
+    button(tr("event ▶"), tr("Next event (Page Down)"), [this] { nextEvent(); });
     m_speedBox = new QComboBox(this);
     for (double s : {0.25, 0.5, 1.0, 2.0, 4.0})
         m_speedBox->addItem(QStringLiteral("%1×").arg(s), s);
@@ -537,7 +556,7 @@ void ReviewWindow::updateStatus()
                           .arg(m_reader->timeOf(frames - 1) + 1.0 / fps, 0, 'f', 1)
                           .arg(m_speed).arg(m_rangeFrom).arg(m_rangeTo)
                           .arg(m_scanned ? QString() : tr(" · reading the telemetry…")));
-    m_playButton->setText(playing() ? QStringLiteral("⏸") : QStringLiteral("▶"));
+    m_playButton->setText(playing() ? tr("Pause") : tr("Play ▶"));
 }
 
 void ReviewWindow::seek(std::int64_t frame)

@@ -745,13 +745,17 @@ std::vector<ReplayMarker> RecordingReader::markers(const TelemetryTrack &track) 
             --prev;
         const bool hasPrev = prev > 0;
         const std::size_t p = hasPrev ? prev - 1 : i;
+        const QString &state = track.states[track.stateIndex[i]];
+        const bool faulted = state == QLatin1String("E-STOP") || state == QLatin1String("FAULT");
         if (!haveTransitions && hasPrev && track.stateIndex[i] != track.stateIndex[p]) {
-            const QString &s = track.states[track.stateIndex[i]];
-            out.push_back({s == QLatin1String("E-STOP") ? MarkerKind::EStop : s == QLatin1String("FAULT") ? MarkerKind::Fault : MarkerKind::State,
-                           std::int64_t(i),
-                           QStringLiteral("%1 → %2").arg(track.states[track.stateIndex[p]], s), 0});
+            QString text = QStringLiteral("%1 → %2").arg(track.states[track.stateIndex[p]], state);
+            if (faulted && track.faultIndex[i] != 0)
+                text += QStringLiteral(": ") + track.faults[track.faultIndex[i]];
+            out.push_back({state == QLatin1String("E-STOP") ? MarkerKind::EStop : state == QLatin1String("FAULT") ? MarkerKind::Fault : MarkerKind::State,
+                           std::int64_t(i), text, 0});
         }
-        if (!haveFaults && track.faultIndex[i] != 0 && (!hasPrev || track.faultIndex[p] != track.faultIndex[i]))
+        // A fault the state does not show (the state markers above have those).
+        if (!haveFaults && !faulted && track.faultIndex[i] != 0 && (!hasPrev || track.faultIndex[p] != track.faultIndex[i]))
             out.push_back({MarkerKind::Fault, std::int64_t(i), track.faults[track.faultIndex[i]], 0});
         if (hasPrev && track.clutch[i] >= 0 && track.clutch[p] >= 0 && track.clutch[i] != track.clutch[p])
             out.push_back({track.clutch[i] ? MarkerKind::ClutchOn : MarkerKind::ClutchOff, std::int64_t(i),
@@ -761,12 +765,14 @@ std::vector<ReplayMarker> RecordingReader::markers(const TelemetryTrack &track) 
         if (hasPrev && partOf(std::int64_t(p)) == part && track.sourceFrame[i] >= 0 && track.sourceFrame[p] >= 0) {
             const std::int64_t missing = track.sourceFrame[i] - track.sourceFrame[p] - 1;
             const double dtS = double(track.captureNs[i] - track.captureNs[p]) / 1e9;
-            if (missing > 0 || dtS > 2.5 / fpsNow)
+            if (missing > 0)
                 out.push_back({MarkerKind::Gap, std::int64_t(i),
-                               QStringLiteral("%1 camera frame%2 not recorded (%3 s without a frame: dropped or paused)")
-                                   .arg(std::max<std::int64_t>(missing, 0)).arg(missing == 1 ? QString() : QStringLiteral("s"))
-                                   .arg(dtS, 0, 'f', 3),
-                               std::max<std::int64_t>(missing, 0)});
+                               QStringLiteral("%1 camera frame%2 not recorded before this one (queue full or paused; %3 s)")
+                                   .arg(missing).arg(missing == 1 ? QString() : QStringLiteral("s")).arg(dtS, 0, 'f', 3),
+                               missing});
+            else if (dtS > 2.5 / fpsNow)
+                out.push_back({MarkerKind::Gap, std::int64_t(i),
+                               QStringLiteral("no camera frame for %1 s before this one (the camera stalled)").arg(dtS, 0, 'f', 3), 0});
         }
         if (i - prev > 0)
             out.push_back({MarkerKind::Gap, std::int64_t(prev), QStringLiteral("%1 frames without a sidecar line").arg(i - prev), std::int64_t(i - prev)});

@@ -60,7 +60,7 @@ public:
     /// The markers within a few pixels of widget x \a x (their hover text).
     QStringList markersNear(int x) const;
     int xOf(std::int64_t frame) const;
-    QSize sizeHint() const override { return {960, 64}; }
+    QSize sizeHint() const override { return {960, 96}; }
 
 signals:
     void seekRequested(std::int64_t frame);
@@ -97,6 +97,8 @@ public:
     bool waitForScan(int timeoutMs);
 
     ReplayView *view() const { return m_view; }
+    /// The picture shown now (the decoded frame, without the overlay).
+    const QImage &image() const { return m_image; }
     ReplayTimeline *timeline() const { return m_timeline; }
     QString statusText() const;
     /// Points drawn in the position chart (all joints), and the cursor's time [s].
