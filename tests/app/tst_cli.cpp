@@ -75,6 +75,22 @@ private slots:
                                          << "/dev/zero: cannot read the scenario: it is a character device, not a regular file";
         QTest::newRow("scenario directory") << QStringList{"--headless", "--scenario", "/"}
                                             << "/: cannot read the scenario: it is a directory, not a regular file";
+        // The session review (docs/replay.md).
+        QTest::newRow("empty replay") << QStringList{"--replay", ""} << "--replay: the recording path is empty";
+        QTest::newRow("summary alone") << QStringList{"--summary"} << "--export-csv and --summary need --replay PATH";
+        QTest::newRow("export-csv alone") << QStringList{"--export-csv", "t.csv"} << "--export-csv and --summary need --replay PATH";
+        QTest::newRow("empty export-csv") << QStringList{"--replay", "r", "--export-csv", ""} << "--export-csv: the file name is empty";
+        QTest::newRow("replay with simulate") << QStringList{"--replay", "r", "--simulate"} << "--replay cannot be combined with --simulate";
+        QTest::newRow("replay with scenario") << QStringList{"--replay", "r", "--scenario", "s.scn"} << "--replay cannot be combined with --scenario";
+        QTest::newRow("replay with camera") << QStringList{"--replay", "r", "--camera", "0"} << "--replay cannot be combined with --camera";
+        QTest::newRow("from not seconds") << QStringList{"--replay", "r", "--export-csv", "t.csv", "--from", "1,2,3"}
+                                          << "--from '1,2,3': expected seconds since the recording's start";
+        QTest::newRow("negative to") << QStringList{"--replay", "r", "--export-csv", "t.csv", "--to", "-1"} << "--to '-1': expected seconds";
+        QTest::newRow("from after to") << QStringList{"--replay", "r", "--export-csv", "t.csv", "--from", "5", "--to", "2"} << "--from 5 is after --to 2";
+        QTest::newRow("range without csv") << QStringList{"--replay", "r", "--summary", "--from", "1"} << "--from and --to with --replay need --export-csv FILE";
+        QTest::newRow("no such recording") << QStringList{"--replay", "/nonexistent/rec", "--summary"} << "/nonexistent/rec: no such recording";
+        QTest::newRow("not a recording") << QStringList{"--replay", "/etc/hostname", "--summary"} << "is not a recording";
+        QTest::newRow("no window either") << QStringList{"--replay", "/nonexistent/rec"} << "no such recording";
     }
     void badArgument()
     {

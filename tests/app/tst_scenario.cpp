@@ -157,6 +157,8 @@ private slots:
         QTest::newRow("moved without mark") << "expect moved norm 1\n" << 1 << "needs an earlier 'mark'";
         QTest::newRow("unreachable target") << "wait 1\nmove_to 0 0 5\n" << 2 << "cannot be reached";
         QTest::newRow("missing argument") << "jog +x\n" << 1 << "jog takes 2 arguments";
+        QTest::newRow("record what") << "wait 1\nrecord pause\n" << 2 << "record: expected start or stop, got 'pause'";
+        QTest::newRow("record alone") << "record\n" << 1 << "record takes 1 argument";
     }
 
     void badFileExitsTwo()
