@@ -231,12 +231,16 @@ std::optional<VideoProbe> probeVideo(const QString &path, QString *error)
     if (v.fps <= 0.0 || v.width <= 0 || v.height <= 0)
         return fail(QStringLiteral("%1: the video has no frame rate or size").arg(path));
 
-    // The last complete packet, read from the last few MiB (a byte seek: also in a file without
-    // an index, as a killed recorder leaves it), gives the number of readable frames.
-    const std::int64_t size = avio_size(f.ctx->pb);
-    constexpr std::int64_t kTail = 8LL << 20;
-    const bool tailOnly = size > 2 * kTail && av_seek_frame(f.ctx, -1, size - kTail, AVSEEK_FLAG_BYTE) >= 0;
-    if (!tailOnly)
+    // The last complete packet gives the number of readable frames. A closed file: found
+    // through its index (a seek to 2 s before its end). A file without an index (the recorder
+    // was killed) is read through once, packets only, nothing decoded (≈ 0.2 s per GB cached).
+    bool seeked = false;
+    if (v.finalized && f.ctx->duration > 2 * AV_TIME_BASE) {
+        const std::int64_t ts = av_rescale_q(f.ctx->duration - 2 * AV_TIME_BASE, AV_TIME_BASE_Q, st->time_base)
+                              + (st->start_time != AV_NOPTS_VALUE ? st->start_time : 0);
+        seeked = av_seek_frame(f.ctx, si, ts, AVSEEK_FLAG_BACKWARD) >= 0;
+    }
+    if (!seeked)
         av_seek_frame(f.ctx, si, std::numeric_limits<std::int64_t>::min(), AVSEEK_FLAG_BACKWARD);
     const bool mjpeg = st->codecpar->codec_id == AV_CODEC_ID_MJPEG;
     std::int64_t last = AV_NOPTS_VALUE;
