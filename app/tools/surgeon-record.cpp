@@ -98,7 +98,9 @@ int main(int argc, char *argv[])
     sc::drivers::CameraSource source(cs);
     sc::drivers::Recorder recorder(rs);
     recorder.attach(&source);
-    recorder.setTelemetry({QStringLiteral("STANDALONE"), {}, {}, {}});
+    sc::drivers::RecordingTelemetry telemetry;
+    telemetry.state = QStringLiteral("STANDALONE");
+    recorder.setTelemetry(telemetry);
     QObject::connect(&source, &sc::drivers::CameraSource::stateChanged, &app,
                      [](sc::drivers::CameraSource::State s, const QString &reason) {
                          std::fprintf(stderr, "camera %s %s\n", qPrintable(sc::drivers::CameraSource::stateName(s)),

@@ -251,7 +251,17 @@ private slots:
         CameraSource cam(smallSynthetic());
         Recorder rec(recording(codec, container));
         rec.attach(&cam);
-        rec.setTelemetry({QStringLiteral("TELEOP \"A\""), {0.1, 0.02, 0.03}, {0.24, 0.17, -0.01}, {0.5, -0.25, 0.125, 0.75}});
+        sc::drivers::RecordingTelemetry telemetry;
+        telemetry.state = QStringLiteral("TELEOP \"A\"");
+        telemetry.q = {0.1, 0.02, 0.03};
+        telemetry.tip = {0.24, 0.17, -0.01};
+        telemetry.wrist = {0.5, -0.25, 0.125, 0.75};
+        telemetry.qd = {0.01, -0.002, 0.003};
+        telemetry.insertion_m = 0.18;
+        telemetry.clutch = true;
+        telemetry.motionScale = 0.3;
+        telemetry.fault = QStringLiteral("overcurrent \"x\"");
+        rec.setTelemetry(telemetry);
         QSignalSpy opened(&rec, &Recorder::fileOpened);
         QSignalSpy closed(&rec, &Recorder::fileClosed);
         QSignalSpy stopped(&rec, &Recorder::stopped);
@@ -287,6 +297,12 @@ private slots:
         QCOMPARE(line.value(QLatin1String("tip_m")).toArray().at(2).toDouble(), -0.01);
         QCOMPARE(line.value(QLatin1String("wrist")).toObject().value(QLatin1String("grip")).toDouble(), 0.75);
         QCOMPARE(line.value(QLatin1String("t_s")).toDouble(), 0.0);
+        // What the review's overlay shows besides (docs/replay.md).
+        QCOMPARE(line.value(QLatin1String("qd")).toArray().at(1).toDouble(), -0.002);
+        QCOMPARE(line.value(QLatin1String("insertion_m")).toDouble(), 0.18);
+        QCOMPARE(line.value(QLatin1String("clutch")).toBool(), true);
+        QCOMPARE(line.value(QLatin1String("scale")).toDouble(), 0.3);
+        QCOMPARE(line.value(QLatin1String("fault")).toString(), QStringLiteral("overcurrent \"x\""));
         QVERIFY(line.value(QLatin1String("unix_ms")).toInteger() > 1700000000000LL);
     }
 
