@@ -22,6 +22,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <chrono>
+#include <functional>
 #include <thread>
 
 using namespace sc::drivers;
@@ -55,7 +56,8 @@ struct Recording {
 /// Records \a frames synthetic frames (640×360, 30 fps stream time) with the real recorder,
 /// capture times 33.3 ms apart from \a t0, telemetry state "S<k>" changing every 50 frames.
 /// Pushes at most a few frames ahead of the writer, so none is dropped.
-bool record(const QString &dir, int frames, qint64 splitBytes, Clock::time_point t0, Recording &out)
+bool record(const QString &dir, int frames, qint64 splitBytes, Clock::time_point t0, Recording &out,
+            const std::function<bool(int)> &skip = {})
 {
     RecordingSettings s;
     s.directory = dir;
@@ -69,6 +71,8 @@ bool record(const QString &dir, int frames, qint64 splitBytes, Clock::time_point
     SyntheticScene scene(640, 360);
     out.dir = dir;
     for (int i = 0; i < frames; ++i) {
+        if (skip && skip(i))
+            continue; // a camera frame the recording does not get (queue full, paused)
         auto f = std::make_shared<CameraFrame>();
         scene.render(f->image, i, i / 30.0);
         f->index = i;
@@ -234,6 +238,27 @@ private slots:
         QVERIFY(std::abs(s.timeInState[0].second - 50 * 0.033333) < 1e-6);
         QVERIFY(std::abs(s.tipPathM - 599 * 0.0001) < 1e-6);
         QVERIFY(std::abs(s.maxTipSpeedMS - 0.0001 * 30) < 1e-4);
+    }
+
+    void gapsAreMarked()
+    {
+        // Camera frames 100..104 never reach the recorder (queue full), 200..259 neither (paused).
+        QTemporaryDir dir;
+        Recording rec;
+        QVERIFY(record(dir.path(), 300, 0, Clock::now(), rec, [](int i) { return (i >= 100 && i < 105) || (i >= 200 && i < 260); }));
+        RecordingReader r;
+        QVERIFY(r.open(dir.path()));
+        QCOMPARE(r.frameCount(), 300 - 5 - 60);
+        const TelemetryTrack track = r.scan();
+        r.adoptScan(track);
+        std::vector<std::pair<std::int64_t, std::int64_t>> gaps;
+        for (const ReplayMarker &m : r.markers(track))
+            if (m.kind == MarkerKind::Gap)
+                gaps.emplace_back(m.frame, m.length);
+        // On the first frame after each gap, in the session's numbering, with the frames missing.
+        QCOMPARE(gaps, (std::vector<std::pair<std::int64_t, std::int64_t>>{{100, 5}, {195, 60}}));
+        QCOMPARE(r.summary(track).gaps.size(), std::size_t(2));
+        QVERIFY(r.summary(track).text().contains(QStringLiteral("frame 195: 60 camera frames not recorded")));
     }
 
     // The event log and the sidecar share the steady clock: an event logged between the
