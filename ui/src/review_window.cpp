@@ -503,6 +503,7 @@ void ReviewWindow::buildPlots()
         }
         const double margin = std::max(1e-3, (hi[c] - lo[c]) * 0.08);
         ys[c]->setRange(lo[c] - margin, hi[c] + margin);
+        ys[c]->applyNiceNumbers(); // round ticks (the time axis keeps the session's span)
     }
     m_posX->setRange(0, std::max(0.1, tMax));
     m_velX->setRange(0, std::max(0.1, tMax));
