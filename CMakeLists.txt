@@ -36,6 +36,8 @@ find_library(SPNAV_LIBRARY spnav REQUIRED)
 find_path(SPNAV_INCLUDE_DIR spnav.h REQUIRED)
 find_package(X11 REQUIRED)
 find_package(Threads REQUIRED)
+# The ROS 2-compatible DDS bridge (docs/dds.md): Debian's cyclonedds-dev, and cyclonedds-tools for idlc.
+find_package(CycloneDDS 0.10 REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(drivers)

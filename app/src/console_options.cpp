@@ -4,8 +4,26 @@
 
 namespace sc::app {
 
-ParseOutcome parseConsoleArguments(const QStringList &arguments)
+ParseOutcome parseConsoleArguments(const QStringList &argumentsIn)
 {
+    // --dds takes an optional DOMAIN_ID, which QCommandLineParser cannot express: taken out
+    // here ("--dds", "--dds 7", "--dds=7"); a following word that is not an option is its value.
+    QStringList arguments;
+    bool dds = false;
+    std::optional<QString> ddsValue;
+    for (qsizetype i = 0; i < argumentsIn.size(); ++i) {
+        const QString &a = argumentsIn[i];
+        if (i > 0 && a == QLatin1String("--dds")) {
+            dds = true;
+            if (i + 1 < argumentsIn.size() && !argumentsIn[i + 1].startsWith(QLatin1Char('-')))
+                ddsValue = argumentsIn[++i];
+        } else if (i > 0 && a.startsWith(QLatin1String("--dds="))) {
+            dds = true;
+            ddsValue = a.mid(6);
+        } else {
+            arguments << a;
+        }
+    }
     QCommandLineParser p;
     p.setApplicationDescription(QStringLiteral(
         "Surgeon console for the spherical MIS robot: camera, status, teleoperation with a 3D mouse,\n"
@@ -34,7 +52,11 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         QStringLiteral("OUTDIR"));
     const QCommandLineOption allowMotion(QStringLiteral("allow-motion"),
         QStringLiteral("With --self-test: home and make the small test moves (without it nothing moves)."));
-    p.addOptions({help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin,
+    // Listed for --help only; parsed above.
+    const QCommandLineOption ddsHelp(QStringLiteral("dds"),
+        QStringLiteral("Publish the robot's state on DDS (ROS 2 compatible, docs/dds.md) in domain DOMAIN_ID (0..232; default dds.domain_id)."),
+        QStringLiteral("DOMAIN_ID"));
+    p.addOptions({ddsHelp, help, version, simulate, config, plc, pico, camera, scenario, validate, mode, from, to, scurve, headless, setPin,
                   selfTest, allowMotion});
 
     ParseOutcome out;
@@ -115,6 +137,16 @@ ParseOutcome parseConsoleArguments(const QStringList &arguments)
         if (!o.scenario.isEmpty() || !o.validateDir.isEmpty() || !o.selfTestDir.isEmpty() || o.headless || o.simulate || o.plc || o.pico || !o.camera.isEmpty())
             return fail(QStringLiteral("--set-pin takes only --config FILE"));
     }
+    o.dds = dds;
+    if (ddsValue) {
+        bool ok = false;
+        const int id = ddsValue->toInt(&ok);
+        if (!ok || id < 0 || id > 232)
+            return fail(QStringLiteral("--dds '%1': expected a domain id in 0..232").arg(*ddsValue));
+        o.ddsDomain = id;
+    }
+    if (o.dds && o.setPin)
+        return fail(QStringLiteral("--set-pin takes only --config FILE"));
     out.options = o;
     return out;
 }

@@ -26,6 +26,8 @@ struct ConsoleOptions {
     QString selfTestDir;                  ///< --self-test OUTDIR
     bool allowMotion = false;             ///< --allow-motion: the self-test may home and move
     bool setPin = false;                  ///< --set-pin: set the technician PIN in configPath, then exit
+    bool dds = false;                     ///< --dds [DOMAIN_ID]: the DDS bridge on, whatever dds.enabled says
+    std::optional<int> ddsDomain;         ///< its domain id (0..232), overriding dds.domain_id
 };
 
 /// What parsing decided: run, or exit now with a code and a text (help, version, error).

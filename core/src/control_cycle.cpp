@@ -318,6 +318,73 @@ void ControlCycle::apply(const Decision &d, const CycleRequest *request, double 
     issue(d.command, request, t, why, out);
 }
 
+void ControlCycle::remoteStep(const CycleInputs &in, CycleOutputs &out)
+{
+    // A remote joint target is a goal, never a jump: the stream target moves towards it at most
+    // at each joint's velocity limit and the tip speed limit, slows down near the soft limits
+    // like the local mapping, and never leaves them. A stale stream holds (no target: the PLC
+    // keeps the last one).
+    CycleSnapshot &w = m_snap;
+    const RemoteServo &r = in.remote;
+    if (!r.hasTarget || !(r.ageS <= m_params.remoteStaleS) || !r.targetQ.allFinite()) {
+        if (!*w.holdReason)
+            w.holdReason = "remote servo stream stale: holding";
+        return;
+    }
+    const double dt = std::clamp(in.dt, 0.0, 0.05);
+    const auto &joints = m_kin.params().joints;
+    std::array<double, 3> lo{}, hi{};
+    for (std::size_t j = 0; j < 3; ++j) {
+        lo[j] = joints[j].softMin;
+        hi[j] = joints[j].softMax;
+    }
+    lo[2] = std::max(lo[2], m_teleop.q3Lower());
+    hi[2] = std::min(hi[2], m_teleop.q3Upper());
+    const Eigen::Vector3d from = w.targetQ;
+    Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+    double slowdown = 1.0;
+    std::uint32_t near = 0;
+    for (std::size_t j = 0; j < 3; ++j) {
+        const auto i = static_cast<Eigen::Index>(j);
+        const double goal = std::clamp(r.targetQ[i], lo[j], hi[j]);
+        const double d = goal - from[i];
+        const double zone = j == 0 ? m_params.teleop.slowdownZoneAngle : m_params.teleop.slowdownZoneLength;
+        const double room = d > 0.0 ? hi[j] - from[i] : from[i] - lo[j];
+        double f = 1.0;
+        if (d != 0.0 && zone > 0.0 && room < zone) {
+            f = std::clamp(room / zone, 0.05, 1.0);
+            near |= 1u << (2 * j + (d > 0.0 ? 1 : 0));
+        }
+        slowdown = std::min(slowdown, f);
+        const double step = joints[j].maxVelocity * f * dt;
+        delta[i] = std::clamp(d, -step, step);
+    }
+    // The tip speed limit, as for the local mapping.
+    const FkResult a = m_kin.forward(from);
+    const FkResult b = m_kin.forward(from + delta);
+    if (a.status == KinematicsStatus::Ok && b.status == KinematicsStatus::Ok) {
+        const double tipStep = (b.tip - a.tip).norm();
+        const double maxStep = m_params.teleop.maxTipSpeed * dt;
+        if (tipStep > maxStep && tipStep > 0.0)
+            delta *= maxStep / tipStep;
+    }
+    Eigen::Vector3d next = from + delta;
+    for (std::size_t j = 0; j < 3; ++j) {
+        const auto i = static_cast<Eigen::Index>(j);
+        next[i] = std::clamp(next[i], lo[j], hi[j]);
+    }
+    w.nearLimits = near;
+    w.slowdown = slowdown;
+    if (!next.allFinite())
+        return;
+    w.targetQ = next;
+    w.remoteDriving = true;
+    RobotOp op;
+    op.kind = RobotOpKind::StreamTarget;
+    op.target = next;
+    out.robot.push(op);
+}
+
 void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
 {
     out.clear();
@@ -402,6 +469,36 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     for (const CycleRequest &r : in.requests)
         decide(r);
 
+    // --- remote control (docs/dds.md): the operator's grant, revoked by the clutch, an E-stop or
+    // a fault; remote teleoperation ends with the grant, so the robot never falls back to the
+    // local input in the middle of a motion ---------------------------------------------------
+    w.remoteRevoked = "";
+    w.remoteDriving = false;
+    w.remoteGranted = in.remote.granted;
+    if (in.remote.granted) {
+        const SystemState s = m_supervisor.state();
+        const char *revoke = w.clutch ? "remote control revoked: the operator pressed the clutch"
+                           : s == SystemState::EStop ? "remote control revoked: emergency stop"
+                           : s == SystemState::Fault ? "remote control revoked: fault"
+                                                     : "";
+        if (*revoke) {
+            w.remoteGranted = false;
+            w.remoteRevoked = revoke;
+            CycleEvent e;
+            e.kind = CycleEventKind::Notice;
+            e.t = in.t;
+            e.text = revoke;
+            event(out, e);
+        }
+    }
+    if (m_remoteWasGranted && !w.remoteGranted && m_supervisor.state() == SystemState::Teleoperation) {
+        CycleRequest end;
+        end.request = Request::DisengageTeleop;
+        end.origin.assign("remote grant ended");
+        decide(end);
+    }
+    m_remoteWasGranted = w.remoteGranted;
+
     // --- act: teleoperation targets only while the supervisor is in Teleoperation ------------
     m_teleop.setMotionScale(in.motionScale);
     w.motionScale = m_teleop.params().motionScale;
@@ -433,7 +530,9 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
                  "released and pressed again";
         event(out, e);
     }
-    if (m_supervisor.streamingAllowed() && !holding) {
+    if (m_supervisor.streamingAllowed() && !holding && w.remoteGranted) {
+        remoteStep(in, out);
+    } else if (m_supervisor.streamingAllowed() && !holding) {
         TeleopInput ti;
         ti.axes = in.input.axes;
         ti.clutch = w.clutch && !w.inputStale && !w.reclutchNeeded;

@@ -42,7 +42,7 @@ private slots:
     {
         const Run r = run({QStringLiteral("--help")});
         QCOMPARE(r.code, 0);
-        for (const char *opt : {"--simulate", "--config", "--plc", "--pico", "--camera", "--version"})
+        for (const char *opt : {"--simulate", "--config", "--plc", "--pico", "--camera", "--version", "--dds"})
             QVERIFY2(r.out.contains(QLatin1String(opt)), opt);
     }
     void version()
@@ -70,6 +70,11 @@ private slots:
         QTest::newRow("self-test with scenario") << QStringList{"--self-test", "x", "--scenario", "y"} << "cannot be combined";
         QTest::newRow("set-pin without config") << QStringList{"--set-pin"} << "--set-pin needs --config FILE";
         QTest::newRow("set-pin with more") << QStringList{"--set-pin", "--config", "x.json", "--simulate"} << "--set-pin takes only --config FILE";
+        QTest::newRow("dds domain not a number") << QStringList{"--simulate", "--dds", "seven"} << "--dds 'seven': expected a domain id in 0..232";
+        QTest::newRow("dds domain too big") << QStringList{"--simulate", "--dds", "233"} << "--dds '233': expected a domain id in 0..232";
+        QTest::newRow("dds domain empty") << QStringList{"--simulate", "--dds="} << "--dds '': expected a domain id in 0..232";
+        QTest::newRow("dds domain negative") << QStringList{"--simulate", "--dds=-1"} << "--dds '-1': expected a domain id in 0..232";
+        QTest::newRow("dds with set-pin") << QStringList{"--set-pin", "--config", "x.json", "--dds"} << "--set-pin takes only --config FILE";
         // A scenario that is not a regular file is a bad file (exit 2), refused without reading it.
         QTest::newRow("scenario device") << QStringList{"--headless", "--scenario", "/dev/zero"}
                                          << "/dev/zero: cannot read the scenario: it is a character device, not a regular file";

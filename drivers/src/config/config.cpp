@@ -424,7 +424,27 @@ Config parse(const QJsonObject &root)
             refuse(safety.keyPath(QStringLiteral("require_self_test")), describe(rule), QStringLiteral("must be \"off\", \"warn\" or \"block\""));
         safety.rejectUnknown({QStringLiteral("require_self_test")});
     }
-    top.rejectUnknown({QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
+    if (root.contains(QStringLiteral("dds"))) { // optional: files written before it existed lack it
+        const Reader dds = top.object(QStringLiteral("dds"));
+        c.dds.enabled = dds.boolean(QStringLiteral("enabled"));
+        c.dds.domainId = dds.integer(QStringLiteral("domain_id"), 0, 232);
+        c.dds.ns = dds.string(QStringLiteral("namespace"));
+        // A ROS 2 name token: a letter first, then letters, digits and underscores; '/' separates tokens.
+        static const QRegularExpression nsRe(QStringLiteral("^[A-Za-z][A-Za-z0-9_]{0,62}(/[A-Za-z][A-Za-z0-9_]{0,62}){0,3}$"));
+        if (!nsRe.match(c.dds.ns).hasMatch() || c.dds.ns.contains(QStringLiteral("__")))
+            refuse(dds.keyPath(QStringLiteral("namespace")), describe(c.dds.ns),
+                   QStringLiteral("must be a ROS 2 namespace: letters, digits and '_', starting with a letter, tokens separated by '/'"));
+        c.dds.rateHz = dds.integer(QStringLiteral("rate_hz"), 1, 1000);
+        c.dds.acceptCommands = dds.boolean(QStringLiteral("accept_commands"));
+        c.dds.interface = dds.string(QStringLiteral("interface"));
+        static const QRegularExpression ifRe(QStringLiteral("^[A-Za-z0-9.:_-]{1,64}$"));
+        if (!ifRe.match(c.dds.interface).hasMatch())
+            refuse(dds.keyPath(QStringLiteral("interface")), describe(c.dds.interface),
+                   QStringLiteral("must be an interface address or name (1..64 of [A-Za-z0-9.:_-])"));
+        dds.rejectUnknown({QStringLiteral("enabled"), QStringLiteral("domain_id"), QStringLiteral("namespace"), QStringLiteral("rate_hz"),
+                           QStringLiteral("accept_commands"), QStringLiteral("interface")});
+    }
+    top.rejectUnknown({QStringLiteral("dds"), QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
                        QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
                        QStringLiteral("input"), QStringLiteral("teleop"), QStringLiteral("validation"),
                        QStringLiteral("technician")});
@@ -690,6 +710,12 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                 c.safety.requireSelfTest == SafetySettings::SelfTestRule::Off    ? QStringLiteral("off")
                                                 : c.safety.requireSelfTest == SafetySettings::SelfTestRule::Block ? QStringLiteral("block")
                                                                                                                   : QStringLiteral("warn")}}},
+        {QStringLiteral("dds"), QJsonObject{{QStringLiteral("enabled"), c.dds.enabled},
+                                            {QStringLiteral("domain_id"), c.dds.domainId},
+                                            {QStringLiteral("namespace"), c.dds.ns},
+                                            {QStringLiteral("rate_hz"), c.dds.rateHz},
+                                            {QStringLiteral("accept_commands"), c.dds.acceptCommands},
+                                            {QStringLiteral("interface"), c.dds.interface}}},
         {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_hash"), c.technician.pinHash},
                                                    {QStringLiteral("max_attempts"), c.technician.maxAttempts},
                                                    {QStringLiteral("lockout_s"), c.technician.lockoutS}}},

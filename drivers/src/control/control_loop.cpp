@@ -123,6 +123,18 @@ struct ControlLoop::Shared {
         return false;
     }
 
+    /// The remote servo target: a sequence lock (odd: being written). The loop reads it without
+    /// waiting (a few tries, else the previous value); the writers serialise on remoteWriter.
+    std::atomic<std::uint64_t> remoteSeq{0};
+    std::array<std::atomic<double>, 3> remoteQ{};
+    std::atomic<std::int64_t> remoteAtNs{0};      ///< steady clock [ns]
+    std::atomic<std::uint64_t> remoteEpoch{0};    ///< the grant it was written under
+    std::mutex remoteWriter;
+    // Loop thread only: the last consistent read.
+    Eigen::Vector3d remoteLastQ = Eigen::Vector3d::Zero();
+    std::int64_t remoteLastAtNs = 0;
+    std::uint64_t remoteLastEpoch = 0;
+
     // Published by the loop with try-lock; read by latest() on any thread.
     mutable std::mutex snapMutex;
     core::CycleSnapshot snap;
@@ -334,6 +346,48 @@ void ControlLoop::setMotionScale(double scale)
         m_motionScale = std::clamp(scale, 0.05, 1.0);
 }
 
+bool ControlLoop::setRemoteGrant(bool granted, const QString &origin)
+{
+    if (granted && !m_config.dds.acceptCommands) {
+        if (m_log)
+            m_log->log(EventKind::Operator, origin, QStringLiteral("remote control refused: dds.accept_commands is off"));
+        return false;
+    }
+    if (granted)
+        m_remoteGrantEpoch.fetch_add(1);
+    const bool was = m_remoteGrant.exchange(granted);
+    if (was != granted && m_log)
+        m_log->log(EventKind::Operator, origin,
+                   granted ? QStringLiteral("remote control granted: DDS commands (servo_jp, servo_cp, state_command) accepted")
+                           : QStringLiteral("remote control withdrawn: DDS commands refused (except estop)"));
+    m_shared->wake();
+    return true;
+}
+
+void ControlLoop::setRemoteTarget(const Eigen::Vector3d &q)
+{
+    Shared &sh = *m_shared;
+    std::lock_guard lock(sh.remoteWriter); // writers only; the loop never takes it
+    const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    sh.remoteSeq.fetch_add(1, std::memory_order_acq_rel); // odd: writing
+    for (int j = 0; j < 3; ++j)
+        sh.remoteQ[static_cast<std::size_t>(j)].store(q[j], std::memory_order_relaxed);
+    sh.remoteAtNs.store(now, std::memory_order_relaxed);
+    sh.remoteEpoch.store(m_remoteGrantEpoch.load(), std::memory_order_relaxed);
+    sh.remoteSeq.fetch_add(1, std::memory_order_release); // even: done
+}
+
+core::CycleSnapshot ControlLoop::cycleSnapshot() const
+{
+    std::lock_guard lock(m_shared->snapMutex);
+    return m_shared->snap;
+}
+
+std::chrono::steady_clock::time_point ControlLoop::startTime() const
+{
+    return m_shared->start;
+}
+
 LoopStats ControlLoop::stats() const
 {
     std::lock_guard lock(m_shared->snapMutex);
@@ -428,6 +482,8 @@ ControlSnapshot ControlLoop::latest() const
     w.lastMoveWireRequestId = wireRequest;
     w.commandFailures = c.commandFailures;
     w.eventsDropped = m_shared->eventsDropped.load();
+    w.remoteGranted = c.remoteGranted;
+    w.remoteDriving = c.remoteDriving;
     return w;
 }
 
@@ -495,6 +551,32 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     }
     in.motionScale = m_motionScale.load();
     in.teleopBlockedReason = m_teleopBlock.load();
+    in.remote.granted = m_remoteGrant.load();
+    if (in.remote.granted) {
+        // Sequence lock: a consistent copy, or the previous one (never waits on the writer).
+        for (int attempt = 0; attempt < 4; ++attempt) {
+            const std::uint64_t s0 = sh.remoteSeq.load(std::memory_order_acquire);
+            if (s0 & 1u)
+                continue;
+            Eigen::Vector3d q;
+            for (int j = 0; j < 3; ++j)
+                q[j] = sh.remoteQ[static_cast<std::size_t>(j)].load(std::memory_order_relaxed);
+            const std::int64_t at = sh.remoteAtNs.load(std::memory_order_relaxed);
+            const std::uint64_t epoch = sh.remoteEpoch.load(std::memory_order_relaxed);
+            std::atomic_thread_fence(std::memory_order_acquire);
+            if (sh.remoteSeq.load(std::memory_order_relaxed) == s0) {
+                sh.remoteLastQ = q;
+                sh.remoteLastAtNs = at;
+                sh.remoteLastEpoch = epoch;
+                break;
+            }
+        }
+        // Only a target sent under the present grant counts (not one left from an earlier one).
+        in.remote.hasTarget = sh.remoteLastAtNs != 0 && sh.remoteLastEpoch == m_remoteGrantEpoch.load();
+        in.remote.targetQ = sh.remoteLastQ;
+        in.remote.ageS = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count()
+                                             - sh.remoteLastAtNs) * 1e-9;
+    }
 
     std::size_t nRequests = 0;
     while (nRequests < sh.requestBuffer.size() && sh.requests.pop(sh.requestBuffer[nRequests]))
@@ -553,6 +635,8 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     }
     const core::CycleSnapshot &snap = sh.cycle->snapshot();
     m_teleopActive = snap.state == core::SystemState::Teleoperation;
+    if (*snap.remoteRevoked)
+        m_remoteGrant.store(false); // the cycle's Notice event says why
 
     // --- report: events to the reporter thread, the snapshot to whoever reads it -----------
     for (const core::CycleEvent &e : sh.out.events)

@@ -133,6 +133,16 @@ struct OperatorInput {
     bool ageFromLiveSource = false;
 };
 
+/// A remote client's servo stream (the DDS bridge, docs/dds.md): joint targets that drive the
+/// robot in Teleoperation instead of the operator's input, only while the operator has granted
+/// remote control. Limits, the slow-down and every guard of the cycle apply to them.
+struct RemoteServo {
+    bool granted = false;   ///< the operator handed control to the remote side (and the site allows it)
+    bool hasTarget = false; ///< a target arrived since the grant
+    Eigen::Vector3d targetQ = Eigen::Vector3d::Zero(); ///< [rad, m, m]
+    double ageS = 0.0;      ///< since the target arrived [s]
+};
+
 /// Request::Home masks: the robot's axes and the instrument's wrist.
 inline constexpr std::uint8_t kHomeRobot = 0x7;
 inline constexpr std::uint8_t kHomeWrist = 0x8;
@@ -229,6 +239,7 @@ struct CycleParams {
     double wristLostAgeS = 0.250;    ///< STAT older than this (the ICD watchdog): Fault
     double robotHoldAgeS = 0.030;    ///< PLC image older than this (3 read periods): hold
     double wristStateRefusalGraceS = 0.045; ///< ERR STATE on a SET: hold, Fault after this unless STAT explains it
+    double remoteStaleS = 0.100;     ///< a remote servo target older than this: hold
 };
 
 /// Everything one cycle needs.
@@ -242,6 +253,7 @@ struct CycleInputs {
     /// Set: EngageTeleop is refused with this reason (e.g. no passed self-test and the site
     /// requires one). A static string; null: teleoperation may be engaged.
     const char *teleopBlockedReason = nullptr;
+    RemoteServo remote;
     std::span<const CycleRequest> requests;
     std::span<const CommandOutcome> outcomes;
 };
@@ -295,6 +307,11 @@ struct CycleSnapshot {
     std::uint32_t wristRefusals = 0;     ///< consecutive refused wrist targets
     std::uint64_t commandFailures = 0;   ///< refused or failed commands since start
     std::uint64_t eventOverflow = 0;     ///< events or ops that did not fit a cycle's outputs
+    bool remoteGranted = false;          ///< remote control granted and not revoked in this cycle
+    bool remoteDriving = false;          ///< this cycle's stream target came from the remote servo
+    /// Why the cycle revoked the operator's grant in this cycle ("" when it did not): the clutch,
+    /// an E-stop, a fault. The loop then clears the grant; the operator must give it again.
+    const char *remoteRevoked = "";
 };
 
 /// At most this many requests per cycle (the rest wait in the queue for the next cycle).
@@ -319,6 +336,7 @@ private:
     void apply(const Decision &d, const CycleRequest *request, double t, const char *why, CycleOutputs &out);
     void issue(Command command, const CycleRequest *request, double t, const char *why, CycleOutputs &out);
     void event(CycleOutputs &out, const CycleEvent &e);
+    void remoteStep(const CycleInputs &in, CycleOutputs &out);
 
     const Kinematics &m_kin;
     CycleParams m_params;
@@ -330,6 +348,7 @@ private:
     ReasonText m_refusal;
     double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
     ReasonText m_stateRefusal;
+    bool m_remoteWasGranted = false;
 };
 
 /// Whether \a op may be sent when the supervisor is in \a state after the cycle that issued it:

@@ -101,6 +101,16 @@ struct SafetySettings {
     SelfTestRule requireSelfTest = SelfTestRule::Warn;
 };
 
+/// The ROS 2-compatible DDS bridge (docs/dds.md). Off unless enabled here or by --dds.
+struct DdsSettings {
+    bool enabled = false;          ///< publish the robot's state on DDS
+    int domainId = 0;              ///< DDS domain (ROS_DOMAIN_ID), 0..232
+    QString ns = QStringLiteral("surgeon_console"); ///< ROS 2 namespace: topics rt/<ns>/<topic>
+    int rateHz = 100;              ///< state publication rate, 1..1000 [Hz]
+    bool acceptCommands = false;   ///< subscribe to servo_jp/servo_cp/state_command (still needs the operator's grant)
+    QString interface = QStringLiteral("127.0.0.1"); ///< address or name of the one network interface DDS uses
+};
+
 struct Config {
     static constexpr int kSchemaVersion = 2; ///< 2: Argon2id PIN hash (1 is read, its PIN dropped)
     int schemaVersion = kSchemaVersion;
@@ -115,6 +125,7 @@ struct Config {
     ValidationSettings validation;
     TechnicianSettings technician;
     SafetySettings safety;
+    DdsSettings dds;
 };
 
 /// A configuration refused: which key, what value, and why.

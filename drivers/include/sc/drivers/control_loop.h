@@ -96,6 +96,8 @@ struct ControlSnapshot {
     std::uint32_t lastMoveWireRequestId = 0; ///< the request of lastMoveWireId
     std::uint64_t commandFailures = 0;   ///< refused or failed commands since the loop started
     std::uint64_t eventsDropped = 0;     ///< events the reporter could not take
+    bool remoteGranted = false;          ///< the operator's remote-control grant (docs/dds.md)
+    bool remoteDriving = false;          ///< the stream target comes from the remote servo
 };
 
 /// A planned point-to-point move (homing follow-ups, validation runs), executed by the PLC's MOVE.
@@ -147,6 +149,20 @@ public:
 
     /// The latest state, with the links' details, built on the caller's thread.
     ControlSnapshot latest() const;
+    /// The latest cycle snapshot as the cycle made it (plain data: no text is built, nothing is
+    /// allocated); for publishers that run faster than the GUI (the DDS bridge).
+    core::CycleSnapshot cycleSnapshot() const;
+    /// The steady-clock time of the cycle snapshots' t = 0 (set by start()).
+    std::chrono::steady_clock::time_point startTime() const;
+
+    /// Remote control (docs/dds.md). The operator hands control to the remote side (the GUI's
+    /// Remote toggle) or takes it back; refused (false) unless dds.accept_commands is on. The
+    /// cycle revokes the grant by itself on the clutch, an E-stop or a fault. Thread-safe.
+    bool setRemoteGrant(bool granted, const QString &origin = QStringLiteral("operator"));
+    bool remoteGranted() const { return m_remoteGrant.load(); }
+    /// The remote side's latest joint target [rad, m, m], stamped now. Thread-safe, lock-free
+    /// for the loop (a sequence lock it reads without waiting); one writer at a time.
+    void setRemoteTarget(const Eigen::Vector3d &q);
     LoopStats stats() const;
     const core::Kinematics &kinematics() const { return m_kin; }
     const Config &config() const { return m_config; }
@@ -191,6 +207,8 @@ private:
     std::atomic<double> m_motionScale{0.2};
     std::atomic<const char *> m_teleopBlock{nullptr};
     std::atomic<std::uint32_t> m_nextRequestId{1};
+    std::atomic<bool> m_remoteGrant{false};
+    std::atomic<std::uint64_t> m_remoteGrantEpoch{0}; ///< counts grants: a target from before the grant is not used
 
     struct Shared;
     std::unique_ptr<Shared> m_shared;
