@@ -2,6 +2,7 @@
 
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/control_loop.h"
+#include "sc/drivers/dds_bridge.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/keyboard_jog_input.h"
 #include "sc/drivers/pico_client.h"
@@ -196,6 +197,9 @@ void ConsoleSystem::watchLinks()
 
 void ConsoleSystem::createLoop()
 {
+    if (m_dds)
+        m_dds->stop(); // it reads the loop that is about to go
+    m_dds.reset();
     if (m_loop)
         m_loop->stop();
     // The input follows the configuration: the clutch that gates each source's axes, the
@@ -207,6 +211,12 @@ void ConsoleSystem::createLoop()
     m_loop->setInput(m_input.get());
     updateTeleopBlock();
     m_loop->start();
+    if (m_config.dds.enabled) {
+        m_dds = std::make_unique<drivers::DdsBridge>(m_config, m_loop.get(), m_log.get());
+        QString ddsError;
+        if (!m_dds->start(&ddsError))
+            m_dds.reset(); // logged by the bridge; the console runs without it
+    }
     emit loopRecreated();
 }
 
@@ -260,6 +270,8 @@ void ConsoleSystem::shutdown()
     if (!m_started)
         return;
     m_started = false;
+    if (m_dds)
+        m_dds->stop();
     if (m_loop)
         m_loop->stop();
     if (m_guiHeartbeat)

@@ -28,6 +28,7 @@ class KeyboardJogInput;
 class ScriptedInput;
 class ControlLoop;
 class EventLog;
+class DdsBridge;
 } // namespace sc::drivers
 
 namespace sc::app {
@@ -59,6 +60,8 @@ public:
     /// fresh as its last beat (MergedInput::addLive).
     const ThreadHeartbeat *guiHeartbeat() const { return m_guiHeartbeat.get(); }
     drivers::ControlLoop *loop() const { return m_loop.get(); }
+    /// The DDS bridge (docs/dds.md); null unless dds.enabled or --dds.
+    drivers::DdsBridge *dds() const { return m_dds.get(); }
     drivers::PlcSimulator *plcSimulator() const { return m_plcSim.get(); }
     drivers::PicoSimulator *picoSimulator() const { return m_picoSim.get(); }
 
@@ -106,6 +109,7 @@ private:
     std::unique_ptr<ThreadHeartbeat> m_guiHeartbeat; ///< outlives m_input, which reads it
     std::unique_ptr<MergedInput> m_input;
     std::unique_ptr<drivers::ControlLoop> m_loop;
+    std::unique_ptr<drivers::DdsBridge> m_dds; ///< follows the loop (stopped before it is replaced)
     bool m_started = false;
     bool m_motionBusy = false;
     SelfTestRecord m_selfTest;

@@ -40,6 +40,10 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     m_window->setCameraWidget(m_camera);
     m_status = new ui::StatusPanel(system.config());
     m_window->setStatusWidget(m_status);
+    connect(m_status, &ui::StatusPanel::remoteToggled, this, [this](bool on) {
+        if (m_system.loop())
+            m_system.loop()->setRemoteGrant(on, QStringLiteral("operator"));
+    });
     m_controls = new ui::ControlsPanel;
     m_controls->setMotionScale(system.config().teleop.motionScale);
     m_controls->setTool(system.config().robot.activeTool);

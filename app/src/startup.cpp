@@ -17,6 +17,10 @@ std::variant<drivers::Config, QString> resolveConfig(const ConsoleOptions &optio
         config.plc.endpoint = *options.plc;
     if (options.pico)
         config.pico.endpoint = *options.pico;
+    if (options.dds)
+        config.dds.enabled = true;
+    if (options.ddsDomain)
+        config.dds.domainId = *options.ddsDomain;
     if (!options.camera.isEmpty())
         config.camera.source = options.camera;
     else if (options.simulate)

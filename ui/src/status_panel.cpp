@@ -5,6 +5,7 @@
 #include <QGridLayout>
 #include <QLabel>
 #include <QProgressBar>
+#include <QPushButton>
 #include <QVBoxLayout>
 
 #include <cmath>
@@ -84,6 +85,13 @@ StatusPanel::StatusPanel(const drivers::Config &config, QWidget *parent) : QWidg
     m_security->setWordWrap(true);
     m_security->setStyleSheet(QStringLiteral("color: #ffd54f; font-size: 11pt;"));
     layout->addWidget(m_security);
+    m_remote = new QPushButton(this);
+    m_remote->setObjectName(QStringLiteral("remoteToggle"));
+    m_remote->setCheckable(true);
+    m_remote->setToolTip(tr("Hand control to a remote DDS/ROS 2 client (servo_jp, servo_cp, state_command). "
+                            "Taken back by a click, the clutch, an E-stop or a fault. DDS has no authentication."));
+    layout->addWidget(m_remote);
+    connect(m_remote, &QPushButton::clicked, this, [this](bool on) { emit remoteToggled(on); });
     m_selfTest = value(this, QStringLiteral("selfTestStatus"));
     m_selfTest->setWordWrap(true);
     m_selfTest->setVisible(false);
@@ -159,6 +167,7 @@ void StatusPanel::setConfig(const drivers::Config &config)
     m_security->setText(shortText.join(QLatin1Char('\n')));
     m_security->setToolTip(warnings.join(QLatin1Char('\n')));
     m_security->setVisible(!warnings.isEmpty());
+    m_remote->setVisible(config.dds.enabled && config.dds.acceptCommands);
 }
 
 void StatusPanel::setSelfTest(const QString &text, bool warn)
@@ -199,6 +208,12 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
                                .arg(c.name()));
     m_fault->setText(s.faultText.isEmpty() ? (s.lastRefusal.isEmpty() ? QString() : tr("Refused: %1").arg(s.lastRefusal.toHtmlEscaped()))
                                            : QStringLiteral("<span style='color:#ff8a80; font-weight:bold'>%1</span>").arg(s.faultText.toHtmlEscaped()));
+    // The grant as the loop has it (the cycle revokes it by itself on the clutch, E-stop, fault).
+    m_remote->setChecked(s.remoteGranted);
+    m_remote->setText(s.remoteGranted ? (s.remoteDriving ? tr("REMOTE (DDS) IN CONTROL — click to take back")
+                                                         : tr("REMOTE (DDS) granted — click to take back"))
+                                      : tr("Remote: off — click to hand control to DDS"));
+    m_remote->setStyleSheet(s.remoteGranted ? QStringLiteral("background: #ff6f00; color: #0b1014; font-weight: bold;") : QString());
     m_hint->setText(s.clearHint.isEmpty() ? QString() : tr("To clear: %1").arg(s.clearHint.toHtmlEscaped()));
     m_hint->setVisible(!s.clearHint.isEmpty());
     m_fault->setVisible(!m_fault->text().isEmpty());

@@ -111,6 +111,10 @@ QStringList securityWarnings(const Config &config)
         out << QStringLiteral("The default technician PIN is in use: change it (Technician → Change PIN) before clinical use.");
     if (config.pico.token == shipped.pico.token)
         out << QStringLiteral("The default Pico token is in use: set pico.token in the configuration and on the Pico.");
+    if (config.dds.enabled && config.dds.acceptCommands)
+        out << QStringLiteral("DDS remote commands are accepted (dds.accept_commands): DDS has no authentication, any "
+                              "program on interface %1 may command the robot once Remote is on (docs/dds.md).")
+                   .arg(config.dds.interface);
     return out;
 }
 

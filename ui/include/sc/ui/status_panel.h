@@ -13,6 +13,7 @@
 
 class QLabel;
 class QProgressBar;
+class QPushButton;
 
 namespace sc::ui {
 
@@ -39,6 +40,13 @@ public:
     /// Writes to the event log were lost: shown in the warning colour ("" hides it).
     void setEventLogProblem(const QString &text);
     QString eventLogProblemText() const;
+    /// The Remote toggle (docs/dds.md): shown when DDS commands may be accepted
+    /// (dds.enabled and dds.accept_commands); checked while the operator's grant stands.
+    QPushButton *remoteToggle() const { return m_remote; }
+
+signals:
+    /// The operator clicked Remote: true hands control to the remote (DDS) side, false takes it back.
+    void remoteToggled(bool granted);
 
 private:
     drivers::Config m_config;
@@ -57,6 +65,7 @@ private:
     QLabel *m_wrist = nullptr;
     QLabel *m_limit = nullptr;
     QLabel *m_loop = nullptr;
+    QPushButton *m_remote = nullptr;
 };
 
 } // namespace sc::ui

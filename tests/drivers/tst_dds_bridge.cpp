@@ -1,0 +1,483 @@
+// The DDS bridge (docs/dds.md) against the simulated PLC on loopback, seen by a Cyclone DDS
+// participant of the test (C API, the ROS 2 types and topic names): measured_js compared with the
+// PLC's image while the robot moves, servo_jp refused without the operator's grant, followed with
+// it, held when the stream goes stale, the grant revoked by the clutch, estop always accepted.
+// Loopback only: the bridge's Cyclone configuration pins 127.0.0.1 without multicast (works with
+// only lo, e.g. a chroot); the domain id comes from the pid so parallel runs do not cross-talk.
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/dds_bridge.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_icd.h"
+#include "sc/drivers/plc_simulator.h"
+
+#include <dds/dds.h>
+
+#include "crtk_msgs.h"
+#include "sensor_msgs.h"
+#include "std_msgs.h"
+
+#include <QElapsedTimer>
+#include <QTest>
+
+#include <cstring>
+#include <memory>
+#include <mutex>
+
+#include <unistd.h>
+
+using namespace sc;
+using namespace std::chrono_literals;
+
+namespace {
+
+class TestInput final : public drivers::InputSource {
+public:
+    void set(std::uint32_t buttons)
+    {
+        std::lock_guard lock(m_mutex);
+        m_sample.buttons = buttons;
+        m_sample.time = std::chrono::steady_clock::now();
+        ++m_sample.sequence;
+    }
+    drivers::InputSample latest() const override
+    {
+        std::lock_guard lock(m_mutex);
+        drivers::InputSample s = m_sample;
+        s.time = std::chrono::steady_clock::now(); // a live device at rest
+        return s;
+    }
+    QString name() const override { return QStringLiteral("test input"); }
+    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
+
+private:
+    mutable std::mutex m_mutex;
+    drivers::InputSample m_sample;
+};
+
+constexpr std::uint32_t kClutch = 1u << 0;
+
+Eigen::Vector3d imageActual(const drivers::PlcSimulator &sim)
+{
+    const auto in = sim.inputImage();
+    Eigen::Vector3d q;
+    for (int j = 0; j < 3; ++j)
+        q[j] = drivers::icd::getI32(&in[static_cast<std::size_t>(drivers::icd::ir::ActualPos + 2 * j)]) * 1e-6;
+    return q;
+}
+
+Eigen::Vector3d wireTargets(const drivers::PlcSimulator &sim)
+{
+    const auto h = sim.holdingRegisters();
+    Eigen::Vector3d q;
+    for (int j = 0; j < 3; ++j)
+        q[j] = drivers::icd::getI32(&h[static_cast<std::size_t>(drivers::icd::hr::Target + 2 * j)]) * 1e-6;
+    return q;
+}
+
+int countEvents(const drivers::EventLog &log, const QString &text)
+{
+    int n = 0;
+    for (const drivers::Event &e : log.recent())
+        n += e.message.contains(text) ? 1 : 0;
+    return n;
+}
+
+char kQ1[] = "q1_rotation";
+char kQ2[] = "q2_rail";
+char kQ3[] = "q3_insertion";
+
+} // namespace
+
+class TestDdsBridge : public QObject {
+    Q_OBJECT
+
+    drivers::Config m_config;
+    std::unique_ptr<drivers::PlcSimulator> m_sim;
+    std::unique_ptr<drivers::PlcClient> m_plc;
+    drivers::EventLog m_log;
+    TestInput m_input;
+    std::unique_ptr<drivers::ControlLoop> m_loop;
+    std::unique_ptr<drivers::DdsBridge> m_bridge;
+    int m_domain = 0;
+    dds_entity_t m_participant = 0;
+    dds_entity_t m_measuredJs = 0, m_servoJp = 0, m_stateCommand = 0, m_operatingState = 0, m_reliableJs = 0;
+
+    core::SystemState state() const { return m_loop->latest().state; }
+    bool waitState(core::SystemState s, int ms)
+    {
+        const bool ok = QTest::qWaitFor([&] { return state() == s; }, ms);
+        if (!ok)
+            qWarning("waiting for %s, still %s (%s)", core::describe(s), core::describe(state()), qPrintable(m_loop->latest().faultText));
+        return ok;
+    }
+
+    dds_entity_t topic(const dds_topic_descriptor_t *desc, const char *name)
+    {
+        return dds_create_topic(m_participant, desc, drivers::DdsBridge::topicName(m_config.dds.ns, name).c_str(), nullptr, nullptr);
+    }
+
+    /// Writes one servo_jp (named joints).
+    void sendServoJp(const Eigen::Vector3d &q)
+    {
+        char *names[3] = {kQ1, kQ2, kQ3};
+        double pos[3] = {q[0], q[1], q[2]};
+        char frame[] = "";
+        sensor_msgs_msg_dds__JointState_ m{};
+        m.header.frame_id = frame;
+        m.name = {3, 3, names, false};
+        m.position = {3, 3, pos, false};
+        QCOMPARE(dds_write(m_servoJp, &m), DDS_RETCODE_OK);
+    }
+    void sendStateCommand(const char *text)
+    {
+        std::string s(text);
+        std_msgs_msg_dds__String_ m{};
+        m.data = s.data();
+        QCOMPARE(dds_write(m_stateCommand, &m), DDS_RETCODE_OK);
+    }
+    /// Streams \a q at 100 Hz for \a ms.
+    void streamServoJp(const Eigen::Vector3d &q, int ms)
+    {
+        QElapsedTimer t;
+        t.start();
+        while (t.elapsed() < ms) {
+            sendServoJp(q);
+            QTest::qWait(10);
+        }
+    }
+    /// The newest measured_js the test received (waits up to 1 s for one).
+    bool latestMeasured(Eigen::Vector3d &q, Eigen::Vector3d *imageAfter = nullptr)
+    {
+        QElapsedTimer t;
+        t.start();
+        bool got = false;
+        while (t.elapsed() < 1000 && !got) {
+            void *samples[8] = {};
+            dds_sample_info_t infos[8];
+            const int n = dds_take(m_measuredJs, samples, infos, 8, 8);
+            for (int i = 0; i < n; ++i) {
+                if (!infos[i].valid_data)
+                    continue;
+                const auto *m = static_cast<const sensor_msgs_msg_dds__JointState_ *>(samples[i]);
+                if (m->position._length != 3 || m->name._length != 3)
+                    continue;
+                for (int j = 0; j < 3; ++j)
+                    q[j] = m->position._buffer[j];
+                got = true;
+            }
+            if (n > 0)
+                dds_return_loan(m_measuredJs, samples, n);
+            if (!got)
+                QTest::qWait(2);
+        }
+        if (imageAfter)
+            *imageAfter = imageActual(*m_sim);
+        return got;
+    }
+
+private slots:
+    void initTestCase()
+    {
+        m_domain = 1 + static_cast<int>(::getpid() % 200);
+        m_config = drivers::ConfigStore::defaults();
+        m_config.teleop.loopHz = 250;
+        m_config.plc.cycleHz = 250;
+        m_config.dds.enabled = true;
+        m_config.dds.domainId = m_domain;
+        m_config.dds.acceptCommands = true;
+        m_config.dds.rateHz = 100;
+        m_sim = std::make_unique<drivers::PlcSimulator>();
+        QVERIFY(m_sim->start());
+        m_config.plc.endpoint = {QStringLiteral("127.0.0.1"), m_sim->port()};
+        m_plc = std::make_unique<drivers::PlcClient>(m_config.plc, m_config.robot);
+        QVERIFY(m_plc->configure().ok && m_plc->activate().ok);
+        m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), nullptr, &m_log);
+        m_loop->setInput(&m_input);
+        m_input.set(0);
+        m_loop->start();
+        m_bridge = std::make_unique<drivers::DdsBridge>(m_config, m_loop.get(), &m_log);
+        QString error;
+        QVERIFY2(m_bridge->start(&error), qPrintable(error));
+
+        // The test's own participant in the bridge's domain, with ROS 2's names and QoS.
+        m_participant = dds_create_participant(static_cast<dds_domainid_t>(m_domain), nullptr, nullptr);
+        QVERIFY(m_participant > 0);
+        dds_qos_t *best = dds_create_qos();
+        dds_qset_reliability(best, DDS_RELIABILITY_BEST_EFFORT, 0);
+        dds_qset_history(best, DDS_HISTORY_KEEP_LAST, 5);
+        dds_qos_t *reliable = dds_create_qos();
+        dds_qset_reliability(reliable, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+        dds_qset_history(reliable, DDS_HISTORY_KEEP_LAST, 10);
+        const dds_entity_t js = topic(&sensor_msgs_msg_dds__JointState__desc, "measured_js");
+        m_measuredJs = dds_create_reader(m_participant, js, best, nullptr);
+        m_reliableJs = dds_create_reader(m_participant, js, reliable, nullptr);
+        m_operatingState = dds_create_reader(m_participant, topic(&crtk_msgs_msg_dds__OperatingState__desc, "operating_state"), reliable, nullptr);
+        m_servoJp = dds_create_writer(m_participant, topic(&sensor_msgs_msg_dds__JointState__desc, "servo_jp"), reliable, nullptr);
+        m_stateCommand = dds_create_writer(m_participant, topic(&std_msgs_msg_dds__String__desc, "state_command"), reliable, nullptr);
+        dds_delete_qos(best);
+        dds_delete_qos(reliable);
+        QVERIFY(m_measuredJs > 0 && m_reliableJs > 0 && m_operatingState > 0 && m_servoJp > 0 && m_stateCommand > 0);
+
+        // Drives on and homed through the loop, as the operator would.
+        QVERIFY(waitState(core::SystemState::Connected, 10000));
+        m_loop->request(core::Request::Enable);
+        QVERIFY(waitState(core::SystemState::Enabled, 5000));
+        m_loop->request(core::Request::Home);
+        QVERIFY(waitState(core::SystemState::Ready, 30000));
+    }
+
+    void cleanupTestCase()
+    {
+        if (m_participant > 0)
+            dds_delete(m_participant);
+        if (m_bridge)
+            m_bridge->stop();
+        if (m_loop)
+            m_loop->stop();
+        if (m_plc)
+            m_plc->stop();
+        if (m_sim)
+            m_sim->stop();
+    }
+
+    void topicsAndQosAsRos2()
+    {
+        // measured_js is best effort (the sensor-data profile): a reliable reader does not match
+        // it, a best-effort one does; operating_state is reliable and matches a reliable reader.
+        dds_subscription_matched_status_t st{};
+        QTRY_VERIFY_WITH_TIMEOUT(dds_get_subscription_matched_status(m_measuredJs, &st) == DDS_RETCODE_OK && st.current_count == 1, 5000);
+        QTRY_VERIFY_WITH_TIMEOUT(dds_get_subscription_matched_status(m_operatingState, &st) == DDS_RETCODE_OK && st.current_count == 1, 5000);
+        QTest::qWait(200);
+        QCOMPARE(dds_get_subscription_matched_status(m_reliableJs, &st), DDS_RETCODE_OK);
+        QCOMPARE(st.current_count, 0u);
+        // What the bridge announces (DCPSPublication): ROS 2's topic and type names, ROS 2's QoS.
+        struct Expect {
+            const char *topic, *type;
+            dds_reliability_kind_t reliability;
+            int32_t depth;
+        };
+        const Expect expected[] = {
+            {"rt/surgeon_console/measured_js", "sensor_msgs::msg::dds_::JointState_", DDS_RELIABILITY_BEST_EFFORT, 5},
+            {"rt/surgeon_console/setpoint_js", "sensor_msgs::msg::dds_::JointState_", DDS_RELIABILITY_BEST_EFFORT, 5},
+            {"rt/surgeon_console/measured_cp", "geometry_msgs::msg::dds_::PoseStamped_", DDS_RELIABILITY_BEST_EFFORT, 5},
+            {"rt/surgeon_console/measured_cv", "geometry_msgs::msg::dds_::TwistStamped_", DDS_RELIABILITY_BEST_EFFORT, 5},
+            {"rt/surgeon_console/operating_state", "crtk_msgs::msg::dds_::OperatingState_", DDS_RELIABILITY_RELIABLE, 10},
+            {"rt/surgeon_console/link_health", "std_msgs::msg::dds_::String_", DDS_RELIABILITY_RELIABLE, 10},
+        };
+        const dds_entity_t pubs = dds_create_reader(m_participant, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
+        QVERIFY(pubs > 0);
+        int found = 0;
+        QElapsedTimer t0;
+        t0.start();
+        while (found < 6 && t0.elapsed() < 3000) {
+            void *samples[32] = {};
+            dds_sample_info_t infos[32];
+            const int n = dds_take(pubs, samples, infos, 32, 32);
+            for (int i = 0; i < n; ++i) {
+                if (!infos[i].valid_data)
+                    continue;
+                const auto *e = static_cast<const dds_builtintopic_endpoint_t *>(samples[i]);
+                for (const Expect &x : expected) {
+                    if (std::strcmp(e->topic_name, x.topic) != 0)
+                        continue;
+                    QCOMPARE(QByteArray(e->type_name), QByteArray(x.type));
+                    dds_reliability_kind_t rel{};
+                    dds_duration_t blocking = 0;
+                    dds_history_kind_t hist{};
+                    int32_t depth = 0;
+                    QVERIFY(dds_qget_reliability(e->qos, &rel, &blocking));
+                    QVERIFY(dds_qget_history(e->qos, &hist, &depth));
+                    QCOMPARE(rel, x.reliability);
+                    QCOMPARE(hist, DDS_HISTORY_KEEP_LAST);
+                    QCOMPARE(depth, x.depth);
+                    ++found;
+                }
+            }
+            if (n > 0)
+                dds_return_loan(pubs, samples, n);
+            QTest::qWait(20);
+        }
+        dds_delete(pubs);
+        QCOMPARE(found, 6);
+        // operating_state says Ready in CRTK's words (the newest sample: the reader also holds
+        // those of the homing before).
+        QByteArray lastState;
+        bool homed = false, busy = true;
+        QElapsedTimer t;
+        t.start();
+        while (t.elapsed() < 1500) {
+            void *samples[10] = {};
+            dds_sample_info_t infos[10];
+            const int n = dds_take(m_operatingState, samples, infos, 10, 10);
+            for (int i = 0; i < n; ++i)
+                if (infos[i].valid_data) {
+                    const auto *m = static_cast<const crtk_msgs_msg_dds__OperatingState_ *>(samples[i]);
+                    lastState = QByteArray(m->state);
+                    homed = m->is_homed;
+                    busy = m->is_busy;
+                }
+            if (n > 0)
+                dds_return_loan(m_operatingState, samples, n);
+            QTest::qWait(20);
+        }
+        QCOMPARE(lastState, QByteArray("ENABLED"));
+        QVERIFY(homed);
+        QVERIFY(!busy);
+    }
+
+    void measuredJsFollowsThePlcImage()
+    {
+        // A planned move: measured_js while it runs, compared with the PLC's image.
+        const core::Kinematics &kin = m_loop->kinematics();
+        const core::IkResult a = kin.inverse(m_config.validation.from, core::LimitSet::Soft);
+        QCOMPARE(a.status, core::KinematicsStatus::Ok);
+        drivers::MoveRequest move;
+        move.target = a.q;
+        QVERIFY(m_loop->requestMove(move));
+        QVERIFY(waitState(core::SystemState::Moving, 5000));
+        int samples = 0;
+        Eigen::Vector3d first = Eigen::Vector3d::Zero(), last = Eigen::Vector3d::Zero();
+        double worst = 0.0;
+        while (state() == core::SystemState::Moving && samples < 2000) {
+            Eigen::Vector3d q, image;
+            QVERIFY(latestMeasured(q, &image));
+            if (samples == 0)
+                first = q;
+            last = q;
+            ++samples;
+            // The sample is a few ms older than the image read after it: within that many ms of travel.
+            for (int j = 0; j < 3; ++j) {
+                const double slack = m_config.robot.joints[static_cast<std::size_t>(j)].maxVelocity * 0.060 + 2e-6;
+                worst = std::max(worst, std::abs(q[j] - image[j]) / slack);
+                QVERIFY2(std::abs(q[j] - image[j]) <= slack,
+                         qPrintable(QStringLiteral("q%1: measured_js %2, PLC image %3 (%4)").arg(j + 1).arg(q[j]).arg(image[j]).arg(m_loop->latest().faultText)));
+            }
+        }
+        qInfo("%d measured_js samples during the move; worst difference %.0f %% of the allowed", samples, worst * 100);
+        QVERIFY2(samples >= 20, qPrintable(QString::number(samples)));
+        QVERIFY2((last - first).norm() > 0.01, "measured_js did not follow the motion");
+        QVERIFY(waitState(core::SystemState::Ready, 60000));
+        // At rest: exactly the image (µrad / µm → rad / m; q2 the arc on the rail in m).
+        QTest::qWait(100);
+        Eigen::Vector3d q, image;
+        QVERIFY(latestMeasured(q, &image));
+        for (int j = 0; j < 3; ++j)
+            QVERIFY2(std::abs(q[j] - image[j]) <= 1.5e-6, qPrintable(QStringLiteral("q%1 %2 vs %3").arg(j + 1).arg(q[j]).arg(image[j])));
+        QVERIFY((q - a.q).norm() < 1e-3);
+    }
+
+    void servoJpRefusedWithoutTheGrant()
+    {
+        QCOMPARE(state(), core::SystemState::Ready);
+        QVERIFY(!m_loop->remoteGranted());
+        const Eigen::Vector3d target0 = wireTargets(*m_sim);
+        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.05, 0.0, 0.005);
+        const auto refusedBefore = m_bridge->stats().servoRefused;
+        streamServoJp(goal, 1300);
+        QTRY_VERIFY(m_bridge->stats().servoRefused - refusedBefore >= 100);
+        QCOMPARE(state(), core::SystemState::Ready);
+        QVERIFY((wireTargets(*m_sim) - target0).norm() < 1e-9);
+        QVERIFY((m_loop->latest().measuredQ - q0).norm() < 1e-4);
+        // Logged: the first refusal in full, then a count once a second (not one line each).
+        const int lines = countEvents(m_log, QStringLiteral("remote servo command refused"));
+        QVERIFY2(lines >= 2 && lines <= 3, qPrintable(QString::number(lines)));
+        QCOMPARE(countEvents(m_log, QStringLiteral("servo_jp: the operator has not granted remote control")), lines);
+        QVERIFY(countEvents(m_log, QStringLiteral("more in the last")) >= 1);
+        // And the Remote grant itself needs dds.accept_commands (it is on here).
+        drivers::Config off = m_config;
+        off.dds.acceptCommands = false;
+        drivers::ControlLoop other(off, nullptr, nullptr, nullptr);
+        QVERIFY(!other.setRemoteGrant(true));
+        QVERIFY(!other.remoteGranted());
+    }
+
+    void servoJpFollowedWithTheGrant()
+    {
+        QCOMPARE(state(), core::SystemState::Ready);
+        QVERIFY(m_loop->setRemoteGrant(true));
+        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.03, -0.004, 0.004);
+        // The stream engages teleoperation through the supervisor (origin dds), then the robot follows.
+        QElapsedTimer t;
+        t.start();
+        bool reached = false;
+        while (t.elapsed() < 5000 && !reached) {
+            sendServoJp(goal);
+            QTest::qWait(10);
+            reached = state() == core::SystemState::Teleoperation && (m_loop->latest().measuredQ - goal).cwiseAbs().maxCoeff() < 2e-4;
+        }
+        QVERIFY2(reached, qPrintable(QStringLiteral("state %1, measured %2 %3 %4")
+                                         .arg(QLatin1String(core::describe(state())))
+                                         .arg(m_loop->latest().measuredQ[0]).arg(m_loop->latest().measuredQ[1]).arg(m_loop->latest().measuredQ[2])));
+        QTRY_VERIFY(countEvents(m_log, QStringLiteral("engage teleoperation by dds: accepted")) >= 1);
+        QVERIFY(m_loop->latest().remoteDriving);
+        // A target outside the soft limits is refused: the robot stays where it is.
+        const auto refused = m_bridge->stats().servoRefused;
+        Eigen::Vector3d outside = goal;
+        outside[2] = m_config.robot.joints[2].softMax + 0.01;
+        streamServoJp(outside, 200);
+        QVERIFY(m_bridge->stats().servoRefused > refused);
+        QVERIFY((wireTargets(*m_sim) - goal).norm() < 1e-5);
+    }
+
+    void staleServoStreamHolds()
+    {
+        QCOMPARE(state(), core::SystemState::Teleoperation);
+        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.0, 0.0, -0.02);
+        // One target far away, then silence: the robot starts towards it and stops once the
+        // stream is 100 ms old, well short of the 20 mm (at most 3 mm/s · … of travel).
+        sendServoJp(goal);
+        QTest::qWait(250);
+        const drivers::ControlSnapshot held = m_loop->latest();
+        QCOMPARE(held.holdReason, QStringLiteral("remote servo stream stale: holding"));
+        const Eigen::Vector3d targetHeld = wireTargets(*m_sim);
+        QTest::qWait(300);
+        QVERIFY((wireTargets(*m_sim) - targetHeld).norm() < 1e-9);
+        QVERIFY2(std::abs(targetHeld[2] - q0[2]) < 0.015, qPrintable(QString::number(targetHeld[2] - q0[2])));
+        QCOMPARE(state(), core::SystemState::Teleoperation);
+        // Fresh again: it moves again.
+        streamServoJp(q0, 300);
+        QVERIFY((wireTargets(*m_sim) - targetHeld).norm() > 1e-5);
+    }
+
+    void clutchRevokesTheGrant()
+    {
+        QCOMPARE(state(), core::SystemState::Teleoperation);
+        QVERIFY(m_loop->remoteGranted());
+        m_input.set(kClutch);
+        QVERIFY(waitState(core::SystemState::Ready, 1000));
+        QVERIFY(!m_loop->remoteGranted());
+        QTRY_VERIFY(countEvents(m_log, QStringLiteral("remote control revoked: the operator pressed the clutch")) >= 1);
+        m_input.set(0);
+        // Without the grant the stream is refused again; nothing re-engages.
+        const auto refused = m_bridge->stats().servoRefused;
+        streamServoJp(m_loop->latest().measuredQ, 300);
+        QVERIFY(m_bridge->stats().servoRefused > refused);
+        QCOMPARE(state(), core::SystemState::Ready);
+    }
+
+    void estopAlwaysAccepted()
+    {
+        QCOMPARE(state(), core::SystemState::Ready);
+        QVERIFY(!m_loop->remoteGranted());
+        // Without the grant: enable refused, estop accepted.
+        const auto refused = m_bridge->stats().commandsRefused;
+        sendStateCommand("disable");
+        QTRY_VERIFY(m_bridge->stats().commandsRefused > refused);
+        QCOMPARE(state(), core::SystemState::Ready);
+        sendStateCommand("estop");
+        QVERIFY(waitState(core::SystemState::EStop, 1000));
+        QVERIFY(m_sim->holdingRegisters()[drivers::icd::hr::Cmd] & drivers::icd::cmd::Estop);
+        QTRY_COMPARE(countEvents(m_log, QStringLiteral("remote state_command accepted: estop")), 1);
+        QTRY_VERIFY(countEvents(m_log, QStringLiteral("E-stop by dds: accepted")) >= 1); // the reporter thread writes it
+        // The grant cannot outlive an E-stop.
+        QVERIFY(m_loop->setRemoteGrant(true));
+        QTRY_VERIFY_WITH_TIMEOUT(!m_loop->remoteGranted(), 500);
+    }
+};
+
+QTEST_GUILESS_MAIN(TestDdsBridge)
+#include "tst_dds_bridge.moc"
