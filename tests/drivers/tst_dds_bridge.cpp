@@ -20,7 +20,9 @@
 #include <QElapsedTimer>
 #include <QTest>
 
+#include <algorithm>
 #include <cstring>
+#include <vector>
 #include <memory>
 #include <mutex>
 
@@ -328,7 +330,18 @@ private slots:
 
     void measuredJsFollowsThePlcImage()
     {
-        // A planned move: measured_js while it runs, compared with the PLC's image.
+        // A planned move. Every PLC image the client receives is recorded (on the PLC worker, as
+        // it arrives); every measured_js received meanwhile must be one of them exactly
+        // (µrad / µm → rad / m; q2 the arc on the rail in m) — whatever the delay, no timing here.
+        std::mutex imagesMutex;
+        std::vector<Eigen::Vector3d> images;
+        images.reserve(20000);
+        const auto watch = connect(m_plc.get(), &drivers::PlcClient::snapshotUpdated, m_plc.get(),
+                                   [&](const drivers::PlcSnapshot &snap) {
+                                       std::lock_guard lock(imagesMutex);
+                                       if (snap.valid && images.size() < 20000)
+                                           images.push_back(snap.actualPosition);
+                                   }, Qt::DirectConnection);
         const core::Kinematics &kin = m_loop->kinematics();
         const core::IkResult a = kin.inverse(m_config.validation.from, core::LimitSet::Soft);
         QCOMPARE(a.status, core::KinematicsStatus::Ok);
@@ -336,35 +349,34 @@ private slots:
         move.target = a.q;
         QVERIFY(m_loop->requestMove(move));
         QVERIFY(waitState(core::SystemState::Moving, 5000));
-        int samples = 0;
-        Eigen::Vector3d first = Eigen::Vector3d::Zero(), last = Eigen::Vector3d::Zero();
-        double worst = 0.0;
-        while (state() == core::SystemState::Moving && samples < 2000) {
-            Eigen::Vector3d q, image;
-            QVERIFY(latestMeasured(q, &image));
-            if (samples == 0)
-                first = q;
-            last = q;
-            ++samples;
-            // The sample is a few ms older than the image read after it: within that many ms of travel.
-            for (int j = 0; j < 3; ++j) {
-                const double slack = m_config.robot.joints[static_cast<std::size_t>(j)].maxVelocity * 0.060 + 2e-6;
-                worst = std::max(worst, std::abs(q[j] - image[j]) / slack);
-                QVERIFY2(std::abs(q[j] - image[j]) <= slack,
-                         qPrintable(QStringLiteral("q%1: measured_js %2, PLC image %3 (%4)").arg(j + 1).arg(q[j]).arg(image[j]).arg(m_loop->latest().faultText)));
-            }
+        std::vector<Eigen::Vector3d> received;
+        while (state() == core::SystemState::Moving && received.size() < 5000) {
+            Eigen::Vector3d q;
+            if (latestMeasured(q))
+                received.push_back(q);
         }
-        qInfo("%d measured_js samples during the move; worst difference %.0f %% of the allowed", samples, worst * 100);
-        QVERIFY2(samples >= 20, qPrintable(QString::number(samples)));
-        QVERIFY2((last - first).norm() > 0.01, "measured_js did not follow the motion");
-        QVERIFY(waitState(core::SystemState::Ready, 60000));
-        // At rest: exactly the image (µrad / µm → rad / m; q2 the arc on the rail in m).
+        const bool ready = waitState(core::SystemState::Ready, 60000);
         QTest::qWait(100);
-        Eigen::Vector3d q, image;
-        QVERIFY(latestMeasured(q, &image));
-        for (int j = 0; j < 3; ++j)
-            QVERIFY2(std::abs(q[j] - image[j]) <= 1.5e-6, qPrintable(QStringLiteral("q%1 %2 vs %3").arg(j + 1).arg(q[j]).arg(image[j])));
-        QVERIFY((q - a.q).norm() < 1e-3);
+        Eigen::Vector3d atRest, imageAtRest;
+        QVERIFY(latestMeasured(atRest, &imageAtRest));
+        disconnect(watch);
+        QVERIFY(ready);
+        std::lock_guard lock(imagesMutex);
+        int matched = 0;
+        for (const Eigen::Vector3d &q : received) {
+            const bool found = std::any_of(images.begin(), images.end(),
+                                           [&](const Eigen::Vector3d &im) { return (q - im).cwiseAbs().maxCoeff() <= 1.5e-6; });
+            matched += found ? 1 : 0;
+            QVERIFY2(found, qPrintable(QStringLiteral("measured_js %1 %2 %3 is no PLC image of the move").arg(q[0]).arg(q[1]).arg(q[2])));
+        }
+        qInfo("%zu measured_js samples during the move, each one of the %zu PLC images", received.size(), images.size());
+        QVERIFY2(received.size() >= 20, qPrintable(QString::number(received.size())));
+        QVERIFY2((received.back() - received.front()).norm() > 0.01, "measured_js did not follow the motion");
+        // At rest: the image itself, at the move's target.
+        QVERIFY2((atRest - imageAtRest).cwiseAbs().maxCoeff() <= 1.5e-6,
+                 qPrintable(QStringLiteral("%1 %2 %3 vs %4 %5 %6").arg(atRest[0]).arg(atRest[1]).arg(atRest[2])
+                                .arg(imageAtRest[0]).arg(imageAtRest[1]).arg(imageAtRest[2])));
+        QVERIFY((atRest - a.q).norm() < 1e-3);
     }
 
     void servoJpRefusedWithoutTheGrant()
