@@ -1384,6 +1384,107 @@ private slots:
         }
     }
 
+    // The DDS bridge's remote servo (docs/dds.md): with the operator's grant the stream target
+    // moves towards the remote joint target at most at each joint's velocity limit and the tip
+    // speed limit, never outside the soft limits, and holds (no target) once it is 100 ms old.
+    void remoteServoStaysInsideTheLimits()
+    {
+        Rig rig;
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        const auto &joints = rig.kin.params().joints;
+        RemoteServo remote;
+        remote.granted = true;
+        remote.hasTarget = true;
+        remote.targetQ = rig.plant.home + Eigen::Vector3d(1.0, 1.0, 1.0); // far beyond every soft limit
+        rig.perturb = [&](CycleInputs &in) { in.remote = remote; };
+        Eigen::Vector3d previous = rig.snap().targetQ;
+        bool reachedLimit = false;
+        for (int i = 0; i < 20000; ++i) {
+            const CycleOutputs &out = rig.step();
+            QCOMPARE(rig.state(), SystemState::Teleoperation);
+            QCOMPARE(count(out, RobotOpKind::StreamTarget), 1);
+            const Eigen::Vector3d q = out.robot[static_cast<std::size_t>(indexOf(out, RobotOpKind::StreamTarget))].target;
+            QVERIFY(q.allFinite());
+            QVERIFY2(rig.kin.withinLimits(q, LimitSet::Soft), opText(out.robot[0]).c_str());
+            for (int j = 0; j < 3; ++j)
+                QVERIFY2(std::abs(q[j] - previous[j]) <= joints[static_cast<std::size_t>(j)].maxVelocity * kDt * (1 + 1e-9),
+                         std::to_string(std::abs(q[j] - previous[j])).c_str());
+            const double tipStep = (rig.kin.forward(q).tip - rig.kin.forward(previous).tip).norm();
+            QVERIFY2(tipStep <= rig.params.teleop.maxTipSpeed * kDt * 1.01, std::to_string(tipStep).c_str());
+            QVERIFY(rig.snap().remoteDriving);
+            reachedLimit = reachedLimit || rig.snap().nearLimits != 0;
+            previous = q;
+        }
+        QVERIFY2(reachedLimit, (opText(rig.out.robot[0]) + " soft max " + std::to_string(joints[0].softMax) + " "
+                                + std::to_string(joints[1].softMax) + " " + std::to_string(joints[2].softMax)).c_str());
+        // Stale: no target at all; the PLC keeps the last one.
+        remote.ageS = 0.101;
+        const CycleOutputs &stale = rig.step();
+        QCOMPARE(count(stale, RobotOpKind::StreamTarget), 0);
+        QCOMPARE(std::string(rig.snap().holdReason), std::string("remote servo stream stale: holding"));
+        QCOMPARE(rig.snap().targetQ, previous);
+        // A target that is not finite holds too.
+        remote.ageS = 0.0;
+        remote.targetQ[1] = kNaN;
+        QCOMPARE(count(rig.step(), RobotOpKind::StreamTarget), 0);
+        // Without a grant the remote target is ignored: the local mapping (no clutch: holds).
+        remote.targetQ = rig.plant.home;
+        remote.granted = false;
+        rig.step();
+        QCOMPARE(rig.state(), SystemState::Ready); // the grant ended: remote teleoperation with it
+    }
+
+    void remoteGrantEnds_data()
+    {
+        QTest::addColumn<QString>("how");
+        QTest::addColumn<SystemState>("state");
+        QTest::addColumn<QString>("revoked");
+        QTest::newRow("clutch") << "clutch" << SystemState::Ready << "remote control revoked: the operator pressed the clutch";
+        QTest::newRow("E-stop") << "estop" << SystemState::EStop << "remote control revoked: emergency stop";
+        QTest::newRow("fault") << "fault" << SystemState::Fault << "remote control revoked: fault";
+        QTest::newRow("withdrawn by the operator") << "withdrawn" << SystemState::Ready << "";
+    }
+    void remoteGrantEnds()
+    {
+        QFETCH(QString, how);
+        QFETCH(SystemState, state);
+        QFETCH(QString, revoked);
+        Rig rig;
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        RemoteServo remote;
+        remote.granted = true;
+        remote.hasTarget = true;
+        remote.targetQ = rig.plant.home + Eigen::Vector3d(0.05, 0.0, 0.0);
+        rig.perturb = [&](CycleInputs &in) { in.remote = remote; };
+        for (int i = 0; i < 10; ++i)
+            rig.step();
+        QVERIFY(rig.snap().remoteDriving);
+        std::vector<CycleRequest> requests;
+        if (how == QLatin1String("clutch"))
+            rig.input.buttons = 1u;
+        else if (how == QLatin1String("estop"))
+            requests.push_back(rig.request(Request::EStop));
+        else if (how == QLatin1String("fault"))
+            rig.plant.s.fault = true, rig.plant.s.faultCode = 1;
+        else
+            remote.granted = false;
+        const CycleOutputs &out = rig.step(requests);
+        QCOMPARE(rig.state(), state);
+        QCOMPARE(QString::fromLatin1(rig.snap().remoteRevoked), revoked);
+        QVERIFY(!rig.snap().remoteGranted);
+        QVERIFY(!rig.snap().remoteDriving);
+        QCOMPARE(count(out, RobotOpKind::StreamTarget), 0);
+        if (!revoked.isEmpty()) {
+            bool logged = false;
+            for (const CycleEvent &e : out.events)
+                logged = logged || (e.kind == CycleEventKind::Notice && revoked == QLatin1String(e.text));
+            QVERIFY(logged);
+        }
+        // Nothing moves in the next cycles, whatever the remote side sends.
+        for (int i = 0; i < 20; ++i)
+            QCOMPARE(count(rig.step(), RobotOpKind::StreamTarget), 0);
+    }
+
     // HZ-002 at the cycle: the clutch bit of the input this cycle (from any source, on any link
     // state) refuses EngageTeleop with "release the clutch first"; nothing is streamed.
     void engageNeedsTheClutchReleased_data()

@@ -63,6 +63,17 @@ private slots:
         QVERIFY(std::abs(c.robot.joints[1].travelMax - 0.47124) < 1e-12);
         QVERIFY(std::abs(c.validation.from.x() - 0.2431147) < 1e-12);
         QVERIFY(std::abs(c.validation.to.z() + 0.0215508) < 1e-12);
+        // The DDS bridge: off, loopback, no commands (docs/dds.md).
+        QVERIFY(!c.dds.enabled);
+        QCOMPARE(c.dds.domainId, 0);
+        QCOMPARE(c.dds.ns, QStringLiteral("surgeon_console"));
+        QCOMPARE(c.dds.rateHz, 100);
+        QVERIFY(!c.dds.acceptCommands);
+        QCOMPARE(c.dds.interface, QStringLiteral("127.0.0.1"));
+        // A file written before the dds section existed loads with those defaults.
+        const auto old = ConfigStore::fromJson(editedJson("dds", QJsonValue::Undefined));
+        QVERIFY(std::holds_alternative<Config>(old));
+        QCOMPARE(std::get<Config>(old).dds.interface, QStringLiteral("127.0.0.1"));
     }
 
     void badFileIsRefused_data()
@@ -101,6 +112,16 @@ private slots:
         QTest::newRow("vector size") << editedJson("robot.rcm_mm", QJsonArray{0, 0}) << "robot.rcm_mm" << "expected 3 elements";
         QTest::newRow("vector element type") << editedJson("validation.to_mm", QJsonArray{0, QStringLiteral("x"), 0})
                                              << "validation.to_mm[1]" << "expected a number";
+        QTest::newRow("dds domain out of range") << editedJson("dds.domain_id", 233) << "dds.domain_id" << "out of range";
+        QTest::newRow("dds rate zero") << editedJson("dds.rate_hz", 0) << "dds.rate_hz" << "out of range";
+        QTest::newRow("dds rate too high") << editedJson("dds.rate_hz", 1001) << "dds.rate_hz" << "out of range";
+        QTest::newRow("dds namespace with a space") << editedJson("dds.namespace", QStringLiteral("surgeon console")) << "dds.namespace" << "ROS 2 namespace";
+        QTest::newRow("dds namespace leading digit") << editedJson("dds.namespace", QStringLiteral("1robot")) << "dds.namespace" << "ROS 2 namespace";
+        QTest::newRow("dds namespace empty") << editedJson("dds.namespace", QStringLiteral("")) << "dds.namespace" << "ROS 2 namespace";
+        QTest::newRow("dds interface empty") << editedJson("dds.interface", QStringLiteral("")) << "dds.interface" << "interface address or name";
+        QTest::newRow("dds interface xml") << editedJson("dds.interface", QStringLiteral("\"/><x")) << "dds.interface" << "interface address or name";
+        QTest::newRow("dds accept_commands not a bool") << editedJson("dds.accept_commands", 1) << "dds.accept_commands" << "expected true or false";
+        QTest::newRow("dds unknown key") << editedJson("dds.password", QStringLiteral("x")) << "dds.password" << "unknown key";
         QTest::newRow("motion scale") << editedJson("teleop.motion_scale", 2.0) << "teleop.motion_scale" << "out of range";
         QTest::newRow("duplicate button") << editedJson("input.grip_button", 0) << "input.grip_button" << "already assigned";
         QTest::newRow("MJPG into mp4") << editedJson("recording.container", QStringLiteral("mp4")) << "recording.container" << "not crash-safe";
