@@ -2,16 +2,18 @@
 // heap allocations made on the loop thread inside its cycles, while the loop runs at 500 Hz
 // against links the test implements (RobotLink, WristLink) through every phase of a session:
 // idle, enable, refused requests, a planned move, teleoperation with the clutch held and the wrist
-// streamed, refused stream targets, a fault, an E-stop.
+// streamed, the remote (DDS) servo with the operator's grant, refused stream targets, a fault, an E-stop.
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 
 #include <QTest>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <mutex>
 #include <new>
+#include <thread>
 
 namespace {
 
@@ -210,6 +212,7 @@ private slots:
         drivers::Config config = drivers::ConfigStore::defaults();
         config.teleop.loopHz = 500;
         config.robot.activeTool = core::ToolKind::Instrument; // the wrist is streamed too
+        config.dds.acceptCommands = true;                      // the remote servo phase (docs/dds.md)
         TestRobot robot;
         TestWrist wrist;
         TestInput input;
@@ -258,6 +261,31 @@ private slots:
         rows.push_back({"teleoperation, clutch held, deflected", measure(loop, 1000ms)});
         QVERIFY2(robot.targets() - targetsBefore > 300, "the loop did not stream");
         QVERIFY2(wrist.sets() - setsBefore > 20, "the loop did not send wrist targets");
+
+        // Remote servo (the DDS bridge's path): the grant, a joint target every 5 ms from another
+        // thread through the sequence lock, streamed by the cycle's remote step.
+        input.set({}, 0);
+        QVERIFY(loop.setRemoteGrant(true, QStringLiteral("test")));
+        {
+            const Eigen::Vector3d q0 = loop.latest().targetQ;
+            std::atomic<bool> feeding{true};
+            std::thread feeder([&] {
+                for (int i = 0; feeding.load(); ++i) {
+                    loop.setRemoteTarget(q0 + Eigen::Vector3d(0.02 * std::sin(i * 0.01), 0.0, 0.002 * std::sin(i * 0.02)));
+                    std::this_thread::sleep_for(5ms);
+                }
+            });
+            const std::uint64_t before = robot.targets();
+            rows.push_back({"remote servo granted, target every 5 ms", measure(loop, 600ms)});
+            feeding = false;
+            feeder.join();
+            QVERIFY2(loop.latest().remoteDriving, "the remote target did not drive");
+            QVERIFY2(robot.targets() - before > 200, "the loop did not stream the remote target");
+        }
+        QVERIFY(loop.setRemoteGrant(false, QStringLiteral("test")));
+        QTRY_COMPARE(state(), S::Ready); // remote teleoperation ends with the grant
+        loop.request(core::Request::EngageTeleop, QStringLiteral("test"));
+        QTRY_COMPARE(state(), S::Teleoperation);
 
         robot.setRefuseTargets(true); // refused targets: outcomes, events, then a fault
         QTRY_COMPARE(state(), S::Fault);
