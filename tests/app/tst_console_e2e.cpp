@@ -27,6 +27,7 @@
 #include <QPushButton>
 #include <QTabWidget>
 #include <QTemporaryDir>
+#include "sc/drivers/dds_bridge.h"
 #include <QTest>
 
 using namespace sc;
@@ -110,6 +111,47 @@ private slots:
         system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("test"), QStringLiteral("one event the disk refuses"));
         QTRY_VERIFY_WITH_TIMEOUT(console.status()->eventLogProblemText().contains(QStringLiteral("Event log:")), 3000);
         QVERIFY(system.eventLog()->writeErrors() >= 1);
+        system.shutdown();
+    }
+
+    void remoteToggleOnTheStatusPanel()
+    {
+        // With DDS commands accepted (docs/dds.md) the status panel warns and shows the Remote
+        // toggle; a click grants remote control to the loop, a second click takes it back.
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.dds.enabled = true;
+        config.dds.acceptCommands = true;
+        config.dds.domainId = 201 + static_cast<int>(QCoreApplication::applicationPid() % 30);
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        QVERIFY(system.dds() && system.dds()->isRunning());
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        QVERIFY2(console.status()->securityText().contains(QStringLiteral("DDS remote commands are accepted")),
+                 qPrintable(console.status()->securityText()));
+        QPushButton *remote = console.status()->remoteToggle();
+        QVERIFY(remote->isVisible());
+        QVERIFY(!remote->isChecked());
+        QVERIFY(!system.loop()->remoteGranted());
+        QTest::mouseClick(remote, Qt::LeftButton);
+        QVERIFY(system.loop()->remoteGranted());
+        QTRY_VERIFY_WITH_TIMEOUT(remote->text().contains(QStringLiteral("REMOTE (DDS) granted")), 2000);
+        QVERIFY(remote->isChecked());
+        QTest::mouseClick(remote, Qt::LeftButton);
+        QVERIFY(!system.loop()->remoteGranted());
+        QTRY_VERIFY_WITH_TIMEOUT(remote->text().contains(QStringLiteral("Remote: off")), 2000);
+        // An E-stop revokes a grant: the panel follows the loop.
+        QTest::mouseClick(remote, Qt::LeftButton);
+        QVERIFY(system.loop()->remoteGranted());
+        system.loop()->emergencyStop(QStringLiteral("test"));
+        QTRY_VERIFY_WITH_TIMEOUT(!system.loop()->remoteGranted(), 2000);
+        QTRY_VERIFY_WITH_TIMEOUT(!remote->isChecked(), 2000);
         system.shutdown();
     }
 
