@@ -2,6 +2,7 @@
 // participant of the test (C API, the ROS 2 types and topic names): measured_js compared with the
 // PLC's image while the robot moves, servo_jp refused without the operator's grant, followed with
 // it, held when the stream goes stale, the grant revoked by the clutch, estop always accepted.
+// measured_js is also read by a second process (dds_probe, tests/drivers/dds.cmake) over loopback.
 // Loopback only: the bridge's Cyclone configuration pins 127.0.0.1 without multicast (works with
 // only lo, e.g. a chroot); the domain id comes from the pid so parallel runs do not cross-talk.
 #include "sc/drivers/control_loop.h"
@@ -18,6 +19,7 @@
 #include "std_msgs.h"
 
 #include <QElapsedTimer>
+#include <QProcess>
 #include <QTest>
 
 #include <algorithm>
@@ -342,6 +344,16 @@ private slots:
                                        if (snap.valid && images.size() < 20000)
                                            images.push_back(snap.actualPosition);
                                    }, Qt::DirectConnection);
+        // A second process reads measured_js too, over loopback with the bridge's configuration.
+        QProcess probe;
+        QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+        env.insert(QStringLiteral("CYCLONEDDS_URI"), QString::fromUtf8(drivers::DdsBridge::cycloneConfigXml(m_config.dds.interface)));
+        probe.setProcessEnvironment(env);
+        probe.start(QStringLiteral(SURGEON_DDS_PROBE),
+                    {QString::number(m_domain), QString::fromStdString(drivers::DdsBridge::topicName(m_config.dds.ns, "measured_js")),
+                     QStringLiteral("150"), QStringLiteral("20000")});
+        QVERIFY(probe.waitForStarted());
+        QTest::qWait(500); // let it discover the bridge before the robot moves
         const core::Kinematics &kin = m_loop->kinematics();
         const core::IkResult a = kin.inverse(m_config.validation.from, core::LimitSet::Soft);
         QCOMPARE(a.status, core::KinematicsStatus::Ok);
@@ -361,7 +373,21 @@ private slots:
         QVERIFY(latestMeasured(atRest, &imageAtRest));
         disconnect(watch);
         QVERIFY(ready);
+        QVERIFY2(probe.state() == QProcess::NotRunning || probe.waitForFinished(20000), "dds_probe did not finish");
+        const QString probeErr = QString::fromLocal8Bit(probe.readAllStandardError());
+        QVERIFY2(probe.exitStatus() == QProcess::NormalExit && probe.exitCode() == 0, qPrintable(probeErr));
+        std::vector<Eigen::Vector3d> fromProbe;
+        for (const QByteArray &line : probe.readAllStandardOutput().split('\n')) {
+            const QList<QByteArray> f = line.split(' ');
+            if (f.size() == 3)
+                fromProbe.emplace_back(f[0].toDouble(), f[1].toDouble(), f[2].toDouble());
+        }
+        QCOMPARE(fromProbe.size(), std::size_t{150});
         std::lock_guard lock(imagesMutex);
+        for (const Eigen::Vector3d &q : fromProbe)
+            QVERIFY2(std::any_of(images.begin(), images.end(), [&](const Eigen::Vector3d &im) { return (q - im).cwiseAbs().maxCoeff() <= 1.5e-6; }),
+                     qPrintable(QStringLiteral("dds_probe: %1 %2 %3 is no PLC image").arg(q[0]).arg(q[1]).arg(q[2])));
+        QVERIFY2((fromProbe.back() - fromProbe.front()).norm() > 0.005, "the other process did not see the robot move");
         int matched = 0;
         for (const Eigen::Vector3d &q : received) {
             const bool found = std::any_of(images.begin(), images.end(),
