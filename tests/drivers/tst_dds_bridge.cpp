@@ -15,14 +15,18 @@
 #include <dds/dds.h>
 
 #include "crtk_msgs.h"
+#include "geometry_msgs.h"
 #include "sensor_msgs.h"
 #include "std_msgs.h"
 
 #include <QElapsedTimer>
+#include <QJsonDocument>
+#include <QJsonObject>
 #include <QProcess>
 #include <QTest>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <vector>
 #include <memory>
@@ -105,7 +109,8 @@ class TestDdsBridge : public QObject {
     std::unique_ptr<drivers::DdsBridge> m_bridge;
     int m_domain = 0;
     dds_entity_t m_participant = 0;
-    dds_entity_t m_measuredJs = 0, m_servoJp = 0, m_stateCommand = 0, m_operatingState = 0, m_reliableJs = 0;
+    dds_entity_t m_measuredJs = 0, m_servoJp = 0, m_stateCommand = 0, m_operatingState = 0, m_reliableJs = 0, m_linkHealth = 0,
+                 m_measuredCp = 0;
 
     core::SystemState state() const { return m_loop->latest().state; }
     bool waitState(core::SystemState s, int ms)
@@ -217,11 +222,14 @@ private slots:
         m_measuredJs = dds_create_reader(m_participant, js, best, nullptr);
         m_reliableJs = dds_create_reader(m_participant, js, reliable, nullptr);
         m_operatingState = dds_create_reader(m_participant, topic(&crtk_msgs_msg_dds__OperatingState__desc, "operating_state"), reliable, nullptr);
+        m_linkHealth = dds_create_reader(m_participant, topic(&std_msgs_msg_dds__String__desc, "link_health"), reliable, nullptr);
+        m_measuredCp = dds_create_reader(m_participant, topic(&geometry_msgs_msg_dds__PoseStamped__desc, "measured_cp"), best, nullptr);
         m_servoJp = dds_create_writer(m_participant, topic(&sensor_msgs_msg_dds__JointState__desc, "servo_jp"), reliable, nullptr);
         m_stateCommand = dds_create_writer(m_participant, topic(&std_msgs_msg_dds__String__desc, "state_command"), reliable, nullptr);
         dds_delete_qos(best);
         dds_delete_qos(reliable);
-        QVERIFY(m_measuredJs > 0 && m_reliableJs > 0 && m_operatingState > 0 && m_servoJp > 0 && m_stateCommand > 0);
+        QVERIFY(m_measuredJs > 0 && m_reliableJs > 0 && m_operatingState > 0 && m_servoJp > 0 && m_stateCommand > 0 && m_linkHealth > 0
+                && m_measuredCp > 0);
 
         // Drives on and homed through the loop, as the operator would.
         QVERIFY(waitState(core::SystemState::Connected, 10000));
@@ -328,6 +336,25 @@ private slots:
         QCOMPARE(lastState, QByteArray("ENABLED"));
         QVERIFY(homed);
         QVERIFY(!busy);
+        // link_health: JSON with the state and the links in words.
+        QByteArray health;
+        {
+            void *samples[10] = {};
+            dds_sample_info_t infos[10];
+            const int n = dds_take(m_linkHealth, samples, infos, 10, 10);
+            for (int i = 0; i < n; ++i)
+                if (infos[i].valid_data)
+                    health = QByteArray(static_cast<const std_msgs_msg_dds__String_ *>(samples[i])->data);
+            if (n > 0)
+                dds_return_loan(m_linkHealth, samples, n);
+        }
+        QJsonParseError err{};
+        const QJsonObject h = QJsonDocument::fromJson(health, &err).object();
+        QVERIFY2(err.error == QJsonParseError::NoError, health.constData());
+        QCOMPARE(h.value(QStringLiteral("state")).toString(), QStringLiteral("Ready"));
+        QCOMPARE(h.value(QStringLiteral("plc")).toString(), QStringLiteral("up"));
+        QCOMPARE(h.value(QStringLiteral("remote_commands")).toString(), QStringLiteral("subscribed"));
+        QCOMPARE(h.value(QStringLiteral("remote_granted")).toBool(true), false);
     }
 
     void measuredJsFollowsThePlcImage()
@@ -403,6 +430,28 @@ private slots:
                  qPrintable(QStringLiteral("%1 %2 %3 vs %4 %5 %6").arg(atRest[0]).arg(atRest[1]).arg(atRest[2])
                                 .arg(imageAtRest[0]).arg(imageAtRest[1]).arg(imageAtRest[2])));
         QVERIFY((atRest - a.q).norm() < 1e-3);
+        // measured_cp at rest: the forward model of the image, relative to the RCM [m], frame "rcm".
+        Eigen::Vector3d p = Eigen::Vector3d::Constant(std::nan(""));
+        QByteArray frame;
+        QElapsedTimer t;
+        t.start();
+        while (t.elapsed() < 1000 && !p.allFinite()) {
+            void *samples[8] = {};
+            dds_sample_info_t infos[8];
+            const int n = dds_take(m_measuredCp, samples, infos, 8, 8);
+            for (int i = 0; i < n; ++i)
+                if (infos[i].valid_data) {
+                    const auto *m = static_cast<const geometry_msgs_msg_dds__PoseStamped_ *>(samples[i]);
+                    p = Eigen::Vector3d(m->pose.position.x, m->pose.position.y, m->pose.position.z);
+                    frame = QByteArray(m->header.frame_id);
+                }
+            if (n > 0)
+                dds_return_loan(m_measuredCp, samples, n);
+            QTest::qWait(10);
+        }
+        const Eigen::Vector3d tip = kin.forward(imageAtRest).tip - m_config.robot.rcm;
+        QVERIFY2((p - tip).norm() < 1e-5, qPrintable(QStringLiteral("measured_cp %1 %2 %3").arg(p[0]).arg(p[1]).arg(p[2])));
+        QCOMPARE(frame, QByteArray("rcm"));
     }
 
     void servoJpRefusedWithoutTheGrant()
