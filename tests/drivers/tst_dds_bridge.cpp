@@ -357,6 +357,51 @@ private slots:
         QCOMPARE(h.value(QStringLiteral("remote_granted")).toBool(true), false);
     }
 
+    void instrumentProfileAnnouncesTheWrist()
+    {
+        // With the instrument, the wrist and the jaw are published too (here a second bridge in
+        // the same domain under another namespace, on a loop without links: announcements only).
+        drivers::Config c = m_config;
+        c.robot.activeTool = core::ToolKind::Instrument;
+        c.dds.ns = QStringLiteral("instrument_console");
+        c.dds.acceptCommands = false;
+        drivers::ControlLoop loop(c, nullptr, nullptr, nullptr);
+        drivers::DdsBridge bridge(c, &loop, nullptr);
+        QString error;
+        QVERIFY2(bridge.start(&error), qPrintable(error));
+        const dds_entity_t pubs = dds_create_reader(m_participant, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
+        const dds_entity_t subs = dds_create_reader(m_participant, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
+        QVERIFY(pubs > 0 && subs > 0);
+        QStringList published, subscribed;
+        QElapsedTimer t;
+        t.start();
+        while (t.elapsed() < 1500) {
+            for (auto [reader, list] : {std::pair{pubs, &published}, std::pair{subs, &subscribed}}) {
+                void *samples[32] = {};
+                dds_sample_info_t infos[32];
+                const int n = dds_take(reader, samples, infos, 32, 32);
+                for (int i = 0; i < n; ++i) {
+                    const auto *e = static_cast<const dds_builtintopic_endpoint_t *>(samples[i]);
+                    if (infos[i].valid_data && QByteArray(e->topic_name).startsWith("rt/instrument_console/"))
+                        *list << QStringLiteral("%1 %2").arg(QLatin1String(e->topic_name), QLatin1String(e->type_name));
+                }
+                if (n > 0)
+                    dds_return_loan(reader, samples, n);
+            }
+            QTest::qWait(20);
+        }
+        dds_delete(pubs);
+        dds_delete(subs);
+        bridge.stop();
+        QVERIFY2(published.contains(QStringLiteral("rt/instrument_console/jaw/measured_js sensor_msgs::msg::dds_::JointState_")),
+                 qPrintable(published.join(QLatin1Char(','))));
+        QVERIFY2(published.contains(QStringLiteral("rt/instrument_console/wrist/measured_js sensor_msgs::msg::dds_::JointState_")),
+                 qPrintable(published.join(QLatin1Char(','))));
+        QCOMPARE(published.size(), 8);
+        // Without dds.accept_commands the bridge subscribes to nothing.
+        QVERIFY2(subscribed.isEmpty(), qPrintable(subscribed.join(QLatin1Char(','))));
+    }
+
     void measuredJsFollowsThePlcImage()
     {
         // A planned move. Every PLC image the client receives is recorded (on the PLC worker, as
