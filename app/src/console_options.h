@@ -31,6 +31,8 @@ struct ConsoleOptions {
     QString exportCsv;                    ///< with --replay: write its telemetry as CSV, no window
     bool summary = false;                 ///< with --replay: print its summary, no window
     std::optional<double> replayFromS, replayToS; ///< with --export-csv: session time range [s]
+    bool dds = false;                     ///< --dds [DOMAIN_ID]: the DDS bridge on, whatever dds.enabled says
+    std::optional<int> ddsDomain;         ///< its domain id (0..232), overriding dds.domain_id
 };
 
 /// What parsing decided: run, or exit now with a code and a text (help, version, error).
