@@ -23,7 +23,7 @@
 #include <QPlainTextEdit>
 #include <QPushButton>
 #include "sc/ui/page_navigator.h"
-#include <QTableWidget>
+#include <QTableView>
 #include <QImage>
 #include <QJsonArray>
 #include <QJsonDocument>
@@ -287,7 +287,7 @@ private slots:
         QCOMPARE(finished.at(0).at(0).toInt(), 0);
         QVERIFY(!page->isRunning());
         QVERIFY2(page->statusLabel()->text().startsWith(QStringLiteral("PASS")), qPrintable(page->statusLabel()->text()));
-        QCOMPARE(page->resultTable()->rowCount(), 9 + 3 + 1);
+        QCOMPARE(page->resultTable()->model()->rowCount(), 9 + 3 + 1);
         QCOMPARE(page->plotView()->image().size(), QSize(1800, 1200));
         QVERIFY(QFile::exists(dir + QStringLiteral("/summary.json")));
         QVERIFY(page->logView()->toPlainText().contains(QStringLiteral("every figure within tolerance")));

@@ -17,7 +17,7 @@
 #include <QPlainTextEdit>
 #include <QPushButton>
 #include <QSignalSpy>
-#include <QTableWidget>
+#include <QTableView>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -132,12 +132,10 @@ void writeFolder(const QString &dir)
 }
 
 /// The row of the table whose first cells are run, item, and figure starting with `figure`.
-int findRow(QTableWidget *t, const QString &run, const QString &item, const QString &figure)
+/// The text the table shows at row \a r, column \a c.
+QString cell(const QTableView *t, int r, int c)
 {
-    for (int r = 0; r < t->rowCount(); ++r)
-        if (t->item(r, 0)->text() == run && t->item(r, 1)->text() == item && t->item(r, 2)->text().startsWith(figure))
-            return r;
-    return -1;
+    return t->model()->index(r, c).data().toString();
 }
 
 } // namespace
@@ -160,24 +158,25 @@ private slots:
         QCOMPARE(page.runNames(), (QStringList{QStringLiteral("simultaneous"), QStringLiteral("scurve")}));
 
         // Per run: 3 joints × 3 figures, 2 steps, the tip.
-        QTableWidget *t = page.resultTable();
-        QCOMPARE(t->rowCount(), 2 * (9 + 2 + 1));
-        int r = findRow(t, QStringLiteral("scurve"), QStringLiteral("q2"), QStringLiteral("position max"));
+        QTableView *t = page.resultTable();
+        const sc::ui::ValidationResultModel *m = page.results();
+        QCOMPARE(t->model()->rowCount(), 2 * (9 + 2 + 1));
+        int r = m->find(QStringLiteral("scurve"), QStringLiteral("q2"), QStringLiteral("position max"));
         QVERIFY(r >= 0);
-        QCOMPARE(t->item(r, 3)->text(), QStringLiteral("1.02 mm"));
-        QCOMPARE(t->item(r, 4)->text(), QStringLiteral("0.5 mm"));
-        QCOMPARE(t->item(r, 5)->text(), QStringLiteral("FAIL"));
-        r = findRow(t, QStringLiteral("simultaneous"), QStringLiteral("q1"), QStringLiteral("acceleration rms"));
+        QCOMPARE(cell(t, r, 3), QStringLiteral("1.02 mm"));
+        QCOMPARE(cell(t, r, 4), QStringLiteral("0.5 mm"));
+        QCOMPARE(cell(t, r, 5), QStringLiteral("FAIL"));
+        r = m->find(QStringLiteral("simultaneous"), QStringLiteral("q1"), QStringLiteral("acceleration rms"));
         QVERIFY(r >= 0);
-        QCOMPARE(t->item(r, 3)->text(), QStringLiteral("2.7 deg/s²"));
-        QCOMPARE(t->item(r, 5)->text(), QStringLiteral("PASS"));
-        r = findRow(t, QStringLiteral("scurve"), QStringLiteral("step 1 (q1+q2)"), QStringLiteral("duration"));
+        QCOMPARE(cell(t, r, 3), QStringLiteral("2.7 deg/s²"));
+        QCOMPARE(cell(t, r, 5), QStringLiteral("PASS"));
+        r = m->find(QStringLiteral("scurve"), QStringLiteral("step 1 (q1+q2)"), QStringLiteral("duration"));
         QVERIFY(r >= 0);
-        QCOMPARE(t->item(r, 3)->text(), QStringLiteral("never settled"));
-        QCOMPARE(t->item(r, 5)->text(), QStringLiteral("FAIL"));
-        r = findRow(t, QStringLiteral("scurve"), QStringLiteral("tip"), QStringLiteral("distance to B"));
+        QCOMPARE(cell(t, r, 3), QStringLiteral("never settled"));
+        QCOMPARE(cell(t, r, 5), QStringLiteral("FAIL"));
+        r = m->find(QStringLiteral("scurve"), QStringLiteral("tip"), QStringLiteral("distance to B"));
         QVERIFY(r >= 0);
-        QCOMPARE(t->item(r, 3)->text(), QStringLiteral("0.903 mm"));
+        QCOMPARE(cell(t, r, 3), QStringLiteral("0.903 mm"));
 
         // The first run's plot is shown, the selector switches to the other one.
         QCOMPARE(page.plotSelector()->count(), 2);
@@ -204,7 +203,7 @@ private slots:
         QVERIFY2(page.statusLabel()->text().startsWith(QStringLiteral("FAIL — at least one figure")), qPrintable(page.statusLabel()->text()));
         QVERIFY2(page.statusLabel()->text().contains(QStringLiteral("1 failed figure(s), failing joints: q2")),
                  qPrintable(page.statusLabel()->text()));
-        QCOMPARE(page.resultTable()->rowCount(), 24); // reloaded by showFinished, not appended
+        QCOMPARE(page.resultTable()->model()->rowCount(), 24); // reloaded by showFinished, not appended
         QVERIFY(page.directoryLabel()->text().contains(QDir::toNativeSeparators(dir.path())));
         const QString shot = QStringLiteral(SURGEON_TEST_ARTIFACTS "/technician_validation.png");
         QVERIFY(page.grab().save(shot));
@@ -242,7 +241,7 @@ private slots:
         QVERIFY(!page.isRunning());
         QVERIFY(page.runButton()->isEnabled());
         QVERIFY(page.statusLabel()->text().contains(QStringLiteral("ERROR — no connection to the PLC")));
-        QCOMPARE(page.resultTable()->rowCount(), 0);
+        QCOMPARE(page.resultTable()->model()->rowCount(), 0);
 
         page.showRefused(QStringLiteral("disable the drives first (state enabled)"));
         QVERIFY(page.statusLabel()->text().contains(QStringLiteral("disable the drives first")));
@@ -268,7 +267,7 @@ private slots:
         f.close();
         QVERIFY(!page.loadResults(dir.path(), &error));
         QVERIFY2(error.contains(QStringLiteral("not a validation summary")), qPrintable(error));
-        QCOMPARE(page.resultTable()->rowCount(), 0);
+        QCOMPARE(page.resultTable()->model()->rowCount(), 0);
         QCOMPARE(page.plotSelector()->count(), 0);
 
         // A summary whose PNG is missing: the table loads, the plot says what is missing.

@@ -14,7 +14,7 @@
 #include <QPlainTextEdit>
 #include <QPushButton>
 #include <QSplitter>
-#include <QTableWidget>
+#include <QTableView>
 #include <QVBoxLayout>
 
 namespace sc::ui {
@@ -36,6 +36,70 @@ QString figureUnit(const QString &unit, int quantity)
 }
 
 } // namespace
+
+void ValidationResultModel::setRows(std::vector<ValidationResultRow> rows)
+{
+    beginResetModel();
+    m_rows = std::move(rows);
+    endResetModel();
+}
+
+int ValidationResultModel::find(const QString &run, const QString &item, const QString &figure) const
+{
+    for (std::size_t r = 0; r < m_rows.size(); ++r)
+        if (m_rows[r].run == run && m_rows[r].item == item && m_rows[r].figure.startsWith(figure))
+            return static_cast<int>(r);
+    return -1;
+}
+
+int ValidationResultModel::rowCount(const QModelIndex &parent) const
+{
+    return parent.isValid() ? 0 : static_cast<int>(m_rows.size());
+}
+
+int ValidationResultModel::columnCount(const QModelIndex &parent) const
+{
+    return parent.isValid() ? 0 : ColumnCount;
+}
+
+QVariant ValidationResultModel::data(const QModelIndex &index, int role) const
+{
+    if (!index.isValid() || index.row() >= rowCount())
+        return {};
+    const ValidationResultRow &r = row(index.row());
+    switch (role) {
+    case Qt::DisplayRole:
+        switch (index.column()) {
+        case RunColumn: return r.run;
+        case ItemColumn: return r.item;
+        case FigureColumn: return r.figure;
+        case ValueColumn: return r.value;
+        case ToleranceColumn: return r.tolerance;
+        case ResultColumn: return r.pass ? tr("PASS") : tr("FAIL");
+        }
+        return {};
+    case Qt::ForegroundRole:
+        return index.column() == ResultColumn ? QVariant(r.pass ? kPass : kFail) : QVariant();
+    case Qt::FontRole:
+        if (index.column() == ResultColumn) {
+            QFont f;
+            f.setBold(true);
+            return f;
+        }
+        return {};
+    case Qt::TextAlignmentRole:
+        return index.column() == ValueColumn || index.column() == ToleranceColumn ? QVariant(Qt::AlignRight | Qt::AlignVCenter) : QVariant();
+    }
+    return {};
+}
+
+QVariant ValidationResultModel::headerData(int section, Qt::Orientation orientation, int role) const
+{
+    if (orientation != Qt::Horizontal || role != Qt::DisplayRole)
+        return {};
+    static const char *const names[] = {"Run", "Item", "Figure", "Value", "Tolerance", "Result"};
+    return section >= 0 && section < ColumnCount ? tr(names[section]) : QVariant();
+}
 
 ValidationPlotView::ValidationPlotView(QWidget *parent) : QWidget(parent)
 {
@@ -112,9 +176,10 @@ ValidationPage::ValidationPage(QWidget *parent) : QWidget(parent)
     m_log->setReadOnly(true);
     m_log->setMaximumBlockCount(5000);
     m_log->setPlaceholderText(tr("Progress of the run"));
-    m_table = new QTableWidget(0, 6, left);
+    m_results = new ValidationResultModel(this);
+    m_table = new QTableView(left);
     m_table->setObjectName(QStringLiteral("validationResults"));
-    m_table->setHorizontalHeaderLabels({tr("Run"), tr("Item"), tr("Figure"), tr("Value"), tr("Tolerance"), tr("Result")});
+    m_table->setModel(m_results);
     m_table->setEditTriggers(QAbstractItemView::NoEditTriggers);
     m_table->setSelectionBehavior(QAbstractItemView::SelectRows);
     m_table->verticalHeader()->setVisible(false);
@@ -172,7 +237,7 @@ void ValidationPage::setRunning(bool running)
 
 void ValidationPage::clearResults()
 {
-    m_table->setRowCount(0);
+    m_results->setRows({});
     m_runNames.clear();
     m_failingJoints.clear();
     m_failureCount = 0;
@@ -252,24 +317,9 @@ bool ValidationPage::loadResults(const QString &directory, QString *error)
     if (!summary.value(QStringLiteral("runs")).isArray() || !summary.value(QStringLiteral("pass")).isBool())
         return fail(tr("%1 is not a validation summary (no runs / pass)").arg(file.fileName()));
 
-    auto addRow = [this](const QString &run, const QString &item, const QString &figure, const QString &value,
-                         const QString &tolerance, bool pass) {
-        const int row = m_table->rowCount();
-        m_table->insertRow(row);
-        const QStringList cells{run, item, figure, value, tolerance, pass ? tr("PASS") : tr("FAIL")};
-        for (int c = 0; c < cells.size(); ++c) {
-            auto *cell = new QTableWidgetItem(cells[c]);
-            if (c == 5) {
-                cell->setForeground(pass ? kPass : kFail);
-                QFont f = cell->font();
-                f.setBold(true);
-                cell->setFont(f);
-            }
-            if (c >= 3 && c <= 4)
-                cell->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
-            m_table->setItem(row, c, cell);
-        }
-    };
+    std::vector<ValidationResultRow> rows;
+    auto addRow = [&rows](const QString &run, const QString &item, const QString &figure, const QString &value,
+                          const QString &tolerance, bool pass) { rows.push_back({run, item, figure, value, tolerance, pass}); };
 
     static const char *const kQuantities[3] = {"position", "velocity", "acceleration"};
     for (const QJsonValue &rv : summary.value(QStringLiteral("runs")).toArray()) {
@@ -315,6 +365,7 @@ bool ValidationPage::loadResults(const QString &directory, QString *error)
         QImage png(dir.filePath(name + QStringLiteral(".png")));
         m_plots.push_back(png);
     }
+    m_results->setRows(std::move(rows));
     m_failingJoints.clear();
     for (const QJsonValue &j : summary.value(QStringLiteral("failing_joints")).toArray())
         m_failingJoints << j.toString();

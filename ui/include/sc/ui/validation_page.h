@@ -8,6 +8,7 @@
 #include <QImage>
 #include <QString>
 #include <QStringList>
+#include <QAbstractTableModel>
 #include <QWidget>
 
 #include <vector>
@@ -17,7 +18,7 @@ class QComboBox;
 class QLabel;
 class QPlainTextEdit;
 class QPushButton;
-class QTableWidget;
+class QTableView;
 
 namespace sc::ui {
 
@@ -36,6 +37,33 @@ protected:
 private:
     QImage m_image;
     QString m_emptyText;
+};
+
+/// One row of the validation's results: a figure of a run, its value, tolerance and verdict.
+struct ValidationResultRow {
+    QString run, item, figure, value, tolerance;
+    bool pass = false;
+};
+
+/// The results of a validation run as a table model (run, item, figure, value, tolerance, result).
+class ValidationResultModel final : public QAbstractTableModel {
+    Q_OBJECT
+public:
+    enum Column { RunColumn, ItemColumn, FigureColumn, ValueColumn, ToleranceColumn, ResultColumn, ColumnCount };
+    using QAbstractTableModel::QAbstractTableModel;
+
+    void setRows(std::vector<ValidationResultRow> rows);
+    const ValidationResultRow &row(int r) const { return m_rows.at(static_cast<std::size_t>(r)); }
+    /// The first row of \a run and \a item whose figure starts with \a figure; −1 if none.
+    int find(const QString &run, const QString &item, const QString &figure) const;
+
+    int rowCount(const QModelIndex &parent = {}) const override;
+    int columnCount(const QModelIndex &parent = {}) const override;
+    QVariant data(const QModelIndex &index, int role = Qt::DisplayRole) const override;
+    QVariant headerData(int section, Qt::Orientation orientation, int role = Qt::DisplayRole) const override;
+
+private:
+    std::vector<ValidationResultRow> m_rows;
 };
 
 class ValidationPage final : public QWidget {
@@ -73,7 +101,8 @@ public:
     QLabel *directoryLabel() const { return m_directory; }      ///< "validationDirectory"
     QPlainTextEdit *logView() const { return m_log; }           ///< "validationLog"
     /// Columns: run, item (joint or step or tip), figure, value, tolerance, result.
-    QTableWidget *resultTable() const { return m_table; }       ///< "validationResults"
+    QTableView *resultTable() const { return m_table; }         ///< "validationResults"
+    ValidationResultModel *results() const { return m_results; }
     QComboBox *plotSelector() const { return m_plotSelector; }  ///< "validationPlotRun"
     ValidationPlotView *plotView() const { return m_plot; }     ///< "validationPlot"
     bool isRunning() const { return m_running; }
@@ -95,7 +124,8 @@ private:
     QLabel *m_status = nullptr;
     QLabel *m_directory = nullptr;
     QPlainTextEdit *m_log = nullptr;
-    QTableWidget *m_table = nullptr;
+    QTableView *m_table = nullptr;
+    ValidationResultModel *m_results = nullptr;
     QComboBox *m_plotSelector = nullptr;
     ValidationPlotView *m_plot = nullptr;
     QString m_resultDirectory;
