@@ -43,6 +43,27 @@ private:
         QVERIFY(w->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/%1.png").arg(QLatin1String(name))));
     }
 
+    /// The defaults with a small synthetic camera, recording into \a recordings under the test's directory.
+    drivers::Config smallConfig(const QString &recordings) const
+    {
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.camera.source = QStringLiteral("synthetic");
+        config.camera.width = 640;
+        config.camera.height = 360;
+        config.recording.directory = m_dir.filePath(recordings);
+        return config;
+    }
+
+    /// Opens the technician screen and unlocks it with the default PIN (Argon2id on a worker thread, ~1 s).
+    static ui::TechnicianPanel *unlockTechnician(app::ConsoleWindow &console)
+    {
+        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
+        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
+        tech->pinEdit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        return QTest::qWaitFor([tech] { return tech->isUnlocked(); }, 10000) ? tech : nullptr;
+    }
+
 private slots:
     void initTestCase()
     {
@@ -163,11 +184,7 @@ private slots:
         // The technician's Self-test page runs the same checks through the console's own loop:
         // a live checklist, the result on the surgeon screen, and with
         // safety.require_self_test = block, teleoperation refused until a self-test passed.
-        drivers::Config config = drivers::ConfigStore::defaults();
-        config.camera.source = QStringLiteral("synthetic");
-        config.camera.width = 640;
-        config.camera.height = 360;
-        config.recording.directory = m_dir.filePath(QStringLiteral("rec-selftest"));
+        drivers::Config config = smallConfig(QStringLiteral("rec-selftest"));
         config.safety.requireSelfTest = drivers::SafetySettings::SelfTestRule::Block;
         app::ConsoleOptions options;
         options.simulate = true;
@@ -194,11 +211,8 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 5000);
 
         // The page: Run (no motion), every line turns green or grey, the result below.
-        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
-        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
-        tech->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
-        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
+        ui::TechnicianPanel *tech = unlockTechnician(console);
+        QVERIFY(tech);
         ui::SelfTestPage *page = console.selfTestPage();
         tech->pages()->setCurrentWidget(page);
         QCOMPARE(page->verdictOf(QStringLiteral("plc.watchdog")), QStringLiteral("pending"));
@@ -234,11 +248,7 @@ private slots:
         const QByteArray previousSocket = qgetenv("SPNAV_SOCKET");
         qputenv("SPNAV_SOCKET", QByteArray::fromStdString(spnavd.path()));
         auto restoreSocket = qScopeGuard([&] { qputenv("SPNAV_SOCKET", previousSocket); });
-        drivers::Config config = drivers::ConfigStore::defaults();
-        config.camera.source = QStringLiteral("synthetic");
-        config.camera.width = 640;
-        config.camera.height = 360;
-        config.recording.directory = m_dir.filePath(QStringLiteral("rec-clutch"));
+        drivers::Config config = smallConfig(QStringLiteral("rec-clutch"));
         app::ConsoleOptions options;
         options.simulate = true;
         app::ConsoleSystem system(config, options);
@@ -251,11 +261,8 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(system.spaceMouse()->state(), drivers::InputLinkState::Connected, 10000);
         QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().state, core::SystemState::Connected, 10000);
 
-        QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
-        auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
-        tech->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
-        QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000);
+        ui::TechnicianPanel *tech = unlockTechnician(console);
+        QVERIFY(tech);
         ui::SelfTestPage *page = console.selfTestPage();
         tech->pages()->setCurrentWidget(page);
         QTest::mouseClick(page->runButton(), Qt::LeftButton);
@@ -279,11 +286,7 @@ private slots:
 
     void surgeonSession()
     {
-        drivers::Config config = drivers::ConfigStore::defaults();
-        config.camera.source = QStringLiteral("synthetic");
-        config.camera.width = 640;
-        config.camera.height = 360;
-        config.recording.directory = m_dir.filePath(QStringLiteral("rec"));
+        drivers::Config config = smallConfig(QStringLiteral("rec"));
         app::ConsoleOptions options;
         options.simulate = true;
         app::ConsoleSystem system(config, options);
