@@ -317,18 +317,29 @@ private slots:
         QCOMPARE(f.readAll(), before);
     }
 
-    void docJointTableIsTheSchema()
+    void docTablesAreTheSchema()
     {
-        // docs/configuration.md's joint key table is the schema's, row for row.
+        // docs/configuration.md's scalar and joint key tables are the schema's, row for row.
         QFile doc(QStringLiteral(SURGEON_SOURCE_DIR "/docs/configuration.md"));
         QVERIFY(doc.open(QIODevice::ReadOnly));
         const QString text = QString::fromUtf8(doc.readAll());
-        const qsizetype begin = text.indexOf(QStringLiteral("<!-- joint-keys:"));
-        const qsizetype end = text.indexOf(QStringLiteral("<!-- /joint-keys -->"));
-        QVERIFY2(begin >= 0 && end > begin, "the joint-keys markers are missing from docs/configuration.md");
-        QStringList lines = text.mid(begin, end - begin).split(QLatin1Char('\n'));
-        lines = lines.mid(3); // the marker, the header, the separator
-        QCOMPARE(lines.join(QLatin1Char('\n')), sc::drivers::jointFieldsMarkdown());
+        auto table = [&text](const QString &name) {
+            const qsizetype begin = text.indexOf(QStringLiteral("<!-- %1:").arg(name));
+            const qsizetype end = text.indexOf(QStringLiteral("<!-- /%1 -->").arg(name));
+            if (begin < 0 || end < begin)
+                return QStringLiteral("(the %1 markers are missing from docs/configuration.md)").arg(name);
+            return text.mid(begin, end - begin).split(QLatin1Char('\n')).mid(3).join(QLatin1Char('\n')); // marker, header, separator
+        };
+        QCOMPARE(table(QStringLiteral("joint-keys")), sc::drivers::jointFieldsMarkdown());
+        QCOMPARE(table(QStringLiteral("scalar-keys")), sc::drivers::scalarKeysMarkdown());
+        // Every scalar key is in the shipped defaults, with its section (the optional ones may be absent).
+        const QJsonObject defaults = defaultsObject();
+        for (const sc::drivers::ScalarKeySpec &k : sc::drivers::scalarKeys()) {
+            const QJsonObject section = defaults.value(QLatin1String(k.section)).toObject();
+            const bool sectionOptional = QLatin1String(k.section) == QLatin1String("ui") || QLatin1String(k.section) == QLatin1String("dds");
+            QVERIFY2(section.contains(QLatin1String(k.key)) || k.optional || (sectionOptional && section.isEmpty()),
+                     qPrintable(QStringLiteral("%1.%2").arg(QLatin1String(k.section), QLatin1String(k.key))));
+        }
         // And the schema is the parser's: each of its keys, for each joint, is in the defaults.
         const QJsonObject joints = defaultsObject().value(QStringLiteral("robot")).toObject().value(QStringLiteral("joints")).toObject();
         for (int axis = 0; axis < 3; ++axis) {

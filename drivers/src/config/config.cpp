@@ -236,6 +236,52 @@ core::ToolProfile readTool(const Reader &r, bool usesPico)
     return t;
 }
 
+/// The scalar keys of \a section (config_schema.h), read from \a r into \a c.
+void readScalars(const Reader &r, const char *section, Config &c)
+{
+    using K = ScalarKeySpec::Kind;
+    for (const ScalarKeySpec &k : scalarKeys()) {
+        if (std::strcmp(k.section, section) != 0)
+            continue;
+        const QString key = QLatin1String(k.key);
+        double v = 0.0;
+        switch (k.kind) {
+        case K::Number: v = r.number(key, k.min, k.max); break;
+        case K::Positive: v = r.positive(key, k.max); break;
+        case K::Integer:
+            v = k.optional ? r.integerOr(key, static_cast<int>(k.min), static_cast<int>(k.max), static_cast<int>(k.fallback))
+                           : r.integer(key, static_cast<int>(k.min), static_cast<int>(k.max));
+            break;
+        case K::Boolean: v = r.boolean(key) ? 1.0 : 0.0; break;
+        }
+        k.set(c, v * k.scale);
+    }
+}
+
+/// Refuses a key of \a r that is neither one of \a section's scalar keys nor in \a others.
+void rejectUnknown(const Reader &r, const char *section, QStringList others)
+{
+    r.rejectUnknown(others << scalarKeyNames(section));
+}
+
+/// The scalar keys of \a section into \a o, in the file's units.
+void writeScalars(QJsonObject &o, const char *section, const Config &c)
+{
+    using K = ScalarKeySpec::Kind;
+    for (const ScalarKeySpec &k : scalarKeys()) {
+        if (std::strcmp(k.section, section) != 0)
+            continue;
+        const double v = k.get(c) / k.scale;
+        const QString key = QLatin1String(k.key);
+        if (k.kind == K::Boolean)
+            o.insert(key, v != 0.0);
+        else if (k.kind == K::Integer)
+            o.insert(key, static_cast<qint64>(std::llround(v)));
+        else
+            o.insert(key, v);
+    }
+}
+
 Config parse(const QJsonObject &root)
 {
     const Reader top(root, QString());
@@ -273,11 +319,8 @@ Config parse(const QJsonObject &root)
 
     const Reader plc = top.object(QStringLiteral("plc"));
     c.plc.endpoint = readEndpoint(plc);
-    c.plc.cycleHz = plc.integer(QStringLiteral("cycle_hz"), 10, 1000);
-    c.plc.responseTimeoutMs = plc.integer(QStringLiteral("response_timeout_ms"), 10, 1000);
-    c.plc.watchdogMs = plc.integer(QStringLiteral("watchdog_ms"), 50, 1000);
-    plc.rejectUnknown({QStringLiteral("host"), QStringLiteral("port"), QStringLiteral("cycle_hz"),
-                       QStringLiteral("response_timeout_ms"), QStringLiteral("watchdog_ms")});
+    readScalars(plc, "plc", c);
+    rejectUnknown(plc, "plc", {QStringLiteral("host"), QStringLiteral("port")});
 
     const Reader pico = top.object(QStringLiteral("pico"));
     c.pico.endpoint = readEndpoint(pico);
@@ -286,19 +329,15 @@ Config parse(const QJsonObject &root)
     if (!tokenRe.match(c.pico.token).hasMatch())
         refuse(pico.keyPath(QStringLiteral("token")), describe(c.pico.token),
                QStringLiteral("must be 1..64 characters of [A-Za-z0-9_-]"));
-    c.pico.commandTimeoutMs = pico.integer(QStringLiteral("command_timeout_ms"), 20, 2000);
-    c.pico.pingHz = pico.integer(QStringLiteral("ping_hz"), 20, 100);
-    pico.rejectUnknown({QStringLiteral("host"), QStringLiteral("port"), QStringLiteral("token"),
-                        QStringLiteral("command_timeout_ms"), QStringLiteral("ping_hz")});
+    readScalars(pico, "pico", c);
+    rejectUnknown(pico, "pico", {QStringLiteral("host"), QStringLiteral("port"), QStringLiteral("token")});
 
     const Reader cam = top.object(QStringLiteral("camera"));
     c.camera.source = cam.string(QStringLiteral("source"));
     if (c.camera.source.trimmed().isEmpty())
         refuse(cam.keyPath(QStringLiteral("source")), describe(c.camera.source), QStringLiteral("must not be empty"));
-    c.camera.width = cam.integer(QStringLiteral("width"), 16, 7680);
-    c.camera.height = cam.integer(QStringLiteral("height"), 16, 4320);
-    c.camera.fps = cam.number(QStringLiteral("fps"), 1.0, 240.0);
-    cam.rejectUnknown({QStringLiteral("source"), QStringLiteral("width"), QStringLiteral("height"), QStringLiteral("fps")});
+    readScalars(cam, "camera", c);
+    rejectUnknown(cam, "camera", {QStringLiteral("source")});
 
     const Reader rec = top.object(QStringLiteral("recording"));
     c.recording.directory = rec.string(QStringLiteral("directory"));
@@ -317,16 +356,11 @@ Config parse(const QJsonObject &root)
         refuse(rec.keyPath(QStringLiteral("container")), describe(c.recording.container),
                QStringLiteral("MJPG cannot be recorded into .mp4 (not crash-safe: its index is written only when the file "
                               "is closed); use mkv"));
-    c.recording.splitBytes = static_cast<qint64>(rec.integer(QStringLiteral("split_megabytes"), 0, 1000000)) * 1000 * 1000;
-    c.recording.splitSeconds = rec.integer(QStringLiteral("split_minutes"), 0, 24 * 60) * 60;
-    c.recording.minFreeBytes = static_cast<qint64>(rec.integer(QStringLiteral("min_free_megabytes"), 1, 1000000)) * 1000 * 1000;
-    c.recording.caseMinutes = rec.integerOr(QStringLiteral("case_minutes"), 1, 24 * 60, 240);
-    rec.rejectUnknown({QStringLiteral("case_minutes"), QStringLiteral("directory"), QStringLiteral("codec"), QStringLiteral("container"),
-                       QStringLiteral("split_megabytes"), QStringLiteral("split_minutes"), QStringLiteral("min_free_megabytes")});
+    readScalars(rec, "recording", c);
+    rejectUnknown(rec, "recording", {QStringLiteral("directory"), QStringLiteral("codec"), QStringLiteral("container")});
 
     const Reader in = top.object(QStringLiteral("input"));
-    c.input.fullScale = in.positive(QStringLiteral("full_scale"), 10000.0);
-    c.input.deadBand = in.number(QStringLiteral("dead_band"), 0.0, 0.5);
+    readScalars(in, "input", c);
     const QJsonArray map = in.array(QStringLiteral("axis_map"), 6);
     const QJsonArray inv = in.array(QStringLiteral("axis_invert"), 6);
     for (int i = 0; i < 6; ++i) {
@@ -346,32 +380,16 @@ Config parse(const QJsonObject &root)
                    QStringLiteral("wrong type: expected true or false"));
         c.input.axisInvert[i] = inv[i].toBool();
     }
-    c.input.dominantAxis = in.boolean(QStringLiteral("dominant_axis"));
-    c.input.clutchButton = in.integer(QStringLiteral("clutch_button"), -1, 31);
-    c.input.gripButton = in.integer(QStringLiteral("grip_button"), -1, 31);
-    c.input.estopButton = in.integer(QStringLiteral("estop_button"), -1, 31);
     for (const auto &[name, b] : {std::pair{QStringLiteral("grip_button"), c.input.gripButton},
                                   std::pair{QStringLiteral("estop_button"), c.input.estopButton}}) {
         if (b >= 0 && (b == c.input.clutchButton || (name == QLatin1String("estop_button") && b == c.input.gripButton)))
             refuse(in.keyPath(name), QString::number(b), QStringLiteral("button already assigned to another function"));
     }
-    in.rejectUnknown({QStringLiteral("full_scale"), QStringLiteral("dead_band"), QStringLiteral("axis_map"),
-                      QStringLiteral("axis_invert"), QStringLiteral("dominant_axis"), QStringLiteral("clutch_button"),
-                      QStringLiteral("grip_button"), QStringLiteral("estop_button")});
+    rejectUnknown(in, "input", {QStringLiteral("axis_map"), QStringLiteral("axis_invert")});
 
     const Reader tel = top.object(QStringLiteral("teleop"));
-    c.teleop.loopHz = tel.integer(QStringLiteral("loop_hz"), 50, 1000);
-    c.teleop.motionScale = tel.number(QStringLiteral("motion_scale"), 0.05, 1.0);
-    c.teleop.maxTipSpeed = tel.positive(QStringLiteral("max_tip_speed_mm_s"), 200.0) * kMm;
-    c.teleop.maxWristRate = tel.positive(QStringLiteral("max_wrist_rate_deg_s"), 720.0) * kDeg;
-    c.teleop.gripRate = tel.positive(QStringLiteral("grip_rate_permille_s"), 10000.0) / 1000.0;
-    c.teleop.slowdownZoneAngle = tel.positive(QStringLiteral("slowdown_zone_deg"), 45.0) * kDeg;
-    c.teleop.slowdownZoneLength = tel.positive(QStringLiteral("slowdown_zone_mm"), 100.0) * kMm;
-    c.teleop.staleInputMs = tel.integer(QStringLiteral("stale_input_ms"), 10, 1000);
-    c.teleop.refusalLimit = tel.integerOr(QStringLiteral("refusal_limit"), 1, 50, 5);
-    tel.rejectUnknown({QStringLiteral("refusal_limit"), QStringLiteral("loop_hz"), QStringLiteral("motion_scale"), QStringLiteral("max_tip_speed_mm_s"),
-                       QStringLiteral("max_wrist_rate_deg_s"), QStringLiteral("grip_rate_permille_s"),
-                       QStringLiteral("slowdown_zone_deg"), QStringLiteral("slowdown_zone_mm"), QStringLiteral("stale_input_ms")});
+    readScalars(tel, "teleop", c);
+    rejectUnknown(tel, "teleop", {});
 
     const Reader val = top.object(QStringLiteral("validation"));
     c.validation.from = val.vector3(QStringLiteral("from_mm"), 10000.0) * kMm;
@@ -381,14 +399,8 @@ Config parse(const QJsonObject &root)
                                       ptol.positive(QStringLiteral("q2_mm"), 100.0) * kMm,
                                       ptol.positive(QStringLiteral("q3_mm"), 100.0) * kMm};
     ptol.rejectUnknown({QStringLiteral("q1_mrad"), QStringLiteral("q2_mm"), QStringLiteral("q3_mm")});
-    c.validation.velocityRmsFraction = val.positive(QStringLiteral("velocity_rms_fraction"), 1.0);
-    c.validation.accelerationRmsFraction = val.positive(QStringLiteral("acceleration_rms_fraction"), 1.0);
-    c.validation.durationFraction = val.positive(QStringLiteral("duration_fraction"), 1.0);
-    c.validation.durationSlackS = val.number(QStringLiteral("duration_slack_ms"), 0.0, 10000.0) * 1e-3;
-    c.validation.tipTolerance = val.positive(QStringLiteral("tip_tolerance_mm"), 100.0) * kMm;
-    val.rejectUnknown({QStringLiteral("from_mm"), QStringLiteral("to_mm"), QStringLiteral("position_tolerance"),
-                       QStringLiteral("velocity_rms_fraction"), QStringLiteral("acceleration_rms_fraction"),
-                       QStringLiteral("duration_fraction"), QStringLiteral("duration_slack_ms"), QStringLiteral("tip_tolerance_mm")});
+    readScalars(val, "validation", c);
+    rejectUnknown(val, "validation", {QStringLiteral("from_mm"), QStringLiteral("to_mm"), QStringLiteral("position_tolerance")});
 
     const Reader tech = top.object(QStringLiteral("technician"));
     if (c.schemaVersion == 1) {
@@ -411,12 +423,10 @@ Config parse(const QJsonObject &root)
                    QStringLiteral("must be an Argon2id hash string (\"$argon2id$v=19$m=…\") or \"\" for none; "
                                   "set the PIN with surgeon-console --config FILE --set-pin"));
     }
-    c.technician.maxAttempts = tech.integer(QStringLiteral("max_attempts"), 1, 10);
-    c.technician.lockoutS = tech.integer(QStringLiteral("lockout_s"), 1, 3600);
-    tech.rejectUnknown(c.technician.legacyPinDropped
-                           ? QStringList{QStringLiteral("pin_salt"), QStringLiteral("pin_sha256"), QStringLiteral("max_attempts"),
-                                         QStringLiteral("lockout_s")}
-                           : QStringList{QStringLiteral("pin_hash"), QStringLiteral("max_attempts"), QStringLiteral("lockout_s")});
+    readScalars(tech, "technician", c);
+    rejectUnknown(tech, "technician",
+                  c.technician.legacyPinDropped ? QStringList{QStringLiteral("pin_salt"), QStringLiteral("pin_sha256")}
+                                                : QStringList{QStringLiteral("pin_hash")});
 
     if (root.contains(QStringLiteral("safety"))) { // optional: files written before it existed lack it
         const Reader safety = top.object(QStringLiteral("safety"));
@@ -433,28 +443,24 @@ Config parse(const QJsonObject &root)
     }
     if (root.contains(QStringLiteral("ui"))) { // optional, like safety
         const Reader ui = top.object(QStringLiteral("ui"));
-        c.ui.fullscreen = ui.boolean(QStringLiteral("fullscreen"));
-        ui.rejectUnknown({QStringLiteral("fullscreen")});
+        readScalars(ui, "ui", c);
+        rejectUnknown(ui, "ui", {});
     }
     if (root.contains(QStringLiteral("dds"))) { // optional: files written before it existed lack it
         const Reader dds = top.object(QStringLiteral("dds"));
-        c.dds.enabled = dds.boolean(QStringLiteral("enabled"));
-        c.dds.domainId = dds.integer(QStringLiteral("domain_id"), 0, 232);
+        readScalars(dds, "dds", c);
         c.dds.ns = dds.string(QStringLiteral("namespace"));
         // A ROS 2 name token: a letter first, then letters, digits and underscores; '/' separates tokens.
         static const QRegularExpression nsRe(QStringLiteral("^[A-Za-z][A-Za-z0-9_]{0,62}(/[A-Za-z][A-Za-z0-9_]{0,62}){0,3}$"));
         if (!nsRe.match(c.dds.ns).hasMatch() || c.dds.ns.contains(QStringLiteral("__")))
             refuse(dds.keyPath(QStringLiteral("namespace")), describe(c.dds.ns),
                    QStringLiteral("must be a ROS 2 namespace: letters, digits and '_', starting with a letter, tokens separated by '/'"));
-        c.dds.rateHz = dds.integer(QStringLiteral("rate_hz"), 1, 1000);
-        c.dds.acceptCommands = dds.boolean(QStringLiteral("accept_commands"));
         c.dds.interface = dds.string(QStringLiteral("interface"));
         static const QRegularExpression ifRe(QStringLiteral("^[A-Za-z0-9.:_-]{1,64}$"));
         if (!ifRe.match(c.dds.interface).hasMatch())
             refuse(dds.keyPath(QStringLiteral("interface")), describe(c.dds.interface),
                    QStringLiteral("must be an interface address or name (1..64 of [A-Za-z0-9.:_-])"));
-        dds.rejectUnknown({QStringLiteral("enabled"), QStringLiteral("domain_id"), QStringLiteral("namespace"), QStringLiteral("rate_hz"),
-                           QStringLiteral("accept_commands"), QStringLiteral("interface")});
+        rejectUnknown(dds, "dds", {QStringLiteral("namespace"), QStringLiteral("interface")});
     }
     top.rejectUnknown({QStringLiteral("ui"), QStringLiteral("dds"), QStringLiteral("safety"), QStringLiteral("schema_version"), QStringLiteral("revision"), QStringLiteral("robot"),
                        QStringLiteral("plc"), QStringLiteral("pico"), QStringLiteral("camera"), QStringLiteral("recording"),
@@ -657,73 +663,52 @@ QByteArray ConfigStore::toJson(const Config &c)
                                                {QStringLiteral("q3"), jointJson(r.joints[2], 2)}}},
     };
     QJsonObject plc = endpointJson(c.plc.endpoint);
-    plc.insert(QStringLiteral("cycle_hz"), c.plc.cycleHz);
-    plc.insert(QStringLiteral("response_timeout_ms"), c.plc.responseTimeoutMs);
-    plc.insert(QStringLiteral("watchdog_ms"), c.plc.watchdogMs);
     QJsonObject pico = endpointJson(c.pico.endpoint);
     pico.insert(QStringLiteral("token"), c.pico.token);
-    pico.insert(QStringLiteral("command_timeout_ms"), c.pico.commandTimeoutMs);
-    pico.insert(QStringLiteral("ping_hz"), c.pico.pingHz);
     QJsonArray map, inv;
     for (int i = 0; i < 6; ++i) {
         map.append(c.input.axisMap[i]);
         inv.append(c.input.axisInvert[i]);
     }
+    QJsonObject camera{{QStringLiteral("source"), c.camera.source}};
+    QJsonObject recording{{QStringLiteral("directory"), c.recording.directory},
+                          {QStringLiteral("codec"), c.recording.codec},
+                          {QStringLiteral("container"), c.recording.container}};
+    QJsonObject input{{QStringLiteral("axis_map"), map}, {QStringLiteral("axis_invert"), inv}};
+    QJsonObject teleop;
+    QJsonObject validation{
+        {QStringLiteral("from_mm"), vec(c.validation.from, kMm)},
+        {QStringLiteral("to_mm"), vec(c.validation.to, kMm)},
+        {QStringLiteral("position_tolerance"), QJsonObject{{QStringLiteral("q1_mrad"), c.validation.positionTolerance[0] * 1e3},
+                                                           {QStringLiteral("q2_mm"), c.validation.positionTolerance[1] / kMm},
+                                                           {QStringLiteral("q3_mm"), c.validation.positionTolerance[2] / kMm}}}};
+    QJsonObject safety{{QStringLiteral("require_self_test"),
+                        c.safety.requireSelfTest == SafetySettings::SelfTestRule::Off    ? QStringLiteral("off")
+                        : c.safety.requireSelfTest == SafetySettings::SelfTestRule::Block ? QStringLiteral("block")
+                                                                                          : QStringLiteral("warn")}};
+    QJsonObject ui;
+    QJsonObject dds{{QStringLiteral("namespace"), c.dds.ns}, {QStringLiteral("interface"), c.dds.interface}};
+    QJsonObject technician{{QStringLiteral("pin_hash"), c.technician.pinHash}};
+    for (auto [section, object] : {std::pair{"plc", &plc}, std::pair{"pico", &pico}, std::pair{"camera", &camera},
+                                   std::pair{"recording", &recording}, std::pair{"input", &input}, std::pair{"teleop", &teleop},
+                                   std::pair{"validation", &validation}, std::pair{"ui", &ui}, std::pair{"dds", &dds},
+                                   std::pair{"technician", &technician}})
+        writeScalars(*object, section, c);
     const QJsonObject root{
         {QStringLiteral("schema_version"), c.schemaVersion},
         {QStringLiteral("revision"), c.revision},
         {QStringLiteral("robot"), robot},
         {QStringLiteral("plc"), plc},
         {QStringLiteral("pico"), pico},
-        {QStringLiteral("camera"), QJsonObject{{QStringLiteral("source"), c.camera.source}, {QStringLiteral("width"), c.camera.width},
-                                               {QStringLiteral("height"), c.camera.height}, {QStringLiteral("fps"), c.camera.fps}}},
-        {QStringLiteral("recording"), QJsonObject{{QStringLiteral("directory"), c.recording.directory},
-                                                  {QStringLiteral("codec"), c.recording.codec},
-                                                  {QStringLiteral("container"), c.recording.container},
-                                                  {QStringLiteral("split_megabytes"), static_cast<double>(c.recording.splitBytes / 1000000)},
-                                                  {QStringLiteral("split_minutes"), c.recording.splitSeconds / 60},
-                                                  {QStringLiteral("min_free_megabytes"), static_cast<double>(c.recording.minFreeBytes / 1000000)},
-                                                  {QStringLiteral("case_minutes"), c.recording.caseMinutes}}},
-        {QStringLiteral("input"), QJsonObject{{QStringLiteral("full_scale"), c.input.fullScale}, {QStringLiteral("dead_band"), c.input.deadBand},
-                                              {QStringLiteral("axis_map"), map}, {QStringLiteral("axis_invert"), inv},
-                                              {QStringLiteral("dominant_axis"), c.input.dominantAxis},
-                                              {QStringLiteral("clutch_button"), c.input.clutchButton},
-                                              {QStringLiteral("grip_button"), c.input.gripButton},
-                                              {QStringLiteral("estop_button"), c.input.estopButton}}},
-        {QStringLiteral("teleop"), QJsonObject{{QStringLiteral("loop_hz"), c.teleop.loopHz},
-                                               {QStringLiteral("motion_scale"), c.teleop.motionScale},
-                                               {QStringLiteral("max_tip_speed_mm_s"), c.teleop.maxTipSpeed / kMm},
-                                               {QStringLiteral("max_wrist_rate_deg_s"), c.teleop.maxWristRate / kDeg},
-                                               {QStringLiteral("grip_rate_permille_s"), c.teleop.gripRate * 1000.0},
-                                               {QStringLiteral("slowdown_zone_deg"), c.teleop.slowdownZoneAngle / kDeg},
-                                               {QStringLiteral("slowdown_zone_mm"), c.teleop.slowdownZoneLength / kMm},
-                                               {QStringLiteral("stale_input_ms"), c.teleop.staleInputMs},
-                                               {QStringLiteral("refusal_limit"), c.teleop.refusalLimit}}},
-        {QStringLiteral("validation"), QJsonObject{
-            {QStringLiteral("from_mm"), vec(c.validation.from, kMm)},
-            {QStringLiteral("to_mm"), vec(c.validation.to, kMm)},
-            {QStringLiteral("position_tolerance"), QJsonObject{{QStringLiteral("q1_mrad"), c.validation.positionTolerance[0] * 1e3},
-                                                               {QStringLiteral("q2_mm"), c.validation.positionTolerance[1] / kMm},
-                                                               {QStringLiteral("q3_mm"), c.validation.positionTolerance[2] / kMm}}},
-            {QStringLiteral("velocity_rms_fraction"), c.validation.velocityRmsFraction},
-            {QStringLiteral("acceleration_rms_fraction"), c.validation.accelerationRmsFraction},
-            {QStringLiteral("duration_fraction"), c.validation.durationFraction},
-            {QStringLiteral("duration_slack_ms"), c.validation.durationSlackS * 1e3},
-            {QStringLiteral("tip_tolerance_mm"), c.validation.tipTolerance / kMm}}},
-        {QStringLiteral("safety"), QJsonObject{{QStringLiteral("require_self_test"),
-                                                c.safety.requireSelfTest == SafetySettings::SelfTestRule::Off    ? QStringLiteral("off")
-                                                : c.safety.requireSelfTest == SafetySettings::SelfTestRule::Block ? QStringLiteral("block")
-                                                                                                                  : QStringLiteral("warn")}}},
-        {QStringLiteral("ui"), QJsonObject{{QStringLiteral("fullscreen"), c.ui.fullscreen}}},
-        {QStringLiteral("dds"), QJsonObject{{QStringLiteral("enabled"), c.dds.enabled},
-                                            {QStringLiteral("domain_id"), c.dds.domainId},
-                                            {QStringLiteral("namespace"), c.dds.ns},
-                                            {QStringLiteral("rate_hz"), c.dds.rateHz},
-                                            {QStringLiteral("accept_commands"), c.dds.acceptCommands},
-                                            {QStringLiteral("interface"), c.dds.interface}}},
-        {QStringLiteral("technician"), QJsonObject{{QStringLiteral("pin_hash"), c.technician.pinHash},
-                                                   {QStringLiteral("max_attempts"), c.technician.maxAttempts},
-                                                   {QStringLiteral("lockout_s"), c.technician.lockoutS}}},
+        {QStringLiteral("camera"), camera},
+        {QStringLiteral("recording"), recording},
+        {QStringLiteral("input"), input},
+        {QStringLiteral("teleop"), teleop},
+        {QStringLiteral("validation"), validation},
+        {QStringLiteral("safety"), safety},
+        {QStringLiteral("ui"), ui},
+        {QStringLiteral("dds"), dds},
+        {QStringLiteral("technician"), technician},
     };
     return QJsonDocument(root).toJson(QJsonDocument::Indented);
 }

@@ -1,7 +1,10 @@
 #include "sc/drivers/config_schema.h"
 
 #include <array>
+#include <cmath>
+#include <cstring>
 #include <numbers>
+#include <type_traits>
 
 namespace sc::drivers {
 namespace {
@@ -34,6 +37,97 @@ QString cap(double v)
 {
     return QString::number(v, 'g', 7);
 }
+
+template <auto Section, auto Field>
+double getField(const Config &c)
+{
+    return static_cast<double>((c.*Section).*Field);
+}
+
+template <auto Section, auto Field>
+void setField(Config &c, double v)
+{
+    auto &field = (c.*Section).*Field;
+    using T = std::remove_reference_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, bool>)
+        field = v != 0.0;
+    else if constexpr (std::is_integral_v<T>)
+        field = static_cast<T>(std::llround(v));
+    else
+        field = static_cast<T>(v);
+}
+
+using K = ScalarKeySpec::Kind;
+constexpr double kMm = 1e-3;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// One row of the scalar table: the member as two template arguments (section, field).
+template <auto Section, auto Field>
+constexpr ScalarKeySpec scalar(const char *section, const char *key, K kind, double min, double max, double scale, const char *description,
+                               bool optional = false, double fallback = 0.0)
+{
+    return {section, key, kind, min, max, scale, optional, fallback, &getField<Section, Field>, &setField<Section, Field>, description};
+}
+
+const std::array kScalarKeys{
+    scalar<&Config::plc, &PlcSettings::cycleHz>("plc", "cycle_hz", K::Integer, 10, 1000, 1, "status read / command write rate [Hz]"),
+    scalar<&Config::plc, &PlcSettings::responseTimeoutMs>("plc", "response_timeout_ms", K::Integer, 10, 1000, 1, "Modbus response timeout"),
+    scalar<&Config::plc, &PlcSettings::watchdogMs>("plc", "watchdog_ms", K::Integer, 50, 1000, 1, "WATCHDOG_MS written to the PLC"),
+    scalar<&Config::pico, &PicoSettings::commandTimeoutMs>("pico", "command_timeout_ms", K::Integer, 20, 2000, 1, "per-command answer timeout"),
+    scalar<&Config::pico, &PicoSettings::pingHz>("pico", "ping_hz", K::Integer, 20, 100, 1, "keep-alive rate [Hz]"),
+    scalar<&Config::camera, &CameraSettings::width>("camera", "width", K::Integer, 16, 7680, 1, "frame width asked of the camera [px]"),
+    scalar<&Config::camera, &CameraSettings::height>("camera", "height", K::Integer, 16, 4320, 1, "frame height [px]"),
+    scalar<&Config::camera, &CameraSettings::fps>("camera", "fps", K::Number, 1.0, 240.0, 1, "nominal frame rate [frames/s]"),
+    scalar<&Config::recording, &RecordingSettings::splitBytes>("recording", "split_megabytes", K::Integer, 0, 1000000, 1e6,
+                                                               "start a new file past this size (0: never)"),
+    scalar<&Config::recording, &RecordingSettings::splitSeconds>("recording", "split_minutes", K::Integer, 0, 24 * 60, 60,
+                                                                 "start a new file past this duration (0: never)"),
+    scalar<&Config::recording, &RecordingSettings::minFreeBytes>("recording", "min_free_megabytes", K::Integer, 1, 1000000, 1e6,
+                                                                 "stop recording below this free space (statvfs on the directory)"),
+    scalar<&Config::recording, &RecordingSettings::caseMinutes>("recording", "case_minutes", K::Integer, 1, 24 * 60, 1,
+                                                                "a case's length, for the self-test's space check", true, 240),
+    scalar<&Config::input, &InputSettings::fullScale>("input", "full_scale", K::Positive, 0, 10000.0, 1, "raw 3D-mouse value that maps to ±1"),
+    scalar<&Config::input, &InputSettings::deadBand>("input", "dead_band", K::Number, 0.0, 0.5, 1, "normalised deflection ignored around zero"),
+    scalar<&Config::input, &InputSettings::dominantAxis>("input", "dominant_axis", K::Boolean, 0, 1, 1,
+                                                         "keep only the largest translation and the largest rotation"),
+    scalar<&Config::input, &InputSettings::clutchButton>("input", "clutch_button", K::Integer, -1, 31, 1, "the clutch (hold to move); −1 none"),
+    scalar<&Config::input, &InputSettings::gripButton>("input", "grip_button", K::Integer, -1, 31, 1, "grip of the instrument; −1 none"),
+    scalar<&Config::input, &InputSettings::estopButton>("input", "estop_button", K::Integer, -1, 31, 1, "E-stop on the 3D mouse; −1 none"),
+    scalar<&Config::teleop, &TeleopSettings::loopHz>("teleop", "loop_hz", K::Integer, 50, 1000, 1, "control loop rate [Hz]"),
+    scalar<&Config::teleop, &TeleopSettings::motionScale>("teleop", "motion_scale", K::Number, 0.05, 1.0, 1, "motion scale at start"),
+    scalar<&Config::teleop, &TeleopSettings::maxTipSpeed>("teleop", "max_tip_speed_mm_s", K::Positive, 0, 200.0, kMm, "tip speed limit"),
+    scalar<&Config::teleop, &TeleopSettings::maxWristRate>("teleop", "max_wrist_rate_deg_s", K::Positive, 0, 720.0, kDeg, "wrist rate limit"),
+    scalar<&Config::teleop, &TeleopSettings::gripRate>("teleop", "grip_rate_permille_s", K::Positive, 0, 10000.0, 1e-3,
+                                                       "grip rate, ‰ of full grip per second"),
+    scalar<&Config::teleop, &TeleopSettings::slowdownZoneAngle>("teleop", "slowdown_zone_deg", K::Positive, 0, 45.0, kDeg,
+                                                                "q1 slow-down zone before a soft limit"),
+    scalar<&Config::teleop, &TeleopSettings::slowdownZoneLength>("teleop", "slowdown_zone_mm", K::Positive, 0, 100.0, kMm,
+                                                                 "q2/q3/insertion slow-down zone"),
+    scalar<&Config::teleop, &TeleopSettings::staleInputMs>("teleop", "stale_input_ms", K::Integer, 10, 1000, 1,
+                                                           "clutch held and no input sample for longer: hold"),
+    scalar<&Config::teleop, &TeleopSettings::refusalLimit>("teleop", "refusal_limit", K::Integer, 1, 50, 1,
+                                                           "consecutive refused stream or wrist targets that make a Fault", true, 5),
+    scalar<&Config::validation, &ValidationSettings::velocityRmsFraction>("validation", "velocity_rms_fraction", K::Positive, 0, 1.0, 1,
+                                                                          "velocity RMS error, of the peak planned velocity"),
+    scalar<&Config::validation, &ValidationSettings::accelerationRmsFraction>("validation", "acceleration_rms_fraction", K::Positive, 0, 1.0,
+                                                                              1, "acceleration RMS error, of the acceleration limit"),
+    scalar<&Config::validation, &ValidationSettings::durationFraction>("validation", "duration_fraction", K::Positive, 0, 1.0, 1,
+                                                                       "duration error, of the planned duration"),
+    scalar<&Config::validation, &ValidationSettings::durationSlackS>("validation", "duration_slack_ms", K::Number, 0.0, 10000.0, 1e-3,
+                                                                     "duration error allowed on top of the fraction"),
+    scalar<&Config::validation, &ValidationSettings::tipTolerance>("validation", "tip_tolerance_mm", K::Positive, 0, 100.0, kMm,
+                                                                   "distance of the tip to B at the end"),
+    scalar<&Config::technician, &TechnicianSettings::maxAttempts>("technician", "max_attempts", K::Integer, 1, 10, 1,
+                                                                  "wrong PIN entries before a lock-out"),
+    scalar<&Config::technician, &TechnicianSettings::lockoutS>("technician", "lockout_s", K::Integer, 1, 3600, 1,
+                                                               "the first lock-out [s], doubled for each further one up to 24 h"),
+    scalar<&Config::ui, &UiSettings::fullscreen>("ui", "fullscreen", K::Boolean, 0, 1, 1, "open the window full screen instead of maximised"),
+    scalar<&Config::dds, &DdsSettings::enabled>("dds", "enabled", K::Boolean, 0, 1, 1, "publish the robot's state on DDS (docs/dds.md)"),
+    scalar<&Config::dds, &DdsSettings::domainId>("dds", "domain_id", K::Integer, 0, 232, 1, "DDS domain (ROS_DOMAIN_ID)"),
+    scalar<&Config::dds, &DdsSettings::rateHz>("dds", "rate_hz", K::Integer, 1, 1000, 1, "state publication rate [Hz]"),
+    scalar<&Config::dds, &DdsSettings::acceptCommands>("dds", "accept_commands", K::Boolean, 0, 1, 1,
+                                                       "subscribe to servo_jp, servo_cp, state_command (still needs the operator's grant)"),
+};
 
 } // namespace
 
@@ -77,6 +171,42 @@ QString jointFieldRange(const JointFieldSpec &field)
             .arg(cap(field.angularCap), jointFieldUnit(0, field), cap(field.linearCap), jointFieldUnit(1, field));
     }
     return {};
+}
+
+std::span<const ScalarKeySpec> scalarKeys()
+{
+    return kScalarKeys;
+}
+
+QStringList scalarKeyNames(const char *section)
+{
+    QStringList names;
+    for (const ScalarKeySpec &k : kScalarKeys)
+        if (std::strcmp(k.section, section) == 0)
+            names << QLatin1String(k.key);
+    return names;
+}
+
+QString scalarKeyRange(const ScalarKeySpec &key)
+{
+    QString range;
+    switch (key.kind) {
+    case K::Number: range = QStringLiteral("%1..%2").arg(cap(key.min), cap(key.max)); break;
+    case K::Positive: range = QStringLiteral("> 0, ≤ %1").arg(cap(key.max)); break;
+    case K::Integer: range = QStringLiteral("integer %1..%2").arg(cap(key.min), cap(key.max)); break;
+    case K::Boolean: range = QStringLiteral("true or false"); break;
+    }
+    if (key.optional)
+        range += QStringLiteral("; may be absent (%1)").arg(cap(key.fallback));
+    return range;
+}
+
+QString scalarKeysMarkdown()
+{
+    QString out;
+    for (const ScalarKeySpec &k : kScalarKeys)
+        out += QStringLiteral("| `%1.%2` | %3 | %4 |\n").arg(QLatin1String(k.section), QLatin1String(k.key), QString::fromUtf8(k.description), scalarKeyRange(k));
+    return out;
 }
 
 QString jointFieldsMarkdown()

@@ -1,13 +1,17 @@
 #pragma once
 /// \file config_schema.h
-/// One definition of the joint keys of the configuration (robot.joints.q1..q3.*): name, unit,
-/// member, range and description. The parser and the writer (config.cpp), the technician's
-/// calibration form and the key table of docs/configuration.md are all made from this table
-/// (tst_config checks the doc table against it).
+/// One definition of the configuration's keys that hold one number or flag: the joint keys
+/// (robot.joints.q1..q3.*) and the scalar keys of the other sections (plc.cycle_hz,
+/// teleop.max_tip_speed_mm_s, …): name, unit, member, range and description. The parser and the
+/// writer (config.cpp), the technician's calibration form and the key tables of
+/// docs/configuration.md are all made from these tables (tst_config checks the doc tables).
+/// Keys with a structure of their own (endpoints, strings, arrays, enums) are read by hand.
 
 #include "sc/core/robot_params.h"
+#include "sc/drivers/config.h"
 
 #include <QString>
+#include <QStringList>
 
 #include <span>
 
@@ -46,5 +50,34 @@ double jointFieldScale(int axis);
 QString jointFieldRange(const JointFieldSpec &field);
 /// The Markdown rows of the joint key table of docs/configuration.md (one per field).
 QString jointFieldsMarkdown();
+
+/// A key of a section that holds one number or flag.
+struct ScalarKeySpec {
+    enum class Kind {
+        Number,   ///< within [min, max]
+        Positive, ///< > 0 and ≤ max
+        Integer,  ///< an integer within [min, max]
+        Boolean,  ///< true or false
+    };
+    const char *section; ///< "teleop"
+    const char *key;     ///< "max_tip_speed_mm_s" (the unit is in the name)
+    Kind kind;
+    double min, max;     ///< in the file's unit
+    double scale;        ///< memory = file value × scale (e.g. mm → m: 1e-3)
+    bool optional;       ///< may be absent (files written before it existed): then fallback
+    double fallback;     ///< in the file's unit
+    double (*get)(const Config &);
+    void (*set)(Config &, double);
+    const char *description;
+};
+
+/// Every scalar key, section by section.
+std::span<const ScalarKeySpec> scalarKeys();
+/// The key names of \a section ("teleop") in the table.
+QStringList scalarKeyNames(const char *section);
+/// The range rule of \a key in words ("50..1000", "> 0, ≤ 200", "true or false").
+QString scalarKeyRange(const ScalarKeySpec &key);
+/// The Markdown rows of the scalar key table of docs/configuration.md.
+QString scalarKeysMarkdown();
 
 } // namespace sc::drivers
