@@ -7,6 +7,7 @@
 #include "sc/ui/main_window.h"
 #include "sc/drivers/technician_access.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/technician/diagnostics_page.h"
 #include "sc/ui/technician/event_log_page.h"
 #include "sc/ui/page_navigator.h"
 
@@ -424,7 +425,7 @@ private slots:
         s.picoFlags = 0x5;
         s.wristCurrentMa = {120, 80, 95, 40};
         panel.updateSnapshot(s);
-        QTableWidget *t = panel.registerTable();
+        QTableWidget *t = panel.diagnosticsPage()->registerTable();
         QCOMPARE(t->rowCount(), 44);
         QTRY_COMPARE(t->item(0, 2)->text(), QStringLiteral("0x020B"));
         QCOMPARE(t->item(0, 1)->text(), QStringLiteral("STATUS"));
@@ -435,10 +436,10 @@ private slots:
         QCOMPARE(t->item(12, 3)->text(), QString::number(12007));
         QCOMPARE(t->item(35, 1)->text(), QStringLiteral("SETPOINT_ACC_Q1 (low)"));
         QCOMPARE(t->item(40, 1)->text(), QStringLiteral("PLC_CYCLE_US"));
-        QVERIFY(panel.linkTable()->item(1, 0)->text().contains(QStringLiteral("no answer")));
-        QCOMPARE(panel.linkTable()->item(0, 1)->text(), QStringLiteral("1.8"));
-        QVERIFY(panel.loopLabel()->text().contains(QStringLiteral("10420")));
-        QVERIFY(panel.telemetryLabel()->text().contains(QStringLiteral("120 / 80 / 95 / 40")));
+        QVERIFY(panel.diagnosticsPage()->linkTable()->item(1, 0)->text().contains(QStringLiteral("no answer")));
+        QCOMPARE(panel.diagnosticsPage()->linkTable()->item(0, 1)->text(), QStringLiteral("1.8"));
+        QVERIFY(panel.diagnosticsPage()->loopLabel()->text().contains(QStringLiteral("10420")));
+        QVERIFY(panel.diagnosticsPage()->telemetryLabel()->text().contains(QStringLiteral("120 / 80 / 95 / 40")));
         QVERIFY(panel.grab().save(artifact("technician_diagnostics.png")));
     }
 

@@ -5,6 +5,7 @@
 #include "sc/drivers/plc_icd.h"
 #include "sc/ui/joint_plot.h"
 #include "sc/ui/page_navigator.h"
+#include "sc/ui/technician/diagnostics_page.h"
 #include "sc/ui/technician/event_log_page.h"
 
 #include <QComboBox>
@@ -98,45 +99,6 @@ void setLamp(QLabel *lamp, bool on, const char *onColour)
     repolish(lamp);
 }
 
-void setCell(QTableWidget *table, int row, int column, const QString &text)
-{
-    QTableWidgetItem *item = table->item(row, column);
-    if (!item) {
-        item = new QTableWidgetItem(text);
-        item->setFlags(Qt::ItemIsEnabled | Qt::ItemIsSelectable);
-        table->setItem(row, column, item);
-    } else if (item->text() != text) {
-        item->setText(text);
-    }
-}
-
-/// Input register names of ICD-PLC v1 (int32 values: high word first).
-QString registerName(int address)
-{
-    using namespace drivers::icd::ir;
-    static const char *const single[] = {"STATUS", "FAULT_CODE", "HEARTBEAT_ECHO", "AXIS_HOMED", "LIMIT_SWITCH",
-                                         "HOME_SENSOR", "AXIS_BUSY", "AXIS_FAULT"};
-    if (address < PlcTimeMs)
-        return QString::fromLatin1(single[address]);
-    if (address < ActualPos)
-        return QStringLiteral("PLC_TIME_MS (%1)").arg(address == PlcTimeMs ? QStringLiteral("high") : QStringLiteral("low"));
-    if (address < PlcCycleUs) {
-        static const char *const groups[] = {"ACTUAL_POS", "ACTUAL_VEL", "SETPOINT_POS", "SETPOINT_VEL", "SETPOINT_ACC"};
-        const int offset = address - ActualPos;
-        return QStringLiteral("%1_Q%2 (%3)")
-            .arg(QString::fromLatin1(groups[offset / 6]))
-            .arg(offset % 6 / 2 + 1)
-            .arg(offset % 2 == 0 ? QStringLiteral("high") : QStringLiteral("low"));
-    }
-    switch (address) {
-    case PlcCycleUs: return QStringLiteral("PLC_CYCLE_US");
-    case IcdVersion: return QStringLiteral("ICD_VERSION");
-    case CmdAck: return QStringLiteral("CMD_ACK");
-    case CmdResult: return QStringLiteral("CMD_RESULT");
-    default: return QStringLiteral("?");
-    }
-}
-
 QString maskText(quint16 mask)
 {
     QStringList axes;
@@ -155,14 +117,6 @@ QString describeDuration(int seconds)
         return QCoreApplication::translate("TechnicianPanel", "%1 min %2 s").arg(seconds / 60).arg(seconds % 60);
     return seconds == 1 ? QCoreApplication::translate("TechnicianPanel", "1 second")
                         : QCoreApplication::translate("TechnicianPanel", "%1 seconds").arg(seconds);
-}
-
-QString healthText(const drivers::LinkView &link)
-{
-    QString text = QString::fromLatin1(drivers::toString(link.health));
-    if (!link.detail.isEmpty())
-        text += QStringLiteral(" (") + link.detail + QLatin1Char(')');
-    return text;
 }
 
 } // namespace
@@ -202,13 +156,14 @@ TechnicianPanel::TechnicianPanel(drivers::EventLog *log, QWidget *parent)
     m_pages->setObjectName(QStringLiteral("technicianPages"));
     m_homingPage = buildHomingPage();
     m_calibrationPage = buildCalibrationPage();
-    m_diagnosticsPage = buildDiagnosticsPage();
-    m_plotsPage = buildPlotsPage();
+    m_diagnosticsPage = new DiagnosticsPage(this);
+    m_plot = new JointPlot(this);
+    m_plot->setObjectName(QStringLiteral("plotsPage"));
     m_logPage = new EventLogPage(m_log, this);
     m_pages->addPage(m_homingPage, tr("&Homing"));
     m_pages->addPage(m_calibrationPage, tr("&Calibration"));
     m_pages->addPage(m_diagnosticsPage, tr("&Diagnostics"));
-    m_pages->addPage(m_plotsPage, tr("&Plots"));
+    m_pages->addPage(m_plot, tr("&Plots"));
     m_pages->addPage(m_logPage, tr("&Event log"));
     unlockedLayout->addWidget(m_pages, 1);
     m_stack->addWidget(m_unlockedPage);
@@ -1013,126 +968,7 @@ void TechnicianPanel::showApplyResult(bool ok, const QString &text)
 
 // ---------------------------------------------------------------- Diagnostics
 
-QWidget *TechnicianPanel::buildDiagnosticsPage()
-{
-    auto *page = new QWidget(this);
-    page->setObjectName(QStringLiteral("diagnosticsPage"));
-    auto *layout = new QHBoxLayout(page);
-
-    m_registerTable = new QTableWidget(drivers::icd::kInputCount, 4, page);
-    m_registerTable->setObjectName(QStringLiteral("registerTable"));
-    m_registerTable->setHorizontalHeaderLabels({tr("Addr"), tr("Name (ICD)"), tr("Hex"), tr("Dec")});
-    m_registerTable->verticalHeader()->hide();
-    m_registerTable->setAlternatingRowColors(true);
-    m_registerTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
-    m_registerTable->horizontalHeader()->setSectionResizeMode(1, QHeaderView::Stretch);
-    m_registerTable->verticalHeader()->setDefaultSectionSize(26);
-    for (int a = 0; a < drivers::icd::kInputCount; ++a) {
-        setCell(m_registerTable, a, 0, QString::number(a));
-        setCell(m_registerTable, a, 1, registerName(a));
-        setCell(m_registerTable, a, 2, QStringLiteral("0x0000"));
-        setCell(m_registerTable, a, 3, QStringLiteral("0"));
-    }
-    m_registerTable->resizeColumnToContents(0);
-    m_registerTable->setColumnWidth(2, 90);
-    m_registerTable->setColumnWidth(3, 80);
-    m_registerTable->setMinimumWidth(360);
-    // Left: the PLC's input registers (scrolled: 44 rows) above the links; right: the Pico's
-    // telemetry and the loop, wide enough to read at 1280×720.
-    auto *left = new QVBoxLayout;
-    left->addWidget(m_registerTable, 1);
-    layout->addLayout(left, 3);
-
-    auto *right = new QVBoxLayout;
-    auto *links = new QGroupBox(tr("Links"), page);
-    auto *linksLayout = new QVBoxLayout(links);
-    m_linkTable = new QTableWidget(4, 3, links);
-    m_linkTable->setObjectName(QStringLiteral("linkTable"));
-    m_linkTable->setHorizontalHeaderLabels({tr("Health"), tr("RTT [ms]"), tr("Age [ms]")});
-    m_linkTable->setVerticalHeaderLabels({tr("PLC"), tr("Pico"), tr("Input"), tr("Camera")});
-    m_linkTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
-    m_linkTable->horizontalHeader()->setSectionResizeMode(0, QHeaderView::Stretch);
-    m_linkTable->verticalHeader()->setDefaultSectionSize(24);
-    m_linkTable->setStyleSheet(QStringLiteral("font-size: 11pt;"));
-    m_linkTable->setFixedHeight(4 * 24 + 32);
-    linksLayout->addWidget(m_linkTable);
-    left->addWidget(links);
-
-    auto *pico = new QGroupBox(tr("Pico telemetry"), page);
-    auto *picoLayout = new QVBoxLayout(pico);
-    m_telemetry = new QLabel(pico);
-    m_telemetry->setObjectName(QStringLiteral("picoTelemetry"));
-    m_telemetry->setProperty("role", QStringLiteral("value"));
-    m_telemetry->setWordWrap(true);
-    picoLayout->addWidget(m_telemetry);
-    right->addWidget(pico);
-
-    auto *loop = new QGroupBox(tr("Control loop"), page);
-    auto *loopLayout = new QVBoxLayout(loop);
-    m_loopLabel = new QLabel(loop);
-    m_loopLabel->setObjectName(QStringLiteral("loopPeriod"));
-    m_loopLabel->setProperty("role", QStringLiteral("value"));
-    m_loopLabel->setWordWrap(true);
-    loopLayout->addWidget(m_loopLabel);
-    right->addWidget(loop);
-    right->addStretch();
-    for (QLabel *l : {m_telemetry, m_loopLabel})
-        l->setStyleSheet(QStringLiteral("font-size: 11pt;"));
-    layout->addLayout(right, 2);
-    return page;
-}
-
-void TechnicianPanel::refreshDiagnostics()
-{
-    const auto &s = m_snapshot;
-    for (int a = 0; a < drivers::icd::kInputCount; ++a) {
-        const std::uint16_t v = s.plcRegisters[static_cast<std::size_t>(a)];
-        setCell(m_registerTable, a, 2, QStringLiteral("0x%1").arg(v, 4, 16, QLatin1Char('0')).toUpper().replace(QLatin1String("0X"), QLatin1String("0x")));
-        setCell(m_registerTable, a, 3, QString::number(v));
-    }
-    const drivers::LinkView *views[] = {&s.plc, &s.pico, &s.inputLink, &s.camera};
-    for (int r = 0; r < 4; ++r) {
-        setCell(m_linkTable, r, 0, healthText(*views[r]));
-        setCell(m_linkTable, r, 1, QString::number(views[r]->rttMs, 'f', 1));
-        setCell(m_linkTable, r, 2, QString::number(views[r]->ageMs, 'f', 0));
-    }
-    m_telemetry->setText(tr("flags 0x%1, axis faults 0x%2\n"
-                            "measured r %3° p %4° y %5° grip %6\n"
-                            "target   r %7° p %8° y %9° grip %10\n"
-                            "currents %11 / %12 / %13 / %14 mA")
-                             .arg(s.picoFlags, 2, 16, QLatin1Char('0'))
-                             .arg(s.picoAxisFaults, 2, 16, QLatin1Char('0'))
-                             .arg(s.wristMeasured.roll / kDeg, 0, 'f', 1)
-                             .arg(s.wristMeasured.pitch / kDeg, 0, 'f', 1)
-                             .arg(s.wristMeasured.yaw / kDeg, 0, 'f', 1)
-                             .arg(s.wristMeasured.grip, 0, 'f', 2)
-                             .arg(s.wristTarget.roll / kDeg, 0, 'f', 1)
-                             .arg(s.wristTarget.pitch / kDeg, 0, 'f', 1)
-                             .arg(s.wristTarget.yaw / kDeg, 0, 'f', 1)
-                             .arg(s.wristTarget.grip, 0, 'f', 2)
-                             .arg(s.wristCurrentMa[0])
-                             .arg(s.wristCurrentMa[1])
-                             .arg(s.wristCurrentMa[2])
-                             .arg(s.wristCurrentMa[3]));
-    m_loopLabel->setText(tr("period p50 %1 µs, p99 %2 µs\njitter p99 %3 µs, %4 cycles\nPLC time %5 ms")
-                             .arg(s.periodP50Us, 0, 'f', 0)
-                             .arg(s.periodP99Us, 0, 'f', 0)
-                             .arg(s.jitterP99Us, 0, 'f', 0)
-                             .arg(s.cycles)
-                             .arg(s.plcTimeMs));
-}
-
 // ---------------------------------------------------------------- Plots
-
-QWidget *TechnicianPanel::buildPlotsPage()
-{
-    auto *page = new QWidget(this);
-    page->setObjectName(QStringLiteral("plotsPage"));
-    auto *layout = new QVBoxLayout(page);
-    m_plot = new JointPlot(page);
-    layout->addWidget(m_plot);
-    return page;
-}
 
 // ---------------------------------------------------------------- Event log
 
@@ -1154,7 +990,7 @@ void TechnicianPanel::refreshVisiblePage()
     if (page == m_homingPage)
         refreshHoming();
     else if (page == m_diagnosticsPage)
-        refreshDiagnostics();
+        m_diagnosticsPage->refresh(m_snapshot);
 }
 
 } // namespace sc::ui

@@ -33,6 +33,7 @@ namespace sc::ui {
 class JointPlot;
 class PageNavigator;
 class EventLogPage;
+class DiagnosticsPage;
 
 class TechnicianPanel final : public QWidget {
     Q_OBJECT
@@ -102,8 +103,8 @@ public:
     QLabel *changePinMessage() const { return m_changePinMessage; } ///< "changePinMessage"
     QWidget *homingPage() const { return m_homingPage; }         ///< "homingPage"
     QWidget *calibrationPage() const { return m_calibrationPage; } ///< "calibrationPage"
-    QWidget *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
-    QWidget *plotsPage() const { return m_plotsPage; }           ///< "plotsPage"
+    DiagnosticsPage *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
+    JointPlot *plotsPage() const { return m_plot; }              ///< "plotsPage": the joint plots
     EventLogPage *logPage() const { return m_logPage; }          ///< "logPage"
     /// \a axis 0..2 ("homeQ1Button".."homeQ3Button").
     QPushButton *homeButton(int axis) const { return m_homeButtons.at(static_cast<std::size_t>(axis)); }
@@ -122,10 +123,6 @@ public:
     QPushButton *saveButton() const { return m_saveButton; }       ///< "saveButton"
     QPushButton *applyButton() const { return m_applyButton; }     ///< "applyButton"
     QLabel *calibrationMessage() const { return m_calibrationMessage; } ///< "calibrationMessage"
-    QTableWidget *registerTable() const { return m_registerTable; } ///< "registerTable", 44 rows
-    QTableWidget *linkTable() const { return m_linkTable; }        ///< "linkTable"
-    QLabel *telemetryLabel() const { return m_telemetry; }         ///< "picoTelemetry"
-    QLabel *loopLabel() const { return m_loopLabel; }              ///< "loopPeriod"
     JointPlot *jointPlot() const { return m_plot; }
 
     /// Redraws the visible page from the latest snapshot now (the timer does it at 10 Hz).
@@ -153,8 +150,6 @@ private:
     QWidget *buildChangePinPage();
     QWidget *buildHomingPage();
     QWidget *buildCalibrationPage();
-    QWidget *buildDiagnosticsPage();
-    QWidget *buildPlotsPage();
     QDoubleSpinBox *addField(const QString &key, double min, double max, int decimals, const QString &suffix);
     void loadFields(const drivers::Config &config);
     void clearFieldErrors();
@@ -167,7 +162,6 @@ private:
     void requestHome(quint8 mask);
     void trackHoming(const drivers::ControlSnapshot &s);
     void refreshHoming();
-    void refreshDiagnostics();
 
     drivers::EventLog *m_log;
     drivers::TechnicianAccess m_access;
@@ -221,13 +215,8 @@ private:
     QLabel *m_revisionLabel = nullptr;
     bool m_loadingFields = false;
 
-    QWidget *m_diagnosticsPage = nullptr;
-    QTableWidget *m_registerTable = nullptr;
-    QTableWidget *m_linkTable = nullptr;
-    QLabel *m_telemetry = nullptr;
-    QLabel *m_loopLabel = nullptr;
+    DiagnosticsPage *m_diagnosticsPage = nullptr;
 
-    QWidget *m_plotsPage = nullptr;
     JointPlot *m_plot = nullptr;
 
     EventLogPage *m_logPage = nullptr;
