@@ -4,6 +4,7 @@
 #include "console_system.h"
 
 #include "sc/core/motion_law.h"
+#include "sc/core/stats.h"
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/control_loop.h"
@@ -371,20 +372,35 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
     const auto readsStart = Clock::now();
     const std::uint64_t cycles0 = first.stats.cycles, errors0 = first.stats.errors;
     const std::uint32_t plcTime0 = first.plcTimeMs;
-    const bool reads = plc->waitForSnapshot([&](const drivers::PlcSnapshot &s) { return s.stats.cycles >= cycles0 + 200; }, 20s);
+    // The round trips of these reads only: the client's own statistics window (1024 reads)
+    // still holds the connection's first seconds. Each new read's time is taken from the
+    // snapshots (a read the waiter does not see is not counted).
+    std::vector<double> rtts;
+    rtts.reserve(256);
+    std::uint64_t seen = cycles0;
+    const bool reads = plc->waitForSnapshot(
+        [&](const drivers::PlcSnapshot &s) {
+            if (s.stats.cycles != seen) {
+                seen = s.stats.cycles;
+                rtts.push_back(s.stats.rttLastMs);
+            }
+            return rtts.size() >= 200;
+        },
+        20s);
     const drivers::PlcSnapshot after = plc->latest();
     const double wallMs = msSince(readsStart);
     const double plcMs = static_cast<double>(static_cast<std::uint32_t>(after.plcTimeMs - plcTime0));
-    const QJsonObject rttValues{{QStringLiteral("reads"), static_cast<double>(after.stats.cycles - cycles0)},
-                                {QStringLiteral("p50_ms"), after.stats.rttP50Ms}, {QStringLiteral("p99_ms"), after.stats.rttP99Ms},
+    const double p50 = core::percentile(rtts, 0.50), p99 = core::percentile(rtts, 0.99);
+    const QJsonObject rttValues{{QStringLiteral("reads"), static_cast<double>(rtts.size())},
+                                {QStringLiteral("p50_ms"), p50}, {QStringLiteral("p99_ms"), p99},
                                 {QStringLiteral("errors"), static_cast<double>(after.stats.errors - errors0)}};
     const QString rttFigure = QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed")
-                                  .arg(ms(after.stats.rttP50Ms, 2), ms(after.stats.rttP99Ms, 2))
-                                  .arg(after.stats.cycles - cycles0)
+                                  .arg(ms(p50, 2), ms(p99, 2))
+                                  .arg(rtts.size())
                                   .arg(after.stats.errors - errors0);
     if (!reads)
         fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("200 reads did not complete within 20 s"), rttValues);
-    else if (after.stats.rttP99Ms >= 5.0 || after.stats.errors != errors0)
+    else if (p99 >= 5.0 || after.stats.errors != errors0)
         fail(QStringLiteral("plc.rtt"), rttFigure,
              after.stats.errors != errors0 ? QStringLiteral("reads failed") : QStringLiteral("p99 round trip ≥ 5 ms"), rttValues);
     else

@@ -12,6 +12,7 @@
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/technician/homing_page.h"
 #include "sc/ui/self_test_page.h"
 #include "sc/ui/camera_view.h"
 #include "fake_spnavd.h"
@@ -317,8 +318,8 @@ private slots:
         tech->pinEdit()->setText(QStringLiteral("246810"));
         QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
-        QTRY_VERIFY(tech->homeAllButton()->isEnabled());
-        QTest::mouseClick(tech->homeAllButton(), Qt::LeftButton);
+        QTRY_VERIFY(tech->homingPage()->homeAllButton()->isEnabled());
+        QTest::mouseClick(tech->homingPage()->homeAllButton(), Qt::LeftButton);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("HOMING"), 5000);
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 30000);
         save(console.window(), "console_technician_homed");

@@ -21,12 +21,17 @@ struct Run {
     QByteArray events; ///< the event log(s) of the run
 };
 
+QString testConfig(const QTemporaryDir &dir, bool instrument);
+
 Run selfTest(const QTemporaryDir &dir, const QStringList &extra, const QMap<QString, QString> &env = {})
 {
     QProcess p;
     p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
     const QString out = dir.filePath(QStringLiteral("report"));
-    p.setArguments(QStringList{QStringLiteral("--simulate"), QStringLiteral("--self-test"), out} + extra);
+    QStringList args{QStringLiteral("--simulate"), QStringLiteral("--self-test"), out};
+    if (!extra.contains(QStringLiteral("--config")))
+        args << QStringLiteral("--config") << testConfig(dir, false);
+    p.setArguments(args + extra);
     QProcessEnvironment e = QProcessEnvironment::systemEnvironment();
     e.insert(QStringLiteral("SURGEON_DATA_DIR"), dir.filePath(QStringLiteral("data")));
     e.insert(QStringLiteral("SPNAV_SOCKET"), dir.filePath(QStringLiteral("no-spacenavd.sock")));
@@ -70,17 +75,33 @@ QString verdictOf(const Run &r, const QString &id)
     return c.isEmpty() ? QStringLiteral("(absent)") : c.value(QStringLiteral("verdict")).toString();
 }
 
-QString instrumentConfig(const QTemporaryDir &dir)
+/// The shipped defaults with a 640×360 camera (the synthetic 1080p picture and its probe
+/// recording would load the two cores the self-test measures latencies on), and optionally the
+/// instrument profile.
+QString testConfig(const QTemporaryDir &dir, bool instrument)
 {
     QFile in(QStringLiteral(SURGEON_SOURCE_DIR "/resources/config/default-config.json"));
     in.open(QIODevice::ReadOnly);
-    QByteArray json = in.readAll();
-    json.replace("\"active_tool\": \"endoscope\"", "\"active_tool\": \"instrument\"");
-    const QString path = dir.filePath(QStringLiteral("instrument.json"));
+    QJsonObject root = QJsonDocument::fromJson(in.readAll()).object();
+    QJsonObject camera = root.value(QStringLiteral("camera")).toObject();
+    camera.insert(QStringLiteral("width"), 640);
+    camera.insert(QStringLiteral("height"), 360);
+    root.insert(QStringLiteral("camera"), camera);
+    if (instrument) {
+        QJsonObject robot = root.value(QStringLiteral("robot")).toObject();
+        robot.insert(QStringLiteral("active_tool"), QStringLiteral("instrument"));
+        root.insert(QStringLiteral("robot"), robot);
+    }
+    const QString path = dir.filePath(instrument ? QStringLiteral("instrument.json") : QStringLiteral("endoscope.json"));
     QFile out(path);
     out.open(QIODevice::WriteOnly);
-    out.write(json);
+    out.write(QJsonDocument(root).toJson());
     return path;
+}
+
+QString instrumentConfig(const QTemporaryDir &dir)
+{
+    return testConfig(dir, true);
 }
 
 } // namespace
@@ -171,9 +192,11 @@ private slots:
         QVERIFY2(r.err.contains(QStringLiteral("self-test failed: ") ) && r.err.contains(check), qPrintable(r.err));
         QVERIFY2(r.out.contains(QStringLiteral("[FAILED ] ") + check), qPrintable(r.out));
         QCOMPARE(r.report.value(QStringLiteral("verdict")).toString(), QStringLiteral("failed"));
-        // Only the defective part fails: the checks of the sound parts still pass.
-        QCOMPARE(verdictOf(r, QStringLiteral("plc.rtt")), QStringLiteral("passed"));
-        QCOMPARE(verdictOf(r, QStringLiteral("estop.latency")), QStringLiteral("passed"));
+        // Only the defective part fails: the checks of the sound parts still pass (checks that
+        // measure no latency: the timed ones are asserted by the runs on the sound robot).
+        QCOMPARE(verdictOf(r, QStringLiteral("plc.version")), QStringLiteral("passed"));
+        QCOMPARE(verdictOf(r, QStringLiteral("limits.soft")), QStringLiteral("passed"));
+        QCOMPARE(verdictOf(r, QStringLiteral("plc.connect")), QStringLiteral("passed"));
     }
 
     void noPlcCannotRun()

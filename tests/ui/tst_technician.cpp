@@ -7,6 +7,7 @@
 #include "sc/ui/main_window.h"
 #include "sc/drivers/technician_access.h"
 #include "sc/ui/technician_panel.h"
+#include "sc/ui/technician/homing_page.h"
 #include "sc/ui/technician/diagnostics_page.h"
 #include "sc/ui/technician/event_log_page.h"
 #include "sc/ui/page_navigator.h"
@@ -354,24 +355,24 @@ private slots:
         s.state = sc::core::SystemState::Connected;
         panel.updateSnapshot(s);
         panel.refreshVisiblePage();
-        QVERIFY(!panel.homeAllButton()->isEnabled()); // drives off: no homing
+        QVERIFY(!panel.homingPage()->homeAllButton()->isEnabled()); // drives off: no homing
 
         s.state = sc::core::SystemState::Enabled;
         s.limitSwitches = 0b100001; // q1−, q3+
         s.homeSensors = 0b010;
         panel.updateSnapshot(s);
         panel.refreshVisiblePage();
-        QVERIFY(panel.homeAllButton()->isEnabled());
-        QCOMPARE(panel.limitLamp(0)->property("lampState").toString(), QStringLiteral("red"));
-        QCOMPARE(panel.limitLamp(1)->property("lampState").toString(), QStringLiteral("off"));
-        QCOMPARE(panel.limitLamp(5)->property("lampState").toString(), QStringLiteral("red"));
-        QCOMPARE(panel.homeSensorLamp(1)->property("lampState").toString(), QStringLiteral("amber"));
-        QCOMPARE(panel.homeSensorLamp(0)->property("lampState").toString(), QStringLiteral("off"));
+        QVERIFY(panel.homingPage()->homeAllButton()->isEnabled());
+        QCOMPARE(panel.homingPage()->limitLamp(0)->property("lampState").toString(), QStringLiteral("red"));
+        QCOMPARE(panel.homingPage()->limitLamp(1)->property("lampState").toString(), QStringLiteral("off"));
+        QCOMPARE(panel.homingPage()->limitLamp(5)->property("lampState").toString(), QStringLiteral("red"));
+        QCOMPARE(panel.homingPage()->homeSensorLamp(1)->property("lampState").toString(), QStringLiteral("amber"));
+        QCOMPARE(panel.homingPage()->homeSensorLamp(0)->property("lampState").toString(), QStringLiteral("off"));
 
         QSignalSpy spy(&panel, &TechnicianPanel::homeRequested);
         for (int axis = 0; axis < 3; ++axis)
-            QTest::mouseClick(panel.homeButton(axis), Qt::LeftButton);
-        QTest::mouseClick(panel.homeAllButton(), Qt::LeftButton);
+            QTest::mouseClick(panel.homingPage()->homeButton(axis), Qt::LeftButton);
+        QTest::mouseClick(panel.homingPage()->homeAllButton(), Qt::LeftButton);
         QCOMPARE(spy.count(), 4);
         QCOMPARE(spy.at(0).at(0).value<quint8>(), quint8(0x1));
         QCOMPARE(spy.at(1).at(0).value<quint8>(), quint8(0x2));
@@ -384,25 +385,25 @@ private slots:
         s.homedMask = 0x1;
         panel.updateSnapshot(s);
         panel.refreshVisiblePage();
-        QVERIFY(panel.homingProgress()->text().contains(QStringLiteral("in progress")));
-        QCOMPARE(panel.busyLamp(2)->property("lampState").toString(), QStringLiteral("amber"));
-        QCOMPARE(panel.homedLamp(0)->property("lampState").toString(), QStringLiteral("green"));
+        QVERIFY(panel.homingPage()->progress()->text().contains(QStringLiteral("in progress")));
+        QCOMPARE(panel.homingPage()->busyLamp(2)->property("lampState").toString(), QStringLiteral("amber"));
+        QCOMPARE(panel.homingPage()->homedLamp(0)->property("lampState").toString(), QStringLiteral("green"));
         QVERIFY(panel.grab().save(artifact("technician_homing.png")));
         s.state = sc::core::SystemState::Ready;
         s.busyMask = 0;
         s.homedMask = 0x7;
         panel.updateSnapshot(s);
-        QVERIFY2(panel.homingResult()->text().startsWith(QStringLiteral("Homed")), qPrintable(panel.homingResult()->text()));
+        QVERIFY2(panel.homingPage()->result()->text().startsWith(QStringLiteral("Homed")), qPrintable(panel.homingPage()->result()->text()));
 
         // A failed run names the fault.
-        QTest::mouseClick(panel.homeButton(1), Qt::LeftButton);
+        QTest::mouseClick(panel.homingPage()->homeButton(1), Qt::LeftButton);
         s.state = sc::core::SystemState::Homing;
         panel.updateSnapshot(s);
         s.state = sc::core::SystemState::Fault;
         s.faultText = QStringLiteral("hard limit switch q2+");
         panel.updateSnapshot(s);
-        QVERIFY(panel.homingResult()->text().contains(QStringLiteral("FAILED")));
-        QVERIFY(panel.homingResult()->text().contains(QStringLiteral("hard limit switch q2+")));
+        QVERIFY(panel.homingPage()->result()->text().contains(QStringLiteral("FAILED")));
+        QVERIFY(panel.homingPage()->result()->text().contains(QStringLiteral("hard limit switch q2+")));
     }
 
     void diagnosticsShowsRegisters()

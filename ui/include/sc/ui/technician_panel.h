@@ -34,6 +34,7 @@ class JointPlot;
 class PageNavigator;
 class EventLogPage;
 class DiagnosticsPage;
+class HomingPage;
 
 class TechnicianPanel final : public QWidget {
     Q_OBJECT
@@ -101,21 +102,11 @@ public:
     QLineEdit *changePinEdit(int i) const { return m_changePinEdits.at(static_cast<std::size_t>(i)); }
     QPushButton *changePinOkButton() const { return m_changePinOk; } ///< "changePinOkButton"
     QLabel *changePinMessage() const { return m_changePinMessage; } ///< "changePinMessage"
-    QWidget *homingPage() const { return m_homingPage; }         ///< "homingPage"
+    HomingPage *homingPage() const { return m_homingPage; }      ///< "homingPage"
     QWidget *calibrationPage() const { return m_calibrationPage; } ///< "calibrationPage"
     DiagnosticsPage *diagnosticsPage() const { return m_diagnosticsPage; } ///< "diagnosticsPage"
     JointPlot *plotsPage() const { return m_plot; }              ///< "plotsPage": the joint plots
     EventLogPage *logPage() const { return m_logPage; }          ///< "logPage"
-    /// \a axis 0..2 ("homeQ1Button".."homeQ3Button").
-    QPushButton *homeButton(int axis) const { return m_homeButtons.at(static_cast<std::size_t>(axis)); }
-    QPushButton *homeAllButton() const { return m_homeAllButton; } ///< "homeAllButton"
-    QLabel *homingProgress() const { return m_homingProgress; }    ///< "homingProgress"
-    QLabel *homingResult() const { return m_homingResult; }        ///< "homingResult"
-    /// Limit switch lamp \a bit 0..5 (b0 q1−, b1 q1+, …), home sensor / homed / busy lamp per axis.
-    QLabel *limitLamp(int bit) const { return m_limitLamps.at(static_cast<std::size_t>(bit)); }
-    QLabel *homeSensorLamp(int axis) const { return m_homeSensorLamps.at(static_cast<std::size_t>(axis)); }
-    QLabel *homedLamp(int axis) const { return m_homedLamps.at(static_cast<std::size_t>(axis)); }
-    QLabel *busyLamp(int axis) const { return m_busyLamps.at(static_cast<std::size_t>(axis)); }
     /// A calibration field by its configuration key, e.g. "robot.joints.q2.soft_max_mm",
     /// "robot.rcm_mm[0]", "robot.tools.endoscope.offset_m_mm", "plc.watchdog_ms". Null if none.
     QAbstractSpinBox *calibrationField(const QString &key) const { return m_fields.value(key); }
@@ -148,7 +139,6 @@ protected:
 private:
     QWidget *buildPinPage();
     QWidget *buildChangePinPage();
-    QWidget *buildHomingPage();
     QWidget *buildCalibrationPage();
     QDoubleSpinBox *addField(const QString &key, double min, double max, int decimals, const QString &suffix);
     void loadFields(const drivers::Config &config);
@@ -159,9 +149,6 @@ private:
     void finishPinChange(const drivers::TechnicianAccess::PinChange &change);
     void setChecking(bool checking);
     void logPinOutcome(const drivers::TechnicianAccess::Outcome &outcome, const QString &what);
-    void requestHome(quint8 mask);
-    void trackHoming(const drivers::ControlSnapshot &s);
-    void refreshHoming();
 
     drivers::EventLog *m_log;
     drivers::TechnicianAccess m_access;
@@ -174,9 +161,6 @@ private:
     QString m_configPath;
     drivers::ControlSnapshot m_snapshot;
     bool m_haveSnapshot = false;
-    core::SystemState m_prevState = core::SystemState::Disconnected;
-    bool m_homingActive = false;
-    quint8 m_homeMaskRequested = 0x7;
 
     QStackedWidget *m_stack = nullptr;
     QWidget *m_pinPage = nullptr;
@@ -195,14 +179,7 @@ private:
     QLabel *m_changePinMessage = nullptr;
     QTimer *m_refreshTimer = nullptr;
 
-    QWidget *m_homingPage = nullptr;
-    std::array<QPushButton *, 3> m_homeButtons{};
-    QPushButton *m_homeAllButton = nullptr;
-    std::array<QLabel *, 6> m_limitLamps{};
-    std::array<QLabel *, 3> m_homeSensorLamps{}, m_homedLamps{}, m_busyLamps{};
-    QLabel *m_stateLabel = nullptr;
-    QLabel *m_homingProgress = nullptr;
-    QLabel *m_homingResult = nullptr;
+    HomingPage *m_homingPage = nullptr;
 
     QWidget *m_calibrationPage = nullptr;
     QHash<QString, QAbstractSpinBox *> m_fields;
