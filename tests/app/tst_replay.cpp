@@ -9,6 +9,7 @@
 #include "sc/drivers/synthetic_scene.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/review_window.h"
+#include "fingerprint.h"
 
 #include <QApplication>
 #include <QCryptographicHash>
@@ -48,23 +49,6 @@ Run run(const QStringList &args, const QString &dataDir, int timeoutMs = 60000)
         return {-1, QString::fromLocal8Bit(p.readAllStandardOutput()), QStringLiteral("timed out")};
     }
     return {p.exitCode(), QString::fromLocal8Bit(p.readAllStandardOutput()), QString::fromLocal8Bit(p.readAllStandardError())};
-}
-
-QMap<QString, QString> fingerprint(const QString &dir)
-{
-    QMap<QString, QString> out;
-    QDirIterator it(dir, QDir::Files | QDir::Hidden, QDirIterator::Subdirectories);
-    while (it.hasNext()) {
-        const QString path = it.next();
-        QFile f(path);
-        if (!f.open(QIODevice::ReadOnly))
-            continue;
-        QCryptographicHash h(QCryptographicHash::Sha256);
-        h.addData(&f);
-        out.insert(path, QString::fromLatin1(h.result().toHex()) + QLatin1Char(' ')
-                             + QString::number(QFileInfo(path).lastModified().toMSecsSinceEpoch()));
-    }
-    return out;
 }
 
 /// Every sidecar line of the session, in order, parsed by the test itself.

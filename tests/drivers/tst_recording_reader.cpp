@@ -8,6 +8,7 @@
 #include "sc/drivers/recorder.h"
 #include "sc/drivers/recording_reader.h"
 #include "sc/drivers/synthetic_scene.h"
+#include "fingerprint.h"
 
 #include <QCryptographicHash>
 #include <QDir>
@@ -29,24 +30,6 @@ using namespace sc::drivers;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-/// Every file under \a dir with its SHA-256 and modification time.
-QMap<QString, QString> fingerprint(const QString &dir)
-{
-    QMap<QString, QString> out;
-    QDirIterator it(dir, QDir::Files | QDir::Hidden, QDirIterator::Subdirectories);
-    while (it.hasNext()) {
-        const QString path = it.next();
-        QFile f(path);
-        if (!f.open(QIODevice::ReadOnly))
-            continue;
-        QCryptographicHash h(QCryptographicHash::Sha256);
-        h.addData(&f);
-        out.insert(path, QString::fromLatin1(h.result().toHex()) + QLatin1Char(' ')
-                             + QString::number(QFileInfo(path).lastModified().toMSecsSinceEpoch()));
-    }
-    return out;
-}
 
 struct Recording {
     QString dir;

@@ -1,5 +1,7 @@
 #include "sc/ui/joint_plot.h"
 
+#include "sc/ui/chart_style.h"
+
 #include <QChart>
 #include <QChartView>
 #include <QComboBox>
@@ -69,13 +71,7 @@ JointPlot::JointPlot(QWidget *parent, double windowS, double rateHz)
 JointPlot::Chart JointPlot::makeChart(const QString &title)
 {
     Chart c;
-    auto *chart = new QChart;
-    chart->setTitle(title);
-    chart->legend()->hide();
-    chart->setBackgroundBrush(QColor(0x18, 0x22, 0x2b));
-    chart->setTitleBrush(QColor(0xee, 0xf3, 0xf7));
-    chart->setMargins(QMargins(4, 4, 4, 4));
-    chart->setAnimationOptions(QChart::NoAnimation);
+    QChart *chart = makeConsoleChart(title);
     QFont titleFont = font();
     titleFont.setPointSize(10);
     titleFont.setBold(true);
@@ -93,11 +89,9 @@ JointPlot::Chart JointPlot::makeChart(const QString &title)
     c.x = new QValueAxis;
     c.y = new QValueAxis;
     for (QValueAxis *a : {c.x, c.y}) {
-        a->setLabelsBrush(QColor(0xcf, 0xd8, 0xdc));
+        styleConsoleAxis(a);
         a->setLabelsFont(axisFont);
-        a->setTitleBrush(QColor(0xcf, 0xd8, 0xdc));
         a->setTitleFont(axisFont);
-        a->setGridLineColor(QColor(0x2c, 0x3a, 0x46));
     }
     c.x->setRange(-m_windowS, 0.0);
     c.x->setLabelFormat(QStringLiteral("%.0f"));

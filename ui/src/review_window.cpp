@@ -1,5 +1,7 @@
 #include "sc/ui/review_window.h"
 
+#include "sc/ui/chart_style.h"
+
 #include <QApplication>
 #include <QChart>
 #include <QChartView>
@@ -405,21 +407,12 @@ ReviewWindow::~ReviewWindow()
 QWidget *ReviewWindow::makePlot(const QString &title, QChartView *&view, std::array<QLineSeries *, 3> &series, QLineSeries *&cursor,
                                 QValueAxis *&xAxis, QValueAxis *&yAxis)
 {
-    auto *chart = new QChart;
-    chart->setTitle(title);
-    chart->legend()->hide();
-    chart->setBackgroundBrush(QColor(0x18, 0x22, 0x2b));
-    chart->setTitleBrush(QColor(0xee, 0xf3, 0xf7));
-    chart->setMargins(QMargins(4, 4, 4, 4));
-    chart->setAnimationOptions(QChart::NoAnimation);
+    QChart *chart = makeConsoleChart(title);
     xAxis = new QValueAxis;
     yAxis = new QValueAxis;
-    for (QValueAxis *a : {xAxis, yAxis}) {
-        a->setLabelsBrush(QColor(0xcf, 0xd8, 0xdc));
-        a->setGridLineColor(QColor(0x33, 0x44, 0x55));
-    }
+    for (QValueAxis *a : {xAxis, yAxis})
+        styleConsoleAxis(a);
     xAxis->setTitleText(tr("session time [s]"));
-    xAxis->setTitleBrush(QColor(0xcf, 0xd8, 0xdc));
     chart->addAxis(xAxis, Qt::AlignBottom);
     chart->addAxis(yAxis, Qt::AlignLeft);
     const QColor colors[3] = {QColor(0x4f, 0xc3, 0xf7), QColor(0xff, 0xb7, 0x4d), QColor(0x81, 0xc7, 0x84)};

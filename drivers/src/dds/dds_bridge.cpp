@@ -482,6 +482,11 @@ void DdsBridge::run()
                 id = m_loop->request(core::Request::Disable, QStringLiteral("dds"));
             else
                 id = m_loop->requestHome(core::kHomeAll, QStringLiteral("dds"));
+            if (id == 0) { // the loop's request queue was full: the command never reached the supervisor
+                ++d.commandsRefused;
+                commandRefusedLog.note(QStringLiteral("%1: the control loop's request queue is full").arg(cmd), now);
+                continue;
+            }
             ++d.commandsAccepted;
             if (m_log) // the supervisor's decision follows in the log ("… by dds: accepted / refused, …")
                 m_log->log(EventKind::Operator, QStringLiteral("dds"), QStringLiteral("remote state_command passed to the supervisor: %1").arg(cmd),
