@@ -53,6 +53,9 @@ using S = core::SystemState;
 constexpr const char *kLinks = "Links and devices";
 constexpr const char *kSafety = "Safety chain";
 constexpr const char *kMotion = "Motion";
+constexpr std::size_t kRttReads = 200;  ///< status reads per set (plc.rtt)
+constexpr std::size_t kRttSets = 3;     ///< sets measured at most when one is over the limit
+constexpr double kRttLimitMs = 5.0;     ///< p99 round trip limit
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
@@ -369,42 +372,87 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
 
     begin(QStringLiteral("plc.rtt"));
     begin(QStringLiteral("plc.clock"));
-    const auto readsStart = Clock::now();
-    const std::uint64_t cycles0 = first.stats.cycles, errors0 = first.stats.errors;
-    const std::uint32_t plcTime0 = first.plcTimeMs;
     // The round trips of these reads only: the client's own statistics window (1024 reads)
     // still holds the connection's first seconds. Each new read's time is taken from the
     // snapshots (a read the waiter does not see is not counted).
-    std::vector<double> rtts;
-    rtts.reserve(256);
-    std::uint64_t seen = cycles0;
-    const bool reads = plc->waitForSnapshot(
-        [&](const drivers::PlcSnapshot &s) {
-            if (s.stats.cycles != seen) {
-                seen = s.stats.cycles;
-                rtts.push_back(s.stats.rttLastMs);
-            }
-            return rtts.size() >= 200;
-        },
-        20s);
-    const drivers::PlcSnapshot after = plc->latest();
-    const double wallMs = msSince(readsStart);
-    const double plcMs = static_cast<double>(static_cast<std::uint32_t>(after.plcTimeMs - plcTime0));
-    const double p50 = core::percentile(rtts, 0.50), p99 = core::percentile(rtts, 0.99);
-    const QJsonObject rttValues{{QStringLiteral("reads"), static_cast<double>(rtts.size())},
-                                {QStringLiteral("p50_ms"), p50}, {QStringLiteral("p99_ms"), p99},
-                                {QStringLiteral("errors"), static_cast<double>(after.stats.errors - errors0)}};
-    const QString rttFigure = QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed")
-                                  .arg(ms(p50, 2), ms(p99, 2))
-                                  .arg(rtts.size())
-                                  .arg(after.stats.errors - errors0);
-    if (!reads)
+    struct ReadSet {
+        bool complete = false;
+        double p50 = 0, p99 = 0, worst = 0;
+        std::size_t reads = 0, over = 0;
+        std::uint64_t errors = 0;
+        double wallMs = 0, plcMs = 0;
+    };
+    auto readSet = [&]() {
+        ReadSet rs;
+        const drivers::PlcSnapshot before = plc->latest();
+        const auto start = Clock::now();
+        std::vector<double> rtts;
+        rtts.reserve(256);
+        std::uint64_t seen = before.stats.cycles;
+        rs.complete = plc->waitForSnapshot(
+            [&](const drivers::PlcSnapshot &s) {
+                if (s.stats.cycles != seen) {
+                    seen = s.stats.cycles;
+                    rtts.push_back(s.stats.rttLastMs);
+                }
+                return rtts.size() >= kRttReads;
+            },
+            20s);
+        const drivers::PlcSnapshot after = plc->latest();
+        rs.wallMs = msSince(start);
+        rs.plcMs = static_cast<double>(static_cast<std::uint32_t>(after.plcTimeMs - before.plcTimeMs));
+        rs.reads = rtts.size();
+        rs.errors = after.stats.errors - before.stats.errors;
+        rs.over = static_cast<std::size_t>(std::count_if(rtts.begin(), rtts.end(), [](double v) { return v >= kRttLimitMs; }));
+        rs.worst = rtts.empty() ? 0.0 : *std::max_element(rtts.begin(), rtts.end());
+        rs.p50 = core::percentile(rtts, 0.50);
+        rs.p99 = core::percentile(rtts, 0.99);
+        return rs;
+    };
+    auto setFigure = [](const ReadSet &rs) {
+        return QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed").arg(ms(rs.p50, 2), ms(rs.p99, 2)).arg(rs.reads).arg(rs.errors);
+    };
+    auto setValues = [](const ReadSet &rs) {
+        return QJsonObject{{QStringLiteral("reads"), static_cast<double>(rs.reads)}, {QStringLiteral("p50_ms"), rs.p50},
+                           {QStringLiteral("p99_ms"), rs.p99}, {QStringLiteral("worst_ms"), rs.worst},
+                           {QStringLiteral("reads_over_limit"), static_cast<double>(rs.over)},
+                           {QStringLiteral("errors"), static_cast<double>(rs.errors)}};
+    };
+    // A p99 over 200 reads is the second-worst read: one stall of the console's own host (a
+    // virtual machine's CPU taken away for 5–11 ms was measured on the CI machines, with a
+    // SCHED_FIFO thread and nothing else running) can put two reads over the limit. A set over
+    // the limit is measured again, up to kRttSets sets; the check passes on the first set under
+    // the limit and the report keeps every set. A failed read fails at once: that is the link.
+    std::vector<ReadSet> sets;
+    while (true) {
+        sets.push_back(readSet());
+        const ReadSet &rs = sets.back();
+        if (!rs.complete || rs.errors != 0 || rs.p99 < kRttLimitMs || sets.size() >= kRttSets)
+            break;
+    }
+    const ReadSet &last = sets.back();
+    QJsonArray setArray;
+    for (const ReadSet &rs : sets)
+        setArray.append(setValues(rs));
+    QJsonObject rttValues = setValues(last);
+    rttValues.insert(QStringLiteral("sets"), setArray);
+    QString rttFigure = setFigure(last);
+    if (sets.size() > 1) {
+        QStringList earlier;
+        for (std::size_t i = 0; i + 1 < sets.size(); ++i)
+            earlier << QStringLiteral("set %1: p99 %2, %3 of %4 reads ≥ %5 ms")
+                           .arg(i + 1).arg(ms(sets[i].p99, 2)).arg(sets[i].over).arg(sets[i].reads).arg(kRttLimitMs, 0, 'f', 0);
+        rttFigure += QStringLiteral(" (set %1 of %2; %3)").arg(sets.size()).arg(kRttSets).arg(earlier.join(QStringLiteral("; ")));
+    }
+    if (!last.complete)
         fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("200 reads did not complete within 20 s"), rttValues);
-    else if (p99 >= 5.0 || after.stats.errors != errors0)
-        fail(QStringLiteral("plc.rtt"), rttFigure,
-             after.stats.errors != errors0 ? QStringLiteral("reads failed") : QStringLiteral("p99 round trip ≥ 5 ms"), rttValues);
+    else if (last.errors != 0)
+        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("reads failed"), rttValues);
+    else if (last.p99 >= kRttLimitMs)
+        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("p99 round trip ≥ 5 ms in %1 sets of 200 reads").arg(sets.size()), rttValues);
     else
         pass(QStringLiteral("plc.rtt"), rttFigure, rttValues);
+    const double wallMs = sets.front().wallMs, plcMs = sets.front().plcMs;
     const QString clockFigure = QStringLiteral("PLC_TIME_MS +%1 ms in %2 ms").arg(plcMs, 0, 'f', 0).arg(wallMs, 0, 'f', 0);
     const QJsonObject clockValues{{QStringLiteral("plc_ms"), plcMs}, {QStringLiteral("wall_ms"), wallMs}};
     if (wallMs > 0 && std::abs(plcMs - wallMs) <= 0.2 * wallMs)
@@ -1130,6 +1178,8 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
             system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoSoftLimits, true);
         else if (defect == QLatin1String("no-soft-min"))
             system.plcSimulator()->setDefect(drivers::PlcSimDefect::NoSoftMin, true);
+        else if (defect == QLatin1String("slow-plc"))
+            system.plcSimulator()->setLatencyMs(6);
         else if (defect == QLatin1String("frozen-camera"))
             system.camera()->simulateStall(std::chrono::minutes(10));
         else if (defect == QLatin1String("pico-no-watchdog"))

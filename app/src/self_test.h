@@ -131,7 +131,8 @@ private:
 /// starts the console headless, runs the self-test, prints a line per check on \a out.
 /// Test hooks (environment): SURGEON_SELF_TEST_INPUT=FILE plays a 3D-mouse script (docs/input.md)
 /// during the input checks; with --simulate, SURGEON_SIM_DEFECT=no-watchdog|no-soft-limits|
-/// frozen-camera|pico-no-watchdog gives the simulated robot the defect a check must catch.
+/// no-soft-min|slow-plc|frozen-camera|pico-no-watchdog gives the simulated robot the defect a
+/// check must catch.
 int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out,
                        QTextStream &err);
 

@@ -164,6 +164,7 @@ private slots:
         QTest::newRow("drifting 3D mouse") << "" << false << "0 0.2 0 0 0 0 0 0\n4000 0.2 0 0 0 0 0 0\n" << "input.rest" << false;
         QTest::newRow("PLC soft limit not enforced") << "no-soft-limits" << false << "" << "limits.plc" << true;
         QTest::newRow("PLC checks SOFT_MAX only") << "no-soft-min" << false << "" << "limits.plc" << true;
+        QTest::newRow("slow PLC link") << "slow-plc" << false << "" << "plc.rtt" << false;
     }
     void eachDefectFailsItsCheck()
     {
@@ -197,6 +198,14 @@ private slots:
         QCOMPARE(verdictOf(r, QStringLiteral("plc.version")), QStringLiteral("passed"));
         QCOMPARE(verdictOf(r, QStringLiteral("limits.soft")), QStringLiteral("passed"));
         QCOMPARE(verdictOf(r, QStringLiteral("plc.connect")), QStringLiteral("passed"));
+        if (check == QLatin1String("plc.rtt")) {
+            // A slow link stays slow: every one of the three sets is measured and reported.
+            const QJsonObject v = checkOf(r, check).value(QStringLiteral("values")).toObject();
+            const QJsonArray sets = v.value(QStringLiteral("sets")).toArray();
+            QCOMPARE(sets.size(), 3);
+            for (const QJsonValue &set : sets)
+                QVERIFY2(set.toObject().value(QStringLiteral("p99_ms")).toDouble() >= 5.0, qPrintable(r.out));
+        }
     }
 
     void noPlcCannotRun()
