@@ -13,6 +13,7 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
+#include "sc/ui/technician/calibration_page.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/input_settings_panel.h"
 #include "sc/ui/jog_pad.h"
@@ -152,7 +153,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
         const drivers::PlcTicket t = m_system.plc()->writeParameters(
             drivers::PlcParameters::fromRobot(cfg.robot, cfg.plc.watchdogMs));
         if (!t.ok()) {
-            tech->showApplyResult(false, t.error.describe());
+            tech->calibrationPage()->showApplyResult(false, t.error.describe());
             return;
         }
         m_pendingApply = t.id;
@@ -161,7 +162,7 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
             [this, tech](quint32 id, const drivers::PlcError &result) {
                 if (id != m_pendingApply)
                     return;
-                tech->showApplyResult(result.ok(), result.ok() ? tr("every value identical")
+                tech->calibrationPage()->showApplyResult(result.ok(), result.ok() ? tr("every value identical")
                                                                : result.describe());
                 m_system.eventLog()->log(drivers::EventKind::Config, QStringLiteral("technician"),
                                          result.ok() ? tr("parameters applied to the PLC and verified")

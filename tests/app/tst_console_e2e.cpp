@@ -11,6 +11,8 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
+#include "sc/ui/technician/calibration_page.h"
+#include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/technician/homing_page.h"
 #include "sc/ui/self_test_page.h"
@@ -60,8 +62,8 @@ private:
     {
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
         auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
-        tech->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        tech->pinPage()->edit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->pinPage()->unlockButton(), Qt::LeftButton);
         return QTest::qWaitFor([tech] { return tech->isUnlocked(); }, 10000) ? tech : nullptr;
     }
 
@@ -315,8 +317,8 @@ private slots:
         auto *tech = static_cast<ui::TechnicianPanel *>(console.technician());
         QVERIFY(tech->isVisible());
         QVERIFY(!tech->isUnlocked());
-        tech->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        tech->pinPage()->edit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->pinPage()->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
         QTRY_VERIFY(tech->homingPage()->homeAllButton()->isEnabled());
         QTest::mouseClick(tech->homingPage()->homeAllButton(), Qt::LeftButton);
@@ -327,21 +329,21 @@ private slots:
         // Calibration: an invalid value is refused naming its key and nothing reaches the PLC; a
         // valid one is written to the PLC and read back.
         tech->pages()->setCurrentWidget(tech->calibrationPage());
-        auto *softMax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q3.soft_max_mm")));
-        auto *vmax = qobject_cast<QDoubleSpinBox *>(tech->calibrationField(QStringLiteral("robot.joints.q1.max_velocity_deg_s")));
+        QDoubleSpinBox *softMax = tech->calibrationPage()->field(QStringLiteral("robot.joints.q3.soft_max_mm"));
+        QDoubleSpinBox *vmax = tech->calibrationPage()->field(QStringLiteral("robot.joints.q1.max_velocity_deg_s"));
         QVERIFY(softMax && vmax);
         const auto vmaxOnPlc = [&] { return drivers::icd::getI32(&system.plcSimulator()->holdingRegisters()[16]); };
         const std::int32_t vmaxBefore = vmaxOnPlc();
         softMax->setValue(1.0); // below soft_min (2 mm)
-        QTest::mouseClick(tech->applyButton(), Qt::LeftButton);
-        QVERIFY2(tech->calibrationMessage()->text().contains(QStringLiteral("robot.joints.q3.soft_max_mm")),
-                 qPrintable(tech->calibrationMessage()->text()));
+        QTest::mouseClick(tech->calibrationPage()->applyButton(), Qt::LeftButton);
+        QVERIFY2(tech->calibrationPage()->message()->text().contains(QStringLiteral("robot.joints.q3.soft_max_mm")),
+                 qPrintable(tech->calibrationPage()->message()->text()));
         QTest::qWait(200);
         QCOMPARE(vmaxOnPlc(), vmaxBefore);
         softMax->setValue(298.0);
         vmax->setValue(18.0);
-        QTest::mouseClick(tech->applyButton(), Qt::LeftButton);
-        QTRY_VERIFY_WITH_TIMEOUT(tech->calibrationMessage()->text().contains(QStringLiteral("read back")), 5000);
+        QTest::mouseClick(tech->calibrationPage()->applyButton(), Qt::LeftButton);
+        QTRY_VERIFY_WITH_TIMEOUT(tech->calibrationPage()->message()->text().contains(QStringLiteral("read back")), 5000);
         QCOMPARE(vmaxOnPlc(), static_cast<std::int32_t>(std::lround(18.0 * M_PI / 180.0 * 1e6)));
         save(console.window(), "console_technician_calibration_applied");
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton); // leave → logged out

@@ -16,6 +16,8 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/page_navigator.h"
+#include "sc/ui/technician/calibration_page.h"
+#include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
 
 #include <QAbstractButton>
@@ -32,6 +34,7 @@
 #include <QPushButton>
 #include <QScreen>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QTabBar>
 #include <QTemporaryDir>
 #include <QTest>
@@ -107,6 +110,12 @@ QStringList layoutProblems(QWidget *window)
                 if (arrow->isVisible())
                     problems << QStringLiteral("tab bar needs scroll arrows: %1").arg(describe(bar));
     }
+    // A form or a table that scrolls sideways hides columns a user must find: only vertical
+    // scrolling (a long list, a long form) is allowed.
+    for (QAbstractScrollArea *area : window->findChildren<QAbstractScrollArea *>())
+        if (area->isVisible() && area->horizontalScrollBar()->isVisible())
+            problems << QStringLiteral("scrolls sideways: %1 %2 shows %3 of %4 px").arg(QString::fromLatin1(area->metaObject()->className()), area->objectName())
+                            .arg(area->viewport()->width()).arg(area->horizontalScrollBar()->maximum() + area->viewport()->width());
     for (qsizetype i = 0; i < leaves.size(); ++i)
         for (qsizetype j = i + 1; j < leaves.size(); ++j) {
             if (leaves[i]->isAncestorOf(leaves[j]) || leaves[j]->isAncestorOf(leaves[i]))
@@ -205,8 +214,8 @@ private slots:
     {
         QTest::addColumn<int>("index");
         // Unlock once; each row is one page of the side list.
-        technician()->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(technician()->unlockButton(), Qt::LeftButton);
+        technician()->pinPage()->edit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(technician()->pinPage()->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(technician()->isUnlocked(), 10000);
         ui::PageNavigator *pages = technician()->pages();
         QVERIFY(pages->count() >= 9);

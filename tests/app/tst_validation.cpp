@@ -11,6 +11,8 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/status_panel.h"
+#include "sc/ui/technician/calibration_page.h"
+#include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/validation_page.h"
 
@@ -319,8 +321,8 @@ private slots:
 
         // The screen as the technician sees it.
         QTest::mouseClick(console.controls()->technicianButton(), Qt::LeftButton);
-        tech->pinEdit()->setText(QStringLiteral("246810"));
-        QTest::mouseClick(tech->unlockButton(), Qt::LeftButton);
+        tech->pinPage()->edit()->setText(QStringLiteral("246810"));
+        QTest::mouseClick(tech->pinPage()->unlockButton(), Qt::LeftButton);
         QTRY_VERIFY_WITH_TIMEOUT(tech->isUnlocked(), 10000); // Argon2id on a worker thread, ~1 s
         tech->pages()->setCurrentWidget(page);
         QTest::qWait(200);

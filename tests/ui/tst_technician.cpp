@@ -6,6 +6,8 @@
 #include "sc/ui/joint_plot.h"
 #include "sc/ui/main_window.h"
 #include "sc/drivers/technician_access.h"
+#include "sc/ui/technician/calibration_page.h"
+#include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/technician/homing_page.h"
 #include "sc/ui/technician/diagnostics_page.h"
@@ -50,9 +52,9 @@ sc::drivers::TechnicianSettings settings()
 /// Types \a pin and Enter, and waits for the check (a worker thread) to report.
 void typePin(TechnicianPanel &panel, const QString &pin)
 {
-    panel.pinEdit()->setFocus();
-    QTest::keyClicks(panel.pinEdit(), pin);
-    QTest::keyClick(panel.pinEdit(), Qt::Key_Return);
+    panel.pinPage()->edit()->setFocus();
+    QTest::keyClicks(panel.pinPage()->edit(), pin);
+    QTest::keyClick(panel.pinPage()->edit(), Qt::Key_Return);
     QTRY_VERIFY_WITH_TIMEOUT(!panel.pinCheckPending(), 10000);
 }
 
@@ -84,24 +86,24 @@ private slots:
         QVERIFY(!panel.pages()->isVisible());
 
         // Only digits are accepted by the field.
-        QTest::keyClicks(panel.pinEdit(), QStringLiteral("12ab"));
-        QCOMPARE(panel.pinEdit()->text(), QStringLiteral("12"));
-        panel.pinEdit()->clear();
+        QTest::keyClicks(panel.pinPage()->edit(), QStringLiteral("12ab"));
+        QCOMPARE(panel.pinPage()->edit()->text(), QStringLiteral("12"));
+        panel.pinPage()->edit()->clear();
 
         typePin(panel, QStringLiteral("135791"));
         QVERIFY(!panel.isUnlocked());
-        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("2 attempts left")), qPrintable(panel.pinMessage()->text()));
-        QVERIFY(panel.pinEdit()->text().isEmpty());
+        QVERIFY2(panel.pinPage()->message()->text().contains(QStringLiteral("2 attempts left")), qPrintable(panel.pinPage()->message()->text()));
+        QVERIFY(panel.pinPage()->edit()->text().isEmpty());
         QVERIFY(panel.grab().save(artifact("technician_pin.png")));
         typePin(panel, QStringLiteral("135792"));
-        QVERIFY(panel.pinMessage()->text().contains(QStringLiteral("1 attempt left")));
+        QVERIFY(panel.pinPage()->message()->text().contains(QStringLiteral("1 attempt left")));
         typePin(panel, QStringLiteral("135793"));
-        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinMessage()->text()));
+        QVERIFY2(panel.pinPage()->message()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinPage()->message()->text()));
 
         now += 30s;
         typePin(panel, kPin);
         QVERIFY(!panel.isUnlocked());
-        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 30")), qPrintable(panel.pinMessage()->text()));
+        QVERIFY2(panel.pinPage()->message()->text().contains(QStringLiteral("locked for 30")), qPrintable(panel.pinPage()->message()->text()));
 
         now += 31s;
         QSignalSpy unlocked(&panel, &TechnicianPanel::unlockedChanged);
@@ -149,7 +151,7 @@ private slots:
             panel.setClock([&now] { return now; });
             panel.setAuth(settings(), state);
             typePin(panel, QStringLiteral("111113")); // the third wrong entry, across the restart
-            QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinMessage()->text()));
+            QVERIFY2(panel.pinPage()->message()->text().contains(QStringLiteral("locked for 60")), qPrintable(panel.pinPage()->message()->text()));
         }
         TechnicianPanel panel(nullptr);
         panel.setClock([&now] { return now; });
@@ -157,7 +159,7 @@ private slots:
         panel.setAuth(settings(), state);
         typePin(panel, kPin);
         QVERIFY(!panel.isUnlocked());
-        QVERIFY2(panel.pinMessage()->text().contains(QStringLiteral("locked for 50")), qPrintable(panel.pinMessage()->text()));
+        QVERIFY2(panel.pinPage()->message()->text().contains(QStringLiteral("locked for 50")), qPrintable(panel.pinPage()->message()->text()));
         now += 50s;
         typePin(panel, kPin);
         QVERIFY(panel.isUnlocked());
@@ -185,10 +187,10 @@ private slots:
         auto change = [&](const QString &old, const QString &next, const QString &again) {
             QTest::mouseClick(panel.changePinButton(), Qt::LeftButton);
             QVERIFY(panel.changePinPage()->isVisible());
-            panel.changePinEdit(0)->setText(old);
-            panel.changePinEdit(1)->setText(next);
-            panel.changePinEdit(2)->setText(again);
-            QTest::mouseClick(panel.changePinOkButton(), Qt::LeftButton);
+            panel.changePinPage()->edit(0)->setText(old);
+            panel.changePinPage()->edit(1)->setText(next);
+            panel.changePinPage()->edit(2)->setText(again);
+            QTest::mouseClick(panel.changePinPage()->okButton(), Qt::LeftButton);
             QTRY_VERIFY_WITH_TIMEOUT(!panel.pinCheckPending(), 10000);
         };
         // Refused, each for its reason, and nothing written.
@@ -203,7 +205,7 @@ private slots:
         };
         for (const Case &c : refused) {
             change(c.old, c.next, c.again);
-            QVERIFY2(panel.changePinMessage()->text().contains(c.reason), qPrintable(panel.changePinMessage()->text()));
+            QVERIFY2(panel.changePinPage()->message()->text().contains(c.reason), qPrintable(panel.changePinPage()->message()->text()));
             QCOMPARE(finished.takeLast().at(0).toBool(), false);
         }
         QFile f(path);
@@ -277,19 +279,16 @@ private slots:
         QSignalSpy saved(&panel, &TechnicianPanel::configSaved);
         QSignalSpy apply(&panel, &TechnicianPanel::applyToPlcRequested);
 
-        QAbstractSpinBox *field = panel.calibrationField(key);
+        QDoubleSpinBox *field = panel.calibrationPage()->field(key);
         QVERIFY2(field, qPrintable(key));
-        if (auto *d = qobject_cast<QDoubleSpinBox *>(field))
-            d->setValue(value);
-        else if (auto *i = qobject_cast<QSpinBox *>(field))
-            i->setValue(static_cast<int>(value));
+        field->setValue(value);
         QVERIFY(field->property("invalid").toBool());
-        QVERIFY2(panel.calibrationMessage()->text().contains(key), qPrintable(panel.calibrationMessage()->text()));
-        QTest::mouseClick(panel.saveButton(), Qt::LeftButton);
-        QTest::mouseClick(panel.applyButton(), Qt::LeftButton);
+        QVERIFY2(panel.calibrationPage()->message()->text().contains(key), qPrintable(panel.calibrationPage()->message()->text()));
+        QTest::mouseClick(panel.calibrationPage()->saveButton(), Qt::LeftButton);
+        QTest::mouseClick(panel.calibrationPage()->applyButton(), Qt::LeftButton);
         QCOMPARE(saved.count(), 0);
         QCOMPARE(apply.count(), 0);
-        QVERIFY(panel.calibrationMessage()->text().contains(key));
+        QVERIFY(panel.calibrationPage()->message()->text().contains(key));
         QVERIFY(f.open(QIODevice::ReadOnly));
         QCOMPARE(f.readAll(), before); // nothing written
         f.close();
@@ -298,16 +297,17 @@ private slots:
             QVERIFY(panel.grab().save(artifact("technician_calibration_refused.png")));
 
         // A valid value: saved atomically with revision + 1 and sent to the PLC.
-        auto *softMax = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q2.soft_max_mm")));
-        auto *velocity = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q3.max_velocity_mm_s")));
-        auto *softMin = qobject_cast<QDoubleSpinBox *>(panel.calibrationField(QStringLiteral("robot.joints.q1.soft_min_deg")));
-        auto *watchdog = qobject_cast<QSpinBox *>(panel.calibrationField(QStringLiteral("plc.watchdog_ms")));
+        QDoubleSpinBox *softMax = panel.calibrationPage()->field(QStringLiteral("robot.joints.q2.soft_max_mm"));
+        QDoubleSpinBox *velocity = panel.calibrationPage()->field(QStringLiteral("robot.joints.q3.max_velocity_mm_s"));
+        QDoubleSpinBox *softMin = panel.calibrationPage()->field(QStringLiteral("robot.joints.q1.soft_min_deg"));
+        QDoubleSpinBox *watchdog = panel.calibrationPage()->field(QStringLiteral("plc.watchdog_ms"));
+        QCOMPARE(watchdog->decimals(), 0); // an integer key
         softMax->setValue(460.5);
         velocity->setValue(25.0);
         softMin->setValue(-170.0);
         watchdog->setValue(250);
-        QVERIFY2(!field->property("invalid").toBool(), qPrintable(panel.calibrationMessage()->text()));
-        QTest::mouseClick(panel.saveButton(), Qt::LeftButton);
+        QVERIFY2(!field->property("invalid").toBool(), qPrintable(panel.calibrationPage()->message()->text()));
+        QTest::mouseClick(panel.calibrationPage()->saveButton(), Qt::LeftButton);
         QCOMPARE(saved.count(), 1);
         auto loaded = sc::drivers::ConfigStore::load(path);
         if (auto *err = std::get_if<sc::drivers::ConfigError>(&loaded))
@@ -327,15 +327,15 @@ private slots:
             configEvent |= e.kind == sc::drivers::EventKind::Config && e.data.value(QStringLiteral("revision")).toInt() == c.revision;
         QVERIFY(configEvent);
 
-        QTest::mouseClick(panel.applyButton(), Qt::LeftButton);
+        QTest::mouseClick(panel.calibrationPage()->applyButton(), Qt::LeftButton);
         QCOMPARE(apply.count(), 1);
         const auto sent = apply.at(0).at(0).value<sc::drivers::Config>();
         QVERIFY(std::abs(sent.robot.joints[1].softMax - 0.4605) < 1e-9);
         QCOMPARE(sent.plc.watchdogMs, 250);
-        panel.showApplyResult(false, QStringLiteral("read-back differs at SOFT_MAX_Q2"));
-        QVERIFY(panel.calibrationMessage()->text().contains(QStringLiteral("NOT applied")));
-        panel.showApplyResult(true, QStringLiteral("58 registers"));
-        QVERIFY(panel.calibrationMessage()->text().contains(QStringLiteral("read back")));
+        panel.calibrationPage()->showApplyResult(false, QStringLiteral("read-back differs at SOFT_MAX_Q2"));
+        QVERIFY(panel.calibrationPage()->message()->text().contains(QStringLiteral("NOT applied")));
+        panel.calibrationPage()->showApplyResult(true, QStringLiteral("58 registers"));
+        QVERIFY(panel.calibrationPage()->message()->text().contains(QStringLiteral("read back")));
         if (QTest::currentDataTag() == QLatin1String("zero velocity"))
             QVERIFY(panel.grab().save(artifact("technician_calibration.png")));
     }
@@ -452,7 +452,7 @@ private slots:
         panel.show();
         QVERIFY(QTest::qWaitForWindowExposed(&panel));
         typePin(panel, kPin);
-        sc::ui::JointPlot *plot = panel.jointPlot();
+        sc::ui::JointPlot *plot = panel.plotsPage();
         const auto t0 = std::chrono::steady_clock::now();
         // 1000 snapshots at 100 Hz (10 s) while the plot is hidden: buffered, not drawn.
         for (int i = 0; i < 1000; ++i) {

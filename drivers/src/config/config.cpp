@@ -229,7 +229,7 @@ core::JointLimits readJoint(const Reader &r, int axis, double travelLo, double t
 core::ToolProfile readTool(const Reader &r, bool usesPico)
 {
     core::ToolProfile t;
-    t.offsetM = r.positive(QStringLiteral("offset_m_mm"), 2000.0) * kMm;
+    t.offsetM = r.positive(QStringLiteral("offset_m_mm"), kToolOffsetMaxMm) * kMm;
     t.minInsertion = r.number(QStringLiteral("min_insertion_mm"), 0.0, 1000.0) * kMm;
     t.usesPico = usesPico;
     r.rejectUnknown({QStringLiteral("offset_m_mm"), QStringLiteral("min_insertion_mm")});
@@ -294,7 +294,7 @@ Config parse(const QJsonObject &root)
 
     const Reader robot = top.object(QStringLiteral("robot"));
     c.robot.railRadius = robot.positive(QStringLiteral("rail_radius_mm"), 5000.0) * kMm;
-    c.robot.rcm = robot.vector3(QStringLiteral("rcm_mm"), 10000.0) * kMm;
+    c.robot.rcm = robot.vector3(QStringLiteral("rcm_mm"), kRcmLimitMm) * kMm;
     const QString tool = robot.string(QStringLiteral("active_tool"));
     if (tool == QLatin1String("endoscope"))
         c.robot.activeTool = core::ToolKind::Endoscope;

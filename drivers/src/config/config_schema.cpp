@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <numbers>
 #include <type_traits>
@@ -207,6 +208,45 @@ QString scalarKeysMarkdown()
     for (const ScalarKeySpec &k : kScalarKeys)
         out += QStringLiteral("| `%1.%2` | %3 | %4 |\n").arg(QLatin1String(k.section), QLatin1String(k.key), QString::fromUtf8(k.description), scalarKeyRange(k));
     return out;
+}
+
+namespace {
+
+template <int I>
+double getRcm(const Config &c) { return c.robot.rcm[I]; }
+template <int I>
+void setRcm(Config &c, double v) { c.robot.rcm[I] = v; }
+template <core::ToolProfile core::RobotParams::*Tool>
+double getOffset(const Config &c) { return (c.robot.*Tool).offsetM; }
+template <core::ToolProfile core::RobotParams::*Tool>
+void setOffset(Config &c, double v) { (c.robot.*Tool).offsetM = v; }
+
+const ScalarKeySpec &scalarKey(const char *section, const char *key)
+{
+    for (const ScalarKeySpec &k : kScalarKeys)
+        if (std::strcmp(k.section, section) == 0 && std::strcmp(k.key, key) == 0)
+            return k;
+    std::abort(); // a key the table does not hold: a programming error caught by every test
+}
+
+} // namespace
+
+std::span<const CalibrationFieldSpec> calibrationFields()
+{
+    using R = core::RobotParams;
+    static const ScalarKeySpec &watchdog = scalarKey("plc", "watchdog_ms");
+    static const std::array fields{
+        CalibrationFieldSpec{"robot.rcm_mm[0]", "RCM", "x", "mm", -kRcmLimitMm, kRcmLimitMm, 3, kMm, &getRcm<0>, &setRcm<0>},
+        CalibrationFieldSpec{"robot.rcm_mm[1]", "RCM", "y", "mm", -kRcmLimitMm, kRcmLimitMm, 3, kMm, &getRcm<1>, &setRcm<1>},
+        CalibrationFieldSpec{"robot.rcm_mm[2]", "RCM", "z", "mm", -kRcmLimitMm, kRcmLimitMm, 3, kMm, &getRcm<2>, &setRcm<2>},
+        CalibrationFieldSpec{"robot.tools.endoscope.offset_m_mm", "Tool offset m", "endoscope", "mm", 0.0,
+                             kToolOffsetMaxMm, 3, kMm, &getOffset<&R::endoscope>, &setOffset<&R::endoscope>},
+        CalibrationFieldSpec{"robot.tools.instrument.offset_m_mm", "Tool offset m", "instrument", "mm", 0.0,
+                             kToolOffsetMaxMm, 3, kMm, &getOffset<&R::instrument>, &setOffset<&R::instrument>},
+        CalibrationFieldSpec{"plc.watchdog_ms", "PLC watchdog", "", "ms", 0.0, 5.0 * watchdog.max, 0, watchdog.scale, watchdog.get,
+                             watchdog.set},
+    };
+    return fields;
 }
 
 QString jointFieldsMarkdown()

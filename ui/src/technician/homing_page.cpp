@@ -1,5 +1,7 @@
 #include "sc/ui/technician/homing_page.h"
 
+#include "repolish.h"
+
 #include "sc/drivers/pico_codec.h"
 
 #include <QGridLayout>
@@ -15,12 +17,6 @@ namespace sc::ui {
 namespace {
 
 const char *const kAxisNames[3] = {"q1", "q2", "q3"};
-
-void repolish(QWidget *w)
-{
-    w->style()->unpolish(w);
-    w->style()->polish(w);
-}
 
 QLabel *makeLamp(const QString &text, QWidget *parent)
 {

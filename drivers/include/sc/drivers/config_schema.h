@@ -5,7 +5,9 @@
 /// teleop.max_tip_speed_mm_s, …): name, unit, member, range and description. The parser and the
 /// writer (config.cpp), the technician's calibration form and the key tables of
 /// docs/configuration.md are all made from these tables (tst_config checks the doc tables).
-/// Keys with a structure of their own (endpoints, strings, arrays, enums) are read by hand.
+/// Keys with a structure of their own (endpoints, strings, arrays, enums) are read by hand; the
+/// numbers among them that the calibration form edits (the RCM, the tool offsets) take their
+/// limits from here too, and the form's fields are calibrationFields().
 
 #include "sc/core/robot_params.h"
 #include "sc/drivers/config.h"
@@ -79,5 +81,27 @@ QStringList scalarKeyNames(const char *section);
 QString scalarKeyRange(const ScalarKeySpec &key);
 /// The Markdown rows of the scalar key table of docs/configuration.md.
 QString scalarKeysMarkdown();
+
+/// The limits of the structured robot keys the parser reads by hand (in the file's unit).
+inline constexpr double kRcmLimitMm = 10000.0;     ///< robot.rcm_mm: each coordinate within ±
+inline constexpr double kToolOffsetMaxMm = 2000.0; ///< robot.tools.*.offset_m_mm: > 0, ≤
+
+/// A number on the technician's calibration form that is not a joint field: the RCM, the tool
+/// offsets, the PLC watchdog. The joint fields follow jointFields().
+struct CalibrationFieldSpec {
+    const char *key;   ///< the key as the configuration check names it: "robot.rcm_mm[0]", "plc.watchdog_ms"
+    const char *row;   ///< the form row it sits in (fields of one row are consecutive): "RCM"
+    const char *caption; ///< the field's name in its row ("x", "endoscope"), empty when alone
+    const char *unit;  ///< "mm", "ms" (one per row)
+    double min, max;   ///< the spin box range in the file's unit (the PLC watchdog's is wider than
+                       ///< its rule, so that the check refuses an entry and says why)
+    int decimals;      ///< 0: an integer field
+    double scale;      ///< memory = shown × scale
+    double (*get)(const Config &);
+    void (*set)(Config &, double);
+};
+
+/// The calibration form's fields besides the joints, row by row.
+std::span<const CalibrationFieldSpec> calibrationFields();
 
 } // namespace sc::drivers
