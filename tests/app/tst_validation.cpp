@@ -33,6 +33,8 @@
 #include <QProcess>
 #include <QSignalSpy>
 #include <QTemporaryDir>
+#include <QHeaderView>
+#include <QScrollBar>
 #include <QTest>
 
 #include <chrono>
@@ -327,6 +329,10 @@ private slots:
         tech->pages()->setCurrentWidget(page);
         QTest::qWait(200);
         QVERIFY(console.window()->grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/console_technician_validation.png")));
+        // With every figure in it the table still shows each column without scrolling sideways.
+        QVERIFY2(!page->resultTable()->horizontalScrollBar()->isVisible(),
+                 qPrintable(QStringLiteral("results table %1 px wide needs %2").arg(page->resultTable()->viewport()->width())
+                                .arg(page->resultTable()->horizontalHeader()->length())));
 
         // The E-stop button during a run: ESTOP on the wire within one loop cycle (the button
         // writes the level through the loop's links at once), the run ends with the reason.

@@ -13,7 +13,7 @@
 #include <QPainter>
 #include <QPlainTextEdit>
 #include <QPushButton>
-#include <QSplitter>
+#include <QTabWidget>
 #include <QTableView>
 #include <QVBoxLayout>
 
@@ -167,50 +167,51 @@ ValidationPage::ValidationPage(QWidget *parent) : QWidget(parent)
     m_directory = new QLabel(this);
     m_directory->setObjectName(QStringLiteral("validationDirectory"));
     m_directory->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    m_directory->setWordWrap(true); // the path on a line of its own when it is long
     root->addWidget(m_directory);
 
-    auto *split = new QSplitter(Qt::Horizontal, this);
-    auto *left = new QSplitter(Qt::Vertical, split);
-    m_log = new QPlainTextEdit(left);
-    m_log->setObjectName(QStringLiteral("validationLog"));
-    m_log->setReadOnly(true);
-    m_log->setMaximumBlockCount(5000);
-    m_log->setPlaceholderText(tr("Progress of the run"));
+    // Results, plots and progress each take the page's whole width: side by side, the table
+    // scrolled sideways and the plot was too small to read at 1280×720.
+    m_views = new QTabWidget(this);
+    m_views->setObjectName(QStringLiteral("validationViews"));
     m_results = new ValidationResultModel(this);
-    m_table = new QTableView(left);
+    m_table = new QTableView(m_views);
     m_table->setObjectName(QStringLiteral("validationResults"));
     m_table->setModel(m_results);
     m_table->setEditTriggers(QAbstractItemView::NoEditTriggers);
     m_table->setSelectionBehavior(QAbstractItemView::SelectRows);
     m_table->verticalHeader()->setVisible(false);
+    // Every column at its contents but the figure's, which takes what is left and wraps: the
+    // verdict column stays in view at 1280×720 (rows grow to their wrapped text).
     m_table->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
-    m_table->horizontalHeader()->setStretchLastSection(true);
-    left->addWidget(m_log);
-    left->addWidget(m_table);
-    left->setStretchFactor(0, 1);
-    left->setStretchFactor(1, 2);
+    m_table->horizontalHeader()->setSectionResizeMode(ValidationResultModel::FigureColumn, QHeaderView::Stretch);
+    m_table->setWordWrap(true);
+    m_table->setTextElideMode(Qt::ElideNone);
+    m_table->verticalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+    m_views->addTab(m_table, tr("Results"));
 
-    auto *right = new QWidget(split);
-    auto *rightLayout = new QVBoxLayout(right);
-    rightLayout->setContentsMargins(0, 0, 0, 0);
+    auto *plots = new QWidget(m_views);
+    auto *plotLayout = new QVBoxLayout(plots);
+    plotLayout->setContentsMargins(0, 0, 0, 0);
     auto *selectorRow = new QHBoxLayout;
-    selectorRow->addWidget(new QLabel(tr("Plot:"), right));
-    m_plotSelector = new QComboBox(right);
+    selectorRow->addWidget(new QLabel(tr("Run:"), plots));
+    m_plotSelector = new QComboBox(plots);
     m_plotSelector->setObjectName(QStringLiteral("validationPlotRun"));
     m_plotSelector->setEnabled(false);
     selectorRow->addWidget(m_plotSelector, 1);
-    rightLayout->addLayout(selectorRow);
-    m_plot = new ValidationPlotView(right);
+    plotLayout->addLayout(selectorRow);
+    m_plot = new ValidationPlotView(plots);
     m_plot->setImage({}, tr("Planned (solid) and measured (dotted) position, velocity and acceleration of every joint appear here after a run."));
-    rightLayout->addWidget(m_plot, 1);
-    split->addWidget(left);
-    split->addWidget(right);
-    split->setStretchFactor(0, 2);
-    split->setStretchFactor(1, 3);
-    split->setSizes({640, 760});
-    left->setSizes({180, 520});
-    m_table->verticalHeader()->setDefaultSectionSize(fontMetrics().height() + 8);
-    root->addWidget(split, 1);
+    plotLayout->addWidget(m_plot, 1);
+    m_views->addTab(plots, tr("Plots"));
+
+    m_log = new QPlainTextEdit(m_views);
+    m_log->setObjectName(QStringLiteral("validationLog"));
+    m_log->setReadOnly(true);
+    m_log->setMaximumBlockCount(5000);
+    m_log->setPlaceholderText(tr("Progress of the run"));
+    m_views->addTab(m_log, tr("Progress"));
+    root->addWidget(m_views, 1);
 
     connect(m_run, &QPushButton::clicked, this, [this] {
         if (m_running)
@@ -258,6 +259,7 @@ void ValidationPage::showStarted(const QString &directory)
     m_status->setText(tr("Running… the robot homes, goes to A and moves to B. Keep the workspace clear."));
     m_directory->setText(tr("Output folder: %1").arg(QDir::toNativeSeparators(directory)));
     m_plot->setImage({}, tr("Running…"));
+    m_views->setCurrentWidget(m_log);
 }
 
 void ValidationPage::appendLog(const QString &line, bool error)
@@ -295,6 +297,8 @@ void ValidationPage::showFinished(int exitCode, const QString &message, const QS
     m_status->setStyleSheet(exitCode == 0 ? QStringLiteral("color: #66bb6a; font-weight: bold;")
                                           : QStringLiteral("color: #ef5350; font-weight: bold;"));
     m_status->setText(text);
+    if (loaded)
+        m_views->setCurrentWidget(m_table);
 }
 
 bool ValidationPage::loadResults(const QString &directory, QString *error)

@@ -112,23 +112,28 @@ QDoubleSpinBox *CalibrationPage::addField(const QString &key, double min, double
 QWidget *CalibrationPage::buildGeometry(QWidget *parent)
 {
     // One row per quantity, its unit in the row's label and each field named beside it: the
-    // numbers themselves carry no suffix, so that the form fits the screen's width.
+    // numbers carry no suffix, and the rows share no columns, so that the form fits 1280×720.
     auto *geometry = new QGroupBox(tr("Geometry"), parent);
-    auto *g = new QGridLayout(geometry);
-    int row = -1, column = 0;
+    auto *g = new QVBoxLayout(geometry);
+    QHBoxLayout *row = nullptr;
     const char *rowName = nullptr;
     for (const drivers::CalibrationFieldSpec &f : drivers::calibrationFields()) {
         if (!rowName || std::strcmp(rowName, f.row) != 0) {
+            if (row)
+                row->addStretch(1);
             rowName = f.row;
-            column = 0;
-            g->addWidget(new QLabel(tr("%1 (%2)").arg(tr(f.row), QLatin1String(f.unit)), geometry), ++row, column++);
+            row = new QHBoxLayout;
+            g->addLayout(row);
+            auto *label = new QLabel(tr("%1 (%2)").arg(tr(f.row), QLatin1String(f.unit)), geometry);
+            label->setMinimumWidth(label->sizeHint().width());
+            row->addWidget(label);
         }
         if (*f.caption)
-            g->addWidget(new QLabel(tr(f.caption), geometry), row, column, Qt::AlignRight);
-        ++column;
-        g->addWidget(addField(QLatin1String(f.key), f.min, f.max, f.decimals, QLatin1String(f.unit), geometry), row, column++);
+            row->addWidget(new QLabel(tr(f.caption), geometry));
+        row->addWidget(addField(QLatin1String(f.key), f.min, f.max, f.decimals, QLatin1String(f.unit), geometry));
     }
-    g->setColumnStretch(g->columnCount(), 1);
+    if (row)
+        row->addStretch(1);
     return geometry;
 }
 

@@ -18,6 +18,7 @@ class QComboBox;
 class QLabel;
 class QPlainTextEdit;
 class QPushButton;
+class QTabWidget;
 class QTableView;
 
 namespace sc::ui {
@@ -102,6 +103,7 @@ public:
     QPlainTextEdit *logView() const { return m_log; }           ///< "validationLog"
     /// Columns: run, item (joint or step or tip), figure, value, tolerance, result.
     QTableView *resultTable() const { return m_table; }         ///< "validationResults"
+    QTabWidget *views() const { return m_views; }               ///< "validationViews": results, plots, progress
     ValidationResultModel *results() const { return m_results; }
     QComboBox *plotSelector() const { return m_plotSelector; }  ///< "validationPlotRun"
     ValidationPlotView *plotView() const { return m_plot; }     ///< "validationPlot"
@@ -125,6 +127,7 @@ private:
     QLabel *m_directory = nullptr;
     QPlainTextEdit *m_log = nullptr;
     QTableView *m_table = nullptr;
+    QTabWidget *m_views = nullptr;
     ValidationResultModel *m_results = nullptr;
     QComboBox *m_plotSelector = nullptr;
     ValidationPlotView *m_plot = nullptr;
