@@ -4,6 +4,7 @@
 // GUI thread really blocked.
 #include "console_system.h"
 #include "merged_input.h"
+#include "test_input.h"
 #include "thread_heartbeat.h"
 
 #include "sc/drivers/control_loop.h"
@@ -33,29 +34,12 @@ Clock::time_point fakeNow()
     return g_now;
 }
 
-/// A source the test sets directly, with the time it says it produced the sample.
-class FakeSource final : public drivers::InputSource {
-public:
-    void set(double x, std::uint32_t buttons, Clock::time_point t)
-    {
-        std::lock_guard lock(m_mutex);
-        m_sample.axes = {x, 0, 0, 0, 0, 0};
-        m_sample.buttons = buttons;
-        m_sample.time = t;
-        ++m_sample.sequence;
-    }
-    drivers::InputSample latest() const override
-    {
-        std::lock_guard lock(m_mutex);
-        return m_sample;
-    }
-    QString name() const override { return QStringLiteral("fake"); }
-    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
-
-private:
-    mutable std::mutex m_mutex;
-    drivers::InputSample m_sample;
-};
+/// A source the test sets directly (tests/drivers/support/test_input.h): x deflected, \a buttons,
+/// made at \a t.
+void setX(testing::TestInput &source, double x, std::uint32_t buttons, Clock::time_point t)
+{
+    source.set({x, 0, 0, 0, 0, 0}, buttons, t);
+}
 
 double ms(Clock::duration d)
 {
@@ -106,13 +90,13 @@ private slots:
         g_now = Clock::time_point(100s);
         app::ThreadHeartbeat heartbeat;
         heartbeat.beat(g_now);
-        FakeSource mouse, keys;
+        testing::TestInput mouse, keys;
         app::MergedInput merged;
         merged.setClock(&fakeNow);
         merged.addDevice(&mouse);
         merged.addLive(&keys, &heartbeat);
-        mouse.set(mouseX, mouseButtons, g_now);
-        keys.set(keysX, keysButtons, g_now);
+        setX(mouse, mouseX, mouseButtons, g_now);
+        setX(keys, keysX, keysButtons, g_now);
         const drivers::InputSample s = merged.latest();
         QVERIFY2(std::abs(s.axes[0] - x) < 1e-12, qPrintable(QString::number(s.axes[0])));
         QCOMPARE(s.buttons, buttons);
@@ -154,16 +138,16 @@ private slots:
         app::ThreadHeartbeat heartbeat; // not started: its beats are injected
         if (beatAgeMs >= 0)
             heartbeat.beat(g_now - std::chrono::milliseconds(beatAgeMs));
-        FakeSource mouse, keys;
+        testing::TestInput mouse, keys;
         app::MergedInput merged;
         merged.setClock(&fakeNow);
         merged.addDevice(&mouse);
         merged.addLive(&keys, &heartbeat);
-        keys.set(keysDeflected ? 0.5 : 0.0, kClutch, g_now - std::chrono::milliseconds(keysAgeMs));
+        setX(keys, keysDeflected ? 0.5 : 0.0, kClutch, g_now - std::chrono::milliseconds(keysAgeMs));
         if (mouseAgeMs >= 0)
-            mouse.set(0.4, kClutch, g_now - std::chrono::milliseconds(mouseAgeMs));
+            setX(mouse, 0.4, kClutch, g_now - std::chrono::milliseconds(mouseAgeMs));
         else
-            mouse.set(0.0, 0, g_now - 10s);
+            setX(mouse, 0.0, 0, g_now - 10s);
         const drivers::InputSample s = merged.latest();
         QCOMPARE(ms(g_now - s.time), double(ageMs));
         QCOMPARE(s.liveSource, live);

@@ -11,6 +11,7 @@
 #include "sc/drivers/plc_simulator.h"
 #include "sc/drivers/keyboard_jog_input.h"
 
+#include "loop_rig.h"
 #include "merged_input.h"
 #include "thread_heartbeat.h"
 
@@ -29,32 +30,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-/// An input the test sets directly: a 3D mouse whose samples carry their own time.
-class TestInput final : public drivers::InputSource {
-public:
-    void set(const std::array<double, 6> &axes, std::uint32_t buttons,
-             std::chrono::steady_clock::time_point t = std::chrono::steady_clock::now())
-    {
-        std::lock_guard lock(m_mutex);
-        m_sample.axes = axes;
-        m_sample.buttons = buttons;
-        m_sample.time = t;
-        ++m_sample.sequence;
-    }
-    drivers::InputSample latest() const override
-    {
-        std::lock_guard lock(m_mutex);
-        return m_sample;
-    }
-    QString name() const override { return QStringLiteral("test input"); }
-    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
-
-private:
-    mutable std::mutex m_mutex;
-    drivers::InputSample m_sample;
-};
-
-constexpr std::uint32_t kClutch = 1u << 0;
+using testing::kClutch;
 
 std::array<std::int32_t, 3> wireTargets(const drivers::PlcSimulator &sim)
 {
@@ -72,59 +48,18 @@ bool wireStreaming(const drivers::PlcSimulator &sim)
 class TestControlLoop : public QObject {
     Q_OBJECT
 
-    struct Rig {
-        drivers::Config config;
-        std::unique_ptr<drivers::PlcSimulator> plcSim;
-        std::unique_ptr<drivers::PicoSimulator> picoSim;
-        std::unique_ptr<drivers::PlcClient> plc;
-        std::unique_ptr<drivers::PicoClient> pico;
-        drivers::EventLog log;
-        TestInput input;
-        std::unique_ptr<drivers::ControlLoop> loop;
-        ~Rig()
-        {
-            if (loop)
-                loop->stop();
-            if (plc)
-                plc->stop();
-            if (pico)
-                pico->shutdown();
-            if (picoSim)
-                picoSim->stop();
-            if (plcSim)
-                plcSim->stop();
-        }
-        core::SystemState state() const { return loop->latest().state; }
-    };
+    using Rig = testing::LoopRig;
 
-    /// Simulators, clients and loop, driven to Teleoperation at the reference point A.
+    /// Simulators, clients and loop (tests/drivers/support/loop_rig.h).
     std::unique_ptr<Rig> makeRig(bool instrument, int loopHz = 100)
     {
-        auto rig = std::make_unique<Rig>();
-        rig->config = drivers::ConfigStore::defaults();
-        rig->config.teleop.loopHz = loopHz;
-        rig->config.plc.cycleHz = 250;
-        rig->config.robot.activeTool = instrument ? core::ToolKind::Instrument : core::ToolKind::Endoscope;
-        rig->plcSim = std::make_unique<drivers::PlcSimulator>();
-        if (!rig->plcSim->start())
-            return nullptr;
-        rig->config.plc.endpoint = {QStringLiteral("127.0.0.1"), rig->plcSim->port()};
-        drivers::PicoSimulatorOptions po;
-        po.token = rig->config.pico.token;
-        rig->picoSim = std::make_unique<drivers::PicoSimulator>(po);
-        if (!rig->picoSim->start())
-            return nullptr;
-        rig->config.pico.endpoint = {QStringLiteral("127.0.0.1"), rig->picoSim->port()};
-        rig->plc = std::make_unique<drivers::PlcClient>(rig->config.plc, rig->config.robot);
-        if (!rig->plc->configure().ok || !rig->plc->activate().ok)
-            return nullptr;
-        rig->pico = std::make_unique<drivers::PicoClient>(rig->config.pico);
-        if (!rig->pico->configure().ok || (instrument && !rig->pico->activate().ok))
-            return nullptr;
-        rig->loop = std::make_unique<drivers::ControlLoop>(rig->config, rig->plc.get(), rig->pico.get(), &rig->log);
-        rig->loop->setInput(&rig->input);
-        rig->input.set({}, 0);
-        rig->loop->start();
+        testing::LoopRigOptions o;
+        o.instrument = instrument;
+        o.loopHz = loopHz;
+        QString error;
+        auto rig = Rig::start(o, &error);
+        if (!rig)
+            qWarning("%s", qPrintable(error));
         return rig;
     }
 
@@ -132,19 +67,7 @@ class TestControlLoop : public QObject {
     bool toTeleop(Rig &r, bool atA = true)
     {
         using S = core::SystemState;
-        auto waitState = [&](S s, int ms) {
-            const bool ok = QTest::qWaitFor([&] { return r.state() == s; }, ms);
-            if (!ok)
-                qWarning("waiting for %s, still %s", core::describe(s), core::describe(r.state()));
-            return ok;
-        };
-        if (!waitState(S::Connected, 10000))
-            return false;
-        r.loop->request(core::Request::Enable);
-        if (!waitState(S::Enabled, 5000))
-            return false;
-        r.loop->request(core::Request::Home);
-        if (!waitState(S::Ready, 30000))
+        if (!r.enableAndHome())
             return false;
         if (atA) {
             const core::IkResult a = r.loop->kinematics().inverse(r.config.validation.from, core::LimitSet::Soft);
@@ -152,11 +75,11 @@ class TestControlLoop : public QObject {
             m.target = a.q;
             if (!r.loop->requestMove(m))
                 return false;
-            if (!waitState(S::Moving, 5000) || !waitState(S::Ready, 60000))
+            if (!r.waitState(S::Moving, 5000) || !r.waitState(S::Ready, 60000))
                 return false;
         }
         r.loop->request(core::Request::EngageTeleop);
-        return waitState(S::Teleoperation, 5000);
+        return r.waitState(S::Teleoperation, 5000);
     }
 
 private slots:

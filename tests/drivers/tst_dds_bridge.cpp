@@ -6,6 +6,7 @@
 // Loopback only: the bridge's Cyclone configuration pins 127.0.0.1 without multicast (works with
 // only lo, e.g. a chroot); the domain id comes from the pid so parallel runs do not cross-talk.
 #include "sc/drivers/control_loop.h"
+#include "loop_rig.h"
 #include "sc/drivers/dds_bridge.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/plc_client.h"
@@ -39,31 +40,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-class TestInput final : public drivers::InputSource {
-public:
-    void set(std::uint32_t buttons)
-    {
-        std::lock_guard lock(m_mutex);
-        m_sample.buttons = buttons;
-        m_sample.time = std::chrono::steady_clock::now();
-        ++m_sample.sequence;
-    }
-    drivers::InputSample latest() const override
-    {
-        std::lock_guard lock(m_mutex);
-        drivers::InputSample s = m_sample;
-        s.time = std::chrono::steady_clock::now(); // a live device at rest
-        return s;
-    }
-    QString name() const override { return QStringLiteral("test input"); }
-    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
-
-private:
-    mutable std::mutex m_mutex;
-    drivers::InputSample m_sample;
-};
-
-constexpr std::uint32_t kClutch = 1u << 0;
+using testing::kClutch;
 
 Eigen::Vector3d imageActual(const drivers::PlcSimulator &sim)
 {
@@ -100,30 +77,19 @@ char kQ3[] = "q3_insertion";
 class TestDdsBridge : public QObject {
     Q_OBJECT
 
-    drivers::Config m_config;
-    std::unique_ptr<drivers::PlcSimulator> m_sim;
-    std::unique_ptr<drivers::PlcClient> m_plc;
-    drivers::EventLog m_log;
-    TestInput m_input;
-    std::unique_ptr<drivers::ControlLoop> m_loop;
+    std::unique_ptr<testing::LoopRig> m_rig; ///< simulated PLC, client and loop (no Pico)
     std::unique_ptr<drivers::DdsBridge> m_bridge;
     int m_domain = 0;
     dds_entity_t m_participant = 0;
     dds_entity_t m_measuredJs = 0, m_servoJp = 0, m_stateCommand = 0, m_operatingState = 0, m_reliableJs = 0, m_linkHealth = 0,
                  m_measuredCp = 0;
 
-    core::SystemState state() const { return m_loop->latest().state; }
-    bool waitState(core::SystemState s, int ms)
-    {
-        const bool ok = QTest::qWaitFor([&] { return state() == s; }, ms);
-        if (!ok)
-            qWarning("waiting for %s, still %s (%s)", core::describe(s), core::describe(state()), qPrintable(m_loop->latest().faultText));
-        return ok;
-    }
+    core::SystemState state() const { return m_rig->state(); }
+    bool waitState(core::SystemState s, int ms) { return m_rig->waitState(s, ms); }
 
     dds_entity_t topic(const dds_topic_descriptor_t *desc, const char *name)
     {
-        return dds_create_topic(m_participant, desc, drivers::DdsBridge::topicName(m_config.dds.ns, name).c_str(), nullptr, nullptr);
+        return dds_create_topic(m_participant, desc, drivers::DdsBridge::topicName(m_rig->config.dds.ns, name).c_str(), nullptr, nullptr);
     }
 
     /// Writes one servo_jp (named joints).
@@ -181,7 +147,7 @@ class TestDdsBridge : public QObject {
                 QTest::qWait(2);
         }
         if (imageAfter)
-            *imageAfter = imageActual(*m_sim);
+            *imageAfter = imageActual(*m_rig->plcSim);
         return got;
     }
 
@@ -189,24 +155,20 @@ private slots:
     void initTestCase()
     {
         m_domain = 1 + static_cast<int>(::getpid() % 200);
-        m_config = drivers::ConfigStore::defaults();
-        m_config.teleop.loopHz = 250;
-        m_config.plc.cycleHz = 250;
-        m_config.dds.enabled = true;
-        m_config.dds.domainId = m_domain;
-        m_config.dds.acceptCommands = true;
-        m_config.dds.rateHz = 100;
-        m_sim = std::make_unique<drivers::PlcSimulator>();
-        QVERIFY(m_sim->start());
-        m_config.plc.endpoint = {QStringLiteral("127.0.0.1"), m_sim->port()};
-        m_plc = std::make_unique<drivers::PlcClient>(m_config.plc, m_config.robot);
-        QVERIFY(m_plc->configure().ok && m_plc->activate().ok);
-        m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), nullptr, &m_log);
-        m_loop->setInput(&m_input);
-        m_input.set(0);
-        m_loop->start();
-        m_bridge = std::make_unique<drivers::DdsBridge>(m_config, m_loop.get(), &m_log);
+        testing::LoopRigOptions o;
+        o.pico = false;
+        o.loopHz = 250;
+        o.configure = [this](drivers::Config &c) {
+            c.dds.enabled = true;
+            c.dds.domainId = m_domain;
+            c.dds.acceptCommands = true;
+            c.dds.rateHz = 100;
+        };
         QString error;
+        m_rig = testing::LoopRig::start(o, &error);
+        QVERIFY2(m_rig, qPrintable(error));
+        m_rig->input.setHeld(true); // a live device at rest
+        m_bridge = std::make_unique<drivers::DdsBridge>(m_rig->config, m_rig->loop.get(), &m_rig->log);
         QVERIFY2(m_bridge->start(&error), qPrintable(error));
 
         // The test's own participant in the bridge's domain, with ROS 2's names and QoS.
@@ -232,11 +194,7 @@ private slots:
                 && m_measuredCp > 0);
 
         // Drives on and homed through the loop, as the operator would.
-        QVERIFY(waitState(core::SystemState::Connected, 10000));
-        m_loop->request(core::Request::Enable);
-        QVERIFY(waitState(core::SystemState::Enabled, 5000));
-        m_loop->request(core::Request::Home);
-        QVERIFY(waitState(core::SystemState::Ready, 30000));
+        QVERIFY(m_rig->enableAndHome());
     }
 
     void cleanupTestCase()
@@ -245,12 +203,7 @@ private slots:
             dds_delete(m_participant);
         if (m_bridge)
             m_bridge->stop();
-        if (m_loop)
-            m_loop->stop();
-        if (m_plc)
-            m_plc->stop();
-        if (m_sim)
-            m_sim->stop();
+        m_rig.reset();
     }
 
     void topicsAndQosAsRos2()
@@ -361,7 +314,7 @@ private slots:
     {
         // With the instrument, the wrist and the jaw are published too (here a second bridge in
         // the same domain under another namespace, on a loop without links: announcements only).
-        drivers::Config c = m_config;
+        drivers::Config c = m_rig->config;
         c.robot.activeTool = core::ToolKind::Instrument;
         c.dds.ns = QStringLiteral("instrument_console");
         c.dds.acceptCommands = false;
@@ -410,7 +363,7 @@ private slots:
         std::mutex imagesMutex;
         std::vector<Eigen::Vector3d> images;
         images.reserve(20000);
-        const auto watch = connect(m_plc.get(), &drivers::PlcClient::snapshotUpdated, m_plc.get(),
+        const auto watch = connect(m_rig->plc.get(), &drivers::PlcClient::snapshotUpdated, m_rig->plc.get(),
                                    [&](const drivers::PlcSnapshot &snap) {
                                        std::lock_guard lock(imagesMutex);
                                        if (snap.valid && images.size() < 20000)
@@ -419,19 +372,19 @@ private slots:
         // A second process reads measured_js too, over loopback with the bridge's configuration.
         QProcess probe;
         QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-        env.insert(QStringLiteral("CYCLONEDDS_URI"), QString::fromUtf8(drivers::DdsBridge::cycloneConfigXml(m_config.dds.interface)));
+        env.insert(QStringLiteral("CYCLONEDDS_URI"), QString::fromUtf8(drivers::DdsBridge::cycloneConfigXml(m_rig->config.dds.interface)));
         probe.setProcessEnvironment(env);
         probe.start(QStringLiteral(SURGEON_DDS_PROBE),
-                    {QString::number(m_domain), QString::fromStdString(drivers::DdsBridge::topicName(m_config.dds.ns, "measured_js")),
+                    {QString::number(m_domain), QString::fromStdString(drivers::DdsBridge::topicName(m_rig->config.dds.ns, "measured_js")),
                      QStringLiteral("150"), QStringLiteral("20000")});
         QVERIFY(probe.waitForStarted());
         QTest::qWait(500); // let it discover the bridge before the robot moves
-        const core::Kinematics &kin = m_loop->kinematics();
-        const core::IkResult a = kin.inverse(m_config.validation.from, core::LimitSet::Soft);
+        const core::Kinematics &kin = m_rig->loop->kinematics();
+        const core::IkResult a = kin.inverse(m_rig->config.validation.from, core::LimitSet::Soft);
         QCOMPARE(a.status, core::KinematicsStatus::Ok);
         drivers::MoveRequest move;
         move.target = a.q;
-        QVERIFY(m_loop->requestMove(move));
+        QVERIFY(m_rig->loop->requestMove(move));
         QVERIFY(waitState(core::SystemState::Moving, 5000));
         std::vector<Eigen::Vector3d> received;
         while (state() == core::SystemState::Moving && received.size() < 5000) {
@@ -494,7 +447,7 @@ private slots:
                 dds_return_loan(m_measuredCp, samples, n);
             QTest::qWait(10);
         }
-        const Eigen::Vector3d tip = kin.forward(imageAtRest).tip - m_config.robot.rcm;
+        const Eigen::Vector3d tip = kin.forward(imageAtRest).tip - m_rig->config.robot.rcm;
         QVERIFY2((p - tip).norm() < 1e-5, qPrintable(QStringLiteral("measured_cp %1 %2 %3").arg(p[0]).arg(p[1]).arg(p[2])));
         QCOMPARE(frame, QByteArray("rcm"));
     }
@@ -502,23 +455,23 @@ private slots:
     void servoJpRefusedWithoutTheGrant()
     {
         QCOMPARE(state(), core::SystemState::Ready);
-        QVERIFY(!m_loop->remoteGranted());
-        const Eigen::Vector3d target0 = wireTargets(*m_sim);
-        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        QVERIFY(!m_rig->loop->remoteGranted());
+        const Eigen::Vector3d target0 = wireTargets(*m_rig->plcSim);
+        const Eigen::Vector3d q0 = m_rig->loop->latest().measuredQ;
         const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.05, 0.0, 0.005);
         const auto refusedBefore = m_bridge->stats().servoRefused;
         streamServoJp(goal, 1300);
         QTRY_VERIFY(m_bridge->stats().servoRefused - refusedBefore >= 100);
         QCOMPARE(state(), core::SystemState::Ready);
-        QVERIFY((wireTargets(*m_sim) - target0).norm() < 1e-9);
-        QVERIFY((m_loop->latest().measuredQ - q0).norm() < 1e-4);
+        QVERIFY((wireTargets(*m_rig->plcSim) - target0).norm() < 1e-9);
+        QVERIFY((m_rig->loop->latest().measuredQ - q0).norm() < 1e-4);
         // Logged: the first refusal in full, then a count once a second (not one line each).
-        const int lines = countEvents(m_log, QStringLiteral("remote servo command refused"));
+        const int lines = countEvents(m_rig->log, QStringLiteral("remote servo command refused"));
         QVERIFY2(lines >= 2 && lines <= 3, qPrintable(QString::number(lines)));
-        QCOMPARE(countEvents(m_log, QStringLiteral("servo_jp: the operator has not granted remote control")), lines);
-        QVERIFY(countEvents(m_log, QStringLiteral("more in the last")) >= 1);
+        QCOMPARE(countEvents(m_rig->log, QStringLiteral("servo_jp: the operator has not granted remote control")), lines);
+        QVERIFY(countEvents(m_rig->log, QStringLiteral("more in the last")) >= 1);
         // And the Remote grant itself needs dds.accept_commands (it is on here).
-        drivers::Config off = m_config;
+        drivers::Config off = m_rig->config;
         off.dds.acceptCommands = false;
         drivers::ControlLoop other(off, nullptr, nullptr, nullptr);
         QVERIFY(!other.setRemoteGrant(true));
@@ -528,8 +481,8 @@ private slots:
     void servoJpFollowedWithTheGrant()
     {
         QCOMPARE(state(), core::SystemState::Ready);
-        QVERIFY(m_loop->setRemoteGrant(true));
-        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        QVERIFY(m_rig->loop->setRemoteGrant(true));
+        const Eigen::Vector3d q0 = m_rig->loop->latest().measuredQ;
         const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.03, -0.004, 0.004);
         // The stream engages teleoperation through the supervisor (origin dds), then the robot follows.
         QElapsedTimer t;
@@ -538,55 +491,55 @@ private slots:
         while (t.elapsed() < 5000 && !reached) {
             sendServoJp(goal);
             QTest::qWait(10);
-            reached = state() == core::SystemState::Teleoperation && (m_loop->latest().measuredQ - goal).cwiseAbs().maxCoeff() < 2e-4;
+            reached = state() == core::SystemState::Teleoperation && (m_rig->loop->latest().measuredQ - goal).cwiseAbs().maxCoeff() < 2e-4;
         }
         QVERIFY2(reached, qPrintable(QStringLiteral("state %1, measured %2 %3 %4")
                                          .arg(QLatin1String(core::describe(state())))
-                                         .arg(m_loop->latest().measuredQ[0]).arg(m_loop->latest().measuredQ[1]).arg(m_loop->latest().measuredQ[2])));
-        QTRY_VERIFY(countEvents(m_log, QStringLiteral("engage teleoperation by dds: accepted")) >= 1);
-        QVERIFY(m_loop->latest().remoteDriving);
+                                         .arg(m_rig->loop->latest().measuredQ[0]).arg(m_rig->loop->latest().measuredQ[1]).arg(m_rig->loop->latest().measuredQ[2])));
+        QTRY_VERIFY(countEvents(m_rig->log, QStringLiteral("engage teleoperation by dds: accepted")) >= 1);
+        QVERIFY(m_rig->loop->latest().remoteDriving);
         // A target outside the soft limits is refused: the robot stays where it is.
         const auto refused = m_bridge->stats().servoRefused;
         Eigen::Vector3d outside = goal;
-        outside[2] = m_config.robot.joints[2].softMax + 0.01;
+        outside[2] = m_rig->config.robot.joints[2].softMax + 0.01;
         streamServoJp(outside, 200);
         QVERIFY(m_bridge->stats().servoRefused > refused);
-        QVERIFY((wireTargets(*m_sim) - goal).norm() < 1e-5);
+        QVERIFY((wireTargets(*m_rig->plcSim) - goal).norm() < 1e-5);
     }
 
     void staleServoStreamHolds()
     {
         QCOMPARE(state(), core::SystemState::Teleoperation);
-        const Eigen::Vector3d q0 = m_loop->latest().measuredQ;
+        const Eigen::Vector3d q0 = m_rig->loop->latest().measuredQ;
         const Eigen::Vector3d goal = q0 + Eigen::Vector3d(0.0, 0.0, -0.02);
         // One target far away, then silence: the robot starts towards it and stops once the
         // stream is 100 ms old, well short of the 20 mm (at most 3 mm/s · … of travel).
         sendServoJp(goal);
         QTest::qWait(250);
-        const drivers::ControlSnapshot held = m_loop->latest();
+        const drivers::ControlSnapshot held = m_rig->loop->latest();
         QCOMPARE(held.holdReason, QStringLiteral("remote servo stream stale: holding"));
-        const Eigen::Vector3d targetHeld = wireTargets(*m_sim);
+        const Eigen::Vector3d targetHeld = wireTargets(*m_rig->plcSim);
         QTest::qWait(300);
-        QVERIFY((wireTargets(*m_sim) - targetHeld).norm() < 1e-9);
+        QVERIFY((wireTargets(*m_rig->plcSim) - targetHeld).norm() < 1e-9);
         QVERIFY2(std::abs(targetHeld[2] - q0[2]) < 0.015, qPrintable(QString::number(targetHeld[2] - q0[2])));
         QCOMPARE(state(), core::SystemState::Teleoperation);
         // Fresh again: it moves again.
         streamServoJp(q0, 300);
-        QVERIFY((wireTargets(*m_sim) - targetHeld).norm() > 1e-5);
+        QVERIFY((wireTargets(*m_rig->plcSim) - targetHeld).norm() > 1e-5);
     }
 
     void clutchRevokesTheGrant()
     {
         QCOMPARE(state(), core::SystemState::Teleoperation);
-        QVERIFY(m_loop->remoteGranted());
-        m_input.set(kClutch);
+        QVERIFY(m_rig->loop->remoteGranted());
+        m_rig->input.setButtons(kClutch);
         QVERIFY(waitState(core::SystemState::Ready, 1000));
-        QVERIFY(!m_loop->remoteGranted());
-        QTRY_VERIFY(countEvents(m_log, QStringLiteral("remote control revoked: the operator pressed the clutch")) >= 1);
-        m_input.set(0);
+        QVERIFY(!m_rig->loop->remoteGranted());
+        QTRY_VERIFY(countEvents(m_rig->log, QStringLiteral("remote control revoked: the operator pressed the clutch")) >= 1);
+        m_rig->input.setButtons(0);
         // Without the grant the stream is refused again; nothing re-engages.
         const auto refused = m_bridge->stats().servoRefused;
-        streamServoJp(m_loop->latest().measuredQ, 300);
+        streamServoJp(m_rig->loop->latest().measuredQ, 300);
         QVERIFY(m_bridge->stats().servoRefused > refused);
         QCOMPARE(state(), core::SystemState::Ready);
     }
@@ -594,7 +547,7 @@ private slots:
     void estopAlwaysAccepted()
     {
         QCOMPARE(state(), core::SystemState::Ready);
-        QVERIFY(!m_loop->remoteGranted());
+        QVERIFY(!m_rig->loop->remoteGranted());
         // Without the grant: enable refused, estop accepted.
         const auto refused = m_bridge->stats().commandsRefused;
         sendStateCommand("disable");
@@ -602,12 +555,12 @@ private slots:
         QCOMPARE(state(), core::SystemState::Ready);
         sendStateCommand("estop");
         QVERIFY(waitState(core::SystemState::EStop, 1000));
-        QVERIFY(m_sim->holdingRegisters()[drivers::icd::hr::Cmd] & drivers::icd::cmd::Estop);
-        QTRY_COMPARE(countEvents(m_log, QStringLiteral("remote state_command accepted: estop")), 1);
-        QTRY_VERIFY(countEvents(m_log, QStringLiteral("E-stop by dds: accepted")) >= 1); // the reporter thread writes it
+        QVERIFY(m_rig->plcSim->holdingRegisters()[drivers::icd::hr::Cmd] & drivers::icd::cmd::Estop);
+        QTRY_COMPARE(countEvents(m_rig->log, QStringLiteral("remote state_command accepted: estop")), 1);
+        QTRY_VERIFY(countEvents(m_rig->log, QStringLiteral("E-stop by dds: accepted")) >= 1); // the reporter thread writes it
         // The grant cannot outlive an E-stop.
-        QVERIFY(m_loop->setRemoteGrant(true));
-        QTRY_VERIFY_WITH_TIMEOUT(!m_loop->remoteGranted(), 500);
+        QVERIFY(m_rig->loop->setRemoteGrant(true));
+        QTRY_VERIFY_WITH_TIMEOUT(!m_rig->loop->remoteGranted(), 500);
     }
 };
 

@@ -3,6 +3,7 @@
 // against links the test implements (RobotLink, WristLink) through every phase of a session:
 // idle, enable, refused requests, a planned move, teleoperation with the clutch held and the wrist
 // streamed, the remote (DDS) servo with the operator's grant, refused stream targets, a fault, an E-stop.
+#include "test_input.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 
@@ -163,31 +164,6 @@ private:
     std::atomic<std::uint64_t> m_sets{0};
 };
 
-class TestInput final : public drivers::InputSource {
-public:
-    void set(const std::array<double, 6> &axes, std::uint32_t buttons)
-    {
-        std::lock_guard lock(m_mutex);
-        m_sample.axes = axes;
-        m_sample.buttons = buttons;
-        m_sample.time = std::chrono::steady_clock::now();
-        ++m_sample.sequence;
-    }
-    drivers::InputSample latest() const override
-    {
-        std::lock_guard lock(m_mutex);
-        drivers::InputSample s = m_sample;
-        s.time = std::chrono::steady_clock::now(); // held on purpose, like the keyboard jog
-        return s;
-    }
-    QString name() const override { return QStringLiteral("test input"); }
-    drivers::InputLinkState state() const override { return drivers::InputLinkState::Connected; }
-
-private:
-    mutable std::mutex m_mutex;
-    drivers::InputSample m_sample;
-};
-
 } // namespace
 
 class TestLoopAllocations : public QObject {
@@ -215,7 +191,8 @@ private slots:
         config.dds.acceptCommands = true;                      // the remote servo phase (docs/dds.md)
         TestRobot robot;
         TestWrist wrist;
-        TestInput input;
+        testing::TestInput input;
+        input.setHeld(true); // held on purpose, like the keyboard jog
         drivers::EventLog log;
         drivers::ControlLoop loop(config, &robot, &wrist, &log);
         loop.setInput(&input);
