@@ -30,6 +30,8 @@
 #include <limits>
 #include <mutex>
 #include <numbers>
+#include <span>
+#include <type_traits>
 
 namespace sc::app {
 namespace {
@@ -108,15 +110,31 @@ const char *quantityName(ScenarioQuantity q)
     return "?";
 }
 
-bool isAction(ScenarioOp op)
+bool isTipQuantity(ScenarioQuantity q)
 {
-    switch (op) {
-    case ScenarioOp::Enable: case ScenarioOp::Disable: case ScenarioOp::Home: case ScenarioOp::MoveTo:
-    case ScenarioOp::Engage: case ScenarioOp::Disengage: case ScenarioOp::EStop: case ScenarioOp::Reset:
-        return true;
-    default:
-        return false;
-    }
+    return q == ScenarioQuantity::TipX || q == ScenarioQuantity::TipY || q == ScenarioQuantity::TipZ
+           || q == ScenarioQuantity::TipNorm;
+}
+
+std::optional<ScenarioQuantity> quantityFromName(const QString &name)
+{
+    for (const QuantityName &n : kQuantities)
+        if (name == QLatin1String(n.name))
+            return n.quantity;
+    return std::nullopt;
+}
+
+/// Actions are requests to the control loop: the runner waits for the decision on them, and
+/// only they may be followed by `expect refused`.
+template <typename Step>
+inline constexpr bool kIsAction = std::is_same_v<Step, EnableStep> || std::is_same_v<Step, DisableStep>
+                                  || std::is_same_v<Step, HomeStep> || std::is_same_v<Step, MoveToStep>
+                                  || std::is_same_v<Step, EngageStep> || std::is_same_v<Step, DisengageStep>
+                                  || std::is_same_v<Step, EStopStep> || std::is_same_v<Step, ResetStep>;
+
+bool isAction(const StepKind &kind)
+{
+    return std::visit([](const auto &step) { return kIsAction<std::decay_t<decltype(step)>>; }, kind);
 }
 
 QString mmText(const Eigen::Vector3d &p)
@@ -127,13 +145,24 @@ QString mmText(const Eigen::Vector3d &p)
         .arg(p.z() / kMm, 0, 'f', 2);
 }
 
-/// Line parser: one instance per line, reports the first problem.
+// --- parser ---------------------------------------------------------------------------------
+
+/// The tokens of one line and the first problem found in them.
 class LineParser {
 public:
-    LineParser(const QStringList &tokens) : m_tokens(tokens) {}
+    explicit LineParser(const QStringList &tokens) : m_tokens(tokens) {}
 
     QString error;
 
+    /// Sets the error: `return p.fail(…);` from a parse function.
+    std::nullopt_t fail(const QString &message)
+    {
+        error = message;
+        return std::nullopt;
+    }
+    /// The usage the arity errors of count() show (the command table's).
+    void setUsage(const char *usage) { m_usage = usage; }
+    bool count(int min, int max) { return count(min, max, m_usage); }
     bool count(int min, int max, const char *usage)
     {
         const int args = static_cast<int>(m_tokens.size()) - 1;
@@ -151,21 +180,17 @@ public:
     {
         bool ok = false;
         const double v = m_tokens[i].toDouble(&ok);
-        if (!ok || !std::isfinite(v)) {
-            error = QStringLiteral("%1 '%2' is not a number").arg(QLatin1String(what), quoteInput(m_tokens[i]));
-            return std::nullopt;
-        }
+        if (!ok || !std::isfinite(v))
+            return fail(QStringLiteral("%1 '%2' is not a number").arg(QLatin1String(what), quoteInput(m_tokens[i])));
         return v;
     }
     std::optional<int> milliseconds(int i, const char *what)
     {
         bool ok = false;
         const qlonglong v = m_tokens[i].toLongLong(&ok);
-        if (!ok || v < 0 || v > 3'600'000) {
-            error = QStringLiteral("%1 '%2' is not a whole number of milliseconds in 0..3600000")
-                        .arg(QLatin1String(what), quoteInput(m_tokens[i]));
-            return std::nullopt;
-        }
+        if (!ok || v < 0 || v > 3'600'000)
+            return fail(QStringLiteral("%1 '%2' is not a whole number of milliseconds in 0..3600000")
+                            .arg(QLatin1String(what), quoteInput(m_tokens[i])));
         return static_cast<int>(v);
     }
     std::optional<bool> onOff(int i)
@@ -174,15 +199,13 @@ public:
             return true;
         if (m_tokens[i] == QLatin1String("off"))
             return false;
-        error = QStringLiteral("'%1': expected on or off").arg(quoteInput(m_tokens[i]));
-        return std::nullopt;
+        return fail(QStringLiteral("'%1': expected on or off").arg(quoteInput(m_tokens[i])));
     }
     std::optional<core::SystemState> state(int i)
     {
         if (auto s = stateFromName(m_tokens[i]))
             return s;
-        error = QStringLiteral("unknown state '%1' (states: %2)").arg(quoteInput(m_tokens[i]), QLatin1String(kStateList));
-        return std::nullopt;
+        return fail(QStringLiteral("unknown state '%1' (states: %2)").arg(quoteInput(m_tokens[i]), QLatin1String(kStateList)));
     }
     std::optional<Eigen::Vector3d> pointMm(int first)
     {
@@ -195,371 +218,470 @@ public:
         }
         return p;
     }
+    /// The tokens from \a first on, joined by single spaces (the free-text expectations).
+    QString rest(int first) const { return QStringList(m_tokens.mid(first)).join(QLatin1Char(' ')); }
     const QString &at(int i) const { return m_tokens[i]; }
     int size() const { return static_cast<int>(m_tokens.size()); }
 
 private:
     const QStringList &m_tokens;
+    const char *m_usage = "";
 };
 
-/// Parses one line (not an input sample) into \a step. False with \a error set on a mistake.
-bool parseCommand(const QStringList &t, ScenarioStep &step, QString &error)
+/// Parses the arguments of one command (their number already checked, unless kFreeArity).
+using ParseFn = std::optional<StepKind> (*)(LineParser &);
+
+/// The arguments are checked by the parse function itself (free text, its own message).
+constexpr int kFreeArity = -1;
+
+/// One row of a command table: adding a command is a row, a step struct and a Runner handler.
+struct CommandSpec {
+    const char *keyword;
+    int minArgs, maxArgs; ///< tokens after the command word (for an expectation: after "expect")
+    ParseFn parse;
+    const char *usage;    ///< shown by the arity errors
+    const char *summary;  ///< one line for scenarioCommands()
+};
+
+const CommandSpec *findCommand(std::span<const CommandSpec> table, const QString &keyword)
 {
-    LineParser p(t);
-    const QString &cmd = t[0];
-    auto done = [&](bool ok) {
-        if (!ok)
-            error = p.error;
-        return ok;
-    };
-    if (cmd == QLatin1String("enable") || cmd == QLatin1String("disable") || cmd == QLatin1String("engage")
-        || cmd == QLatin1String("disengage") || cmd == QLatin1String("estop") || cmd == QLatin1String("reset")
-        || cmd == QLatin1String("mark")) {
-        step.op = cmd == QLatin1String("enable")      ? ScenarioOp::Enable
-                : cmd == QLatin1String("disable")     ? ScenarioOp::Disable
-                : cmd == QLatin1String("engage")      ? ScenarioOp::Engage
-                : cmd == QLatin1String("disengage")   ? ScenarioOp::Disengage
-                : cmd == QLatin1String("estop")       ? ScenarioOp::EStop
-                : cmd == QLatin1String("reset")       ? ScenarioOp::Reset
-                                                      : ScenarioOp::Mark;
-        return done(p.count(0, 0, qPrintable(cmd)));
-    }
-    if (cmd == QLatin1String("home")) {
-        step.op = ScenarioOp::Home;
-        if (!p.count(0, 4, "home [all | q1 q2 q3 wrist]"))
-            return done(false);
-        if (t.size() == 1 || (t.size() == 2 && t[1] == QLatin1String("all"))) {
-            step.mask = core::kHomeAll;
-            return true;
-        }
-        step.mask = 0;
-        for (int i = 1; i < t.size(); ++i) {
-            const int j = t[i] == QLatin1String("q1") ? 0 : t[i] == QLatin1String("q2") ? 1 : t[i] == QLatin1String("q3") ? 2
-                        : t[i] == QLatin1String("wrist") ? 3 : -1;
-            if (j < 0) {
-                error = QStringLiteral("home: unknown axis '%1' (expected all, q1, q2, q3 or wrist)").arg(quoteInput(t[i]));
-                return false;
-            }
-            if (step.mask & (1u << j)) {
-                error = QStringLiteral("home: axis %1 given twice").arg(quoteInput(t[i]));
-                return false;
-            }
-            step.mask |= static_cast<std::uint8_t>(1u << j);
-        }
-        return true;
-    }
-    if (cmd == QLatin1String("tool")) {
-        step.op = ScenarioOp::Tool;
-        if (!p.count(1, 1, "tool endoscope|instrument"))
-            return done(false);
-        if (t[1] != QLatin1String("endoscope") && t[1] != QLatin1String("instrument")) {
-            error = QStringLiteral("tool: unknown profile '%1' (expected endoscope or instrument)").arg(quoteInput(t[1]));
-            return false;
-        }
-        step.word = t[1];
-        return true;
-    }
-    if (cmd == QLatin1String("sim")) {
-        // sim pico restart | sim pico stall on|off | sim pico overcurrent roll|pitch|yaw|grip
-        // sim pico refuse_sets on|off | sim pico drop
-        step.op = ScenarioOp::Sim;
-        if (!p.count(2, 3, "sim pico restart|drop|stall on|off|refuse_sets on|off|overcurrent AXIS"))
-            return done(false);
-        if (t[1] != QLatin1String("pico")) {
-            error = QStringLiteral("sim: unknown device '%1' (expected pico)").arg(quoteInput(t[1]));
-            return false;
-        }
-        const QString what = t[2];
-        step.word = what;
-        if (what == QLatin1String("restart") || what == QLatin1String("drop"))
-            return done(p.count(2, 2, "sim pico restart|drop"));
-        if (what == QLatin1String("stall") || what == QLatin1String("refuse_sets")) {
-            if (!p.count(3, 3, "sim pico stall|refuse_sets on|off"))
-                return done(false);
-            const auto on = p.onOff(3);
-            if (!on)
-                return done(false);
-            step.on = *on;
-            return true;
-        }
-        if (what == QLatin1String("overcurrent")) {
-            if (!p.count(3, 3, "sim pico overcurrent roll|pitch|yaw|grip"))
-                return done(false);
-            const QStringList axes{QStringLiteral("roll"), QStringLiteral("pitch"), QStringLiteral("yaw"), QStringLiteral("grip")};
-            const int axis = static_cast<int>(axes.indexOf(t[3]));
-            if (axis < 0) {
-                error = QStringLiteral("sim pico overcurrent: unknown axis '%1' (expected roll, pitch, yaw or grip)").arg(quoteInput(t[3]));
-                return false;
-            }
-            step.mask = static_cast<std::uint8_t>(axis);
-            return true;
-        }
-        error = QStringLiteral("sim pico: unknown injection '%1' (expected restart, drop, stall, refuse_sets, overcurrent)").arg(quoteInput(what));
-        return false;
-    }
-    if (cmd == QLatin1String("move_to")) {
-        step.op = ScenarioOp::MoveTo;
-        if (!p.count(3, 3, "move_to X_MM Y_MM Z_MM"))
-            return done(false);
-        const auto pt = p.pointMm(1);
-        if (pt)
-            step.point = *pt;
-        return done(pt.has_value());
-    }
-    if (cmd == QLatin1String("scale")) {
-        step.op = ScenarioOp::Scale;
-        if (!p.count(1, 1, "scale 0.05..1"))
-            return done(false);
-        const auto v = p.number(1, "scale");
-        if (!v)
-            return done(false);
-        if (*v < 0.05 || *v > 1.0) {
-            error = QStringLiteral("scale %1 is outside 0.05..1").arg(quoteInput(t[1]));
-            return false;
-        }
-        step.value = *v;
-        return true;
-    }
-    if (cmd == QLatin1String("clutch") || cmd == QLatin1String("grip")) {
-        step.op = cmd == QLatin1String("clutch") ? ScenarioOp::Clutch : ScenarioOp::Grip;
-        if (!p.count(1, 1, cmd == QLatin1String("clutch") ? "clutch on|off" : "grip on|off"))
-            return done(false);
-        const auto on = p.onOff(1);
-        if (on)
-            step.on = *on;
-        return done(on.has_value());
-    }
-    if (cmd == QLatin1String("record")) {
-        step.op = ScenarioOp::Record;
-        if (!p.count(1, 1, "record start|stop"))
-            return done(false);
-        if (t[1] != QLatin1String("start") && t[1] != QLatin1String("stop")) {
-            error = QStringLiteral("record: expected start or stop, got '%1'").arg(quoteInput(t[1]));
-            return false;
-        }
-        step.on = t[1] == QLatin1String("start");
-        return true;
-    }
-    if (cmd == QLatin1String("jog")) {
-        step.op = ScenarioOp::Jog;
-        if (!p.count(2, 2, "jog +x|-x|+y|-y|+z|-z|+rx|-rx|+ry|-ry|+rz|-rz HOLD_MS"))
-            return done(false);
-        bool found = false;
-        for (const JogName &j : kJogs)
-            if (t[1] == QLatin1String(j.name)) {
-                step.action = j.action;
-                found = true;
-            }
-        if (!found) {
-            error = QStringLiteral("jog: unknown direction '%1' (expected +x -x +y -y +z -z +rx -rx +ry -ry +rz -rz)").arg(quoteInput(t[1]));
-            return false;
-        }
-        const auto ms = p.milliseconds(2, "hold time");
-        if (ms)
-            step.durationMs = *ms;
-        return done(ms.has_value());
-    }
-    if (cmd == QLatin1String("wait")) {
-        step.op = ScenarioOp::Wait;
-        if (!p.count(1, 1, "wait MS"))
-            return done(false);
-        const auto ms = p.milliseconds(1, "wait");
-        if (ms)
-            step.durationMs = *ms;
-        return done(ms.has_value());
-    }
-    if (cmd == QLatin1String("wait_state")) {
-        step.op = ScenarioOp::WaitState;
-        if (!p.count(1, 2, "wait_state STATE [TIMEOUT_MS]"))
-            return done(false);
-        const auto s = p.state(1);
-        if (!s)
-            return done(false);
-        step.state = *s;
-        step.durationMs = kDefaultWaitStateMs;
-        if (t.size() == 3) {
-            const auto ms = p.milliseconds(2, "timeout");
-            if (!ms)
-                return done(false);
-            step.durationMs = *ms;
-        }
-        return true;
-    }
-    if (cmd == QLatin1String("screenshot")) {
-        step.op = ScenarioOp::Screenshot;
-        if (!p.count(1, 1, "screenshot FILE.png"))
-            return done(false);
-        step.word = t[1];
-        return true;
-    }
-    if (cmd == QLatin1String("expect")) {
-        if (t.size() < 2) {
-            error = QStringLiteral("expect needs what to expect (state, tip, moved, stayed, within_limits, fault, refused, near_limit, plc_bit)");
-            return false;
-        }
-        const QString &what = t[1];
-        // The free-text expectations take the rest of the line.
-        const QString rest = QStringList(t.mid(2)).join(QLatin1Char(' '));
-        if (what == QLatin1String("state")) {
-            step.op = ScenarioOp::ExpectState;
-            if (!p.count(2, 2, "expect state STATE"))
-                return done(false);
-            const auto s = p.state(2);
-            if (s)
-                step.state = *s;
-            return done(s.has_value());
-        }
-        if (what == QLatin1String("tip")) {
-            step.op = ScenarioOp::ExpectTip;
-            if (!p.count(5, 5, "expect tip X_MM Y_MM Z_MM TOL_MM"))
-                return done(false);
-            const auto pt = p.pointMm(2);
-            const auto tol = pt ? p.number(5, "tolerance") : std::nullopt;
-            if (!tol)
-                return done(false);
-            if (*tol <= 0.0) {
-                error = QStringLiteral("tolerance %1 must be positive").arg(quoteInput(t[5]));
-                return false;
-            }
-            step.point = *pt;
-            step.value = *tol * kMm;
-            return true;
-        }
-        if (what == QLatin1String("moved") || what == QLatin1String("stayed")) {
-            const bool moved = what == QLatin1String("moved");
-            step.op = moved ? ScenarioOp::ExpectMoved : ScenarioOp::ExpectStayed;
-            const char *usage = moved ? "expect moved x|y|z|norm|insertion|q1|q2|q3 MIN [MAX]"
-                                      : "expect stayed insertion|q1|q2|q3 MIN MAX";
-            if (!p.count(moved ? 3 : 4, moved ? 4 : 4, usage))
-                return done(false);
-            bool found = false;
-            for (const QuantityName &n : kQuantities)
-                if (t[2] == QLatin1String(n.name)) {
-                    step.quantity = n.quantity;
-                    found = true;
-                }
-            const bool tipOnly = step.quantity == ScenarioQuantity::TipX || step.quantity == ScenarioQuantity::TipY
-                                 || step.quantity == ScenarioQuantity::TipZ || step.quantity == ScenarioQuantity::TipNorm;
-            if (!found || (!moved && tipOnly)) {
-                error = QStringLiteral("expect %1: unknown quantity '%2' (usage: %3)").arg(quoteInput(what), quoteInput(t[2]), QLatin1String(usage));
-                return false;
-            }
-            const auto lo = p.number(3, "MIN");
-            if (!lo)
-                return done(false);
-            const double factor = 1.0 / displayFactor(step.quantity);
-            step.value = *lo * factor;
-            if (t.size() == 5) {
-                const auto hi = p.number(4, "MAX");
-                if (!hi)
-                    return done(false);
-                if (*hi < *lo) {
-                    error = QStringLiteral("MAX %1 is below MIN %2").arg(quoteInput(t[4]), quoteInput(t[3]));
-                    return false;
-                }
-                step.upper = *hi * factor;
-            }
-            return true;
-        }
-        if (what == QLatin1String("wrist_homed")) {
-            step.op = ScenarioOp::ExpectWristHomed;
-            return done(p.count(1, 1, "expect wrist_homed"));
-        }
-        if (what == QLatin1String("within_limits")) {
-            step.op = ScenarioOp::ExpectWithinLimits;
-            return done(p.count(1, 1, "expect within_limits"));
-        }
-        if (what == QLatin1String("fault") || what == QLatin1String("near_limit")) {
-            step.op = what == QLatin1String("fault") ? ScenarioOp::ExpectFault : ScenarioOp::ExpectNearLimit;
-            if (what == QLatin1String("fault") && rest.isEmpty()) {
-                error = QStringLiteral("expect fault needs part of the reason, e.g. 'expect fault emergency'");
-                return false;
-            }
-            step.word = rest;
-            return true;
-        }
-        if (what == QLatin1String("refused")) {
-            step.op = ScenarioOp::ExpectRefused;
-            step.word = rest;
-            return true;
-        }
-        if (what == QLatin1String("plc_bit")) {
-            step.op = ScenarioOp::ExpectPlcBit;
-            if (!p.count(2, 3, "expect plc_bit NAME [on|off]"))
-                return done(false);
-            bool found = false;
-            for (const PlcBitName &b : kPlcBits)
-                if (t[2] == QLatin1String(b.name)) {
-                    step.bit = b.bit;
-                    found = true;
-                }
-            if (!found) {
-                QStringList names;
-                for (const PlcBitName &b : kPlcBits)
-                    names << QLatin1String(b.name);
-                error = QStringLiteral("unknown PLC STATUS bit '%1' (bits: %2)").arg(quoteInput(t[2]), names.join(QStringLiteral(", ")));
-                return false;
-            }
-            step.word = t[2];
-            if (t.size() == 4) {
-                const auto on = p.onOff(3);
-                if (!on)
-                    return done(false);
-                step.on = *on;
-            }
-            return true;
-        }
-        error = QStringLiteral("unknown expectation '%1' (expected state, tip, moved, stayed, within_limits, wrist_homed, fault, refused, near_limit, plc_bit)").arg(quoteInput(what));
-        return false;
-    }
-    error = QStringLiteral("unknown command '%1'").arg(quoteInput(cmd));
-    return false;
+    for (const CommandSpec &c : table)
+        if (keyword == QLatin1String(c.keyword))
+            return &c;
+    return nullptr;
 }
 
-/// Parses an `input T_MS x y z rx ry rz [BUTTONS_HEX]` line.
-bool parseSample(const QStringList &t, drivers::ScriptStep &sample, QString &error)
+std::optional<StepKind> parseWith(const CommandSpec &command, LineParser &p)
 {
-    if (t.size() != 8 && t.size() != 9) {
-        error = QStringLiteral("input takes 7 or 8 arguments (usage: input T_MS X Y Z RX RY RZ [BUTTONS_HEX]), got %1").arg(t.size() - 1);
-        return false;
+    p.setUsage(command.usage);
+    if (command.minArgs != kFreeArity && !p.count(command.minArgs, command.maxArgs))
+        return std::nullopt;
+    return command.parse(p);
+}
+
+// -- commands without arguments, and the on|off switches
+
+template <typename Step>
+std::optional<StepKind> parseBare(LineParser &)
+{
+    return Step{};
+}
+
+template <typename Step>
+std::optional<StepKind> parseSwitch(LineParser &p)
+{
+    const auto on = p.onOff(1);
+    if (!on)
+        return std::nullopt;
+    return Step{*on};
+}
+
+// -- actions
+
+std::optional<StepKind> parseHome(LineParser &p)
+{
+    if (p.size() == 1 || (p.size() == 2 && p.at(1) == QLatin1String("all")))
+        return HomeStep{core::kHomeAll};
+    static const QStringList axes{QStringLiteral("q1"), QStringLiteral("q2"), QStringLiteral("q3"), QStringLiteral("wrist")};
+    HomeStep step{0};
+    for (int i = 1; i < p.size(); ++i) {
+        const auto j = static_cast<int>(axes.indexOf(p.at(i)));
+        if (j < 0)
+            return p.fail(QStringLiteral("home: unknown axis '%1' (expected all, q1, q2, q3 or wrist)").arg(quoteInput(p.at(i))));
+        if (step.mask & (1u << j))
+            return p.fail(QStringLiteral("home: axis %1 given twice").arg(quoteInput(p.at(i))));
+        step.mask |= static_cast<std::uint8_t>(1u << j);
     }
-    LineParser p(t);
+    return step;
+}
+
+std::optional<StepKind> parseMoveTo(LineParser &p)
+{
+    const auto point = p.pointMm(1);
+    if (!point)
+        return std::nullopt;
+    return MoveToStep{*point};
+}
+
+std::optional<StepKind> parseTool(LineParser &p)
+{
+    if (p.at(1) == QLatin1String("endoscope"))
+        return ToolStep{core::ToolKind::Endoscope};
+    if (p.at(1) == QLatin1String("instrument"))
+        return ToolStep{core::ToolKind::Instrument};
+    return p.fail(QStringLiteral("tool: unknown profile '%1' (expected endoscope or instrument)").arg(quoteInput(p.at(1))));
+}
+
+std::optional<StepKind> parseOvercurrent(LineParser &p)
+{
+    if (!p.count(3, 3, "sim pico overcurrent roll|pitch|yaw|grip"))
+        return std::nullopt;
+    static const QStringList axes{QStringLiteral("roll"), QStringLiteral("pitch"), QStringLiteral("yaw"), QStringLiteral("grip")};
+    const auto axis = static_cast<int>(axes.indexOf(p.at(3)));
+    if (axis < 0)
+        return p.fail(QStringLiteral("sim pico overcurrent: unknown axis '%1' (expected roll, pitch, yaw or grip)").arg(quoteInput(p.at(3))));
+    return SimPicoStep{.injection = SimPicoStep::Injection::Overcurrent, .axis = static_cast<drivers::pico::Axis>(axis)};
+}
+
+/// sim pico restart | drop | stall on|off | refuse_sets on|off | overcurrent roll|pitch|yaw|grip
+std::optional<StepKind> parseSim(LineParser &p)
+{
+    using Injection = SimPicoStep::Injection;
+    if (p.at(1) != QLatin1String("pico"))
+        return p.fail(QStringLiteral("sim: unknown device '%1' (expected pico)").arg(quoteInput(p.at(1))));
+    const QString &what = p.at(2);
+    if (what == QLatin1String("restart") || what == QLatin1String("drop")) {
+        if (!p.count(2, 2, "sim pico restart|drop"))
+            return std::nullopt;
+        return SimPicoStep{.injection = what == QLatin1String("restart") ? Injection::Restart : Injection::Drop};
+    }
+    if (what == QLatin1String("stall") || what == QLatin1String("refuse_sets")) {
+        if (!p.count(3, 3, "sim pico stall|refuse_sets on|off"))
+            return std::nullopt;
+        const auto on = p.onOff(3);
+        if (!on)
+            return std::nullopt;
+        return SimPicoStep{.injection = what == QLatin1String("stall") ? Injection::Stall : Injection::RefuseSets, .on = *on};
+    }
+    if (what == QLatin1String("overcurrent"))
+        return parseOvercurrent(p);
+    return p.fail(QStringLiteral("sim pico: unknown injection '%1' (expected restart, drop, stall, refuse_sets, overcurrent)").arg(quoteInput(what)));
+}
+
+// -- operator input
+
+std::optional<StepKind> parseScale(LineParser &p)
+{
+    const auto v = p.number(1, "scale");
+    if (!v)
+        return std::nullopt;
+    if (*v < 0.05 || *v > 1.0)
+        return p.fail(QStringLiteral("scale %1 is outside 0.05..1").arg(quoteInput(p.at(1))));
+    return ScaleStep{*v};
+}
+
+std::optional<StepKind> parseJog(LineParser &p)
+{
+    const JogName *jog = nullptr;
+    for (const JogName &j : kJogs)
+        if (p.at(1) == QLatin1String(j.name))
+            jog = &j;
+    if (!jog)
+        return p.fail(QStringLiteral("jog: unknown direction '%1' (expected +x -x +y -y +z -z +rx -rx +ry -ry +rz -rz)").arg(quoteInput(p.at(1))));
+    const auto ms = p.milliseconds(2, "hold time");
+    if (!ms)
+        return std::nullopt;
+    return JogStep{jog->action, *ms};
+}
+
+std::optional<std::uint32_t> parseButtons(LineParser &p, int i)
+{
+    QString hex = p.at(i);
+    if (hex.startsWith(QLatin1String("0x")) || hex.startsWith(QLatin1String("0X")))
+        hex = hex.mid(2);
+    bool ok = false;
+    const qulonglong b = hex.toULongLong(&ok, 16);
+    if (!ok || hex.isEmpty() || hex.size() > 8)
+        return p.fail(QStringLiteral("buttons '%1' is not a hexadecimal mask of at most 8 digits").arg(quoteInput(p.at(i))));
+    return static_cast<std::uint32_t>(b);
+}
+
+/// `input T_MS x y z rx ry rz [BUTTONS_HEX]`: a block of one sample (parseScenario joins them).
+std::optional<StepKind> parseInput(LineParser &p)
+{
+    if (p.size() != 8 && p.size() != 9)
+        return p.fail(QStringLiteral("input takes 7 or 8 arguments (usage: input T_MS X Y Z RX RY RZ [BUTTONS_HEX]), got %1").arg(p.size() - 1));
+    drivers::ScriptStep sample;
     const auto ms = p.milliseconds(1, "time");
-    if (!ms) {
-        error = p.error;
-        return false;
-    }
+    if (!ms)
+        return std::nullopt;
     sample.at = std::chrono::milliseconds(*ms);
     static const char *const names[6] = {"x", "y", "z", "rx", "ry", "rz"};
     for (int i = 0; i < 6; ++i) {
         const auto v = p.number(2 + i, names[i]);
-        if (!v) {
-            error = p.error;
-            return false;
-        }
-        if (*v < -1.0 || *v > 1.0) {
-            error = QStringLiteral("%1 = %2 is outside -1..1").arg(QLatin1String(names[i]), quoteInput(t[2 + i]));
-            return false;
-        }
+        if (!v)
+            return std::nullopt;
+        if (*v < -1.0 || *v > 1.0)
+            return p.fail(QStringLiteral("%1 = %2 is outside -1..1").arg(QLatin1String(names[i]), quoteInput(p.at(2 + i))));
         sample.axes[static_cast<std::size_t>(i)] = *v;
     }
     sample.buttons = 0;
-    if (t.size() == 9) {
-        QString hex = t[8];
-        if (hex.startsWith(QLatin1String("0x")) || hex.startsWith(QLatin1String("0X")))
-            hex = hex.mid(2);
-        bool ok = false;
-        const qulonglong b = hex.toULongLong(&ok, 16);
-        if (!ok || hex.isEmpty() || hex.size() > 8) {
-            error = QStringLiteral("buttons '%1' is not a hexadecimal mask of at most 8 digits").arg(quoteInput(t[8]));
-            return false;
-        }
-        sample.buttons = static_cast<std::uint32_t>(b);
+    if (p.size() == 9) {
+        const auto buttons = parseButtons(p, 8);
+        if (!buttons)
+            return std::nullopt;
+        sample.buttons = *buttons;
     }
-    return true;
+    return InputStep{{sample}};
+}
+
+// -- pacing and bookkeeping
+
+std::optional<StepKind> parseWait(LineParser &p)
+{
+    const auto ms = p.milliseconds(1, "wait");
+    if (!ms)
+        return std::nullopt;
+    return WaitStep{*ms};
+}
+
+std::optional<StepKind> parseWaitState(LineParser &p)
+{
+    const auto s = p.state(1);
+    if (!s)
+        return std::nullopt;
+    WaitStateStep step{*s, kDefaultWaitStateMs};
+    if (p.size() == 3) {
+        const auto ms = p.milliseconds(2, "timeout");
+        if (!ms)
+            return std::nullopt;
+        step.timeoutMs = *ms;
+    }
+    return step;
+}
+
+std::optional<StepKind> parseScreenshot(LineParser &p) { return ScreenshotStep{p.at(1)}; }
+
+std::optional<StepKind> parseRecord(LineParser &p)
+{
+    if (p.at(1) != QLatin1String("start") && p.at(1) != QLatin1String("stop"))
+        return p.fail(QStringLiteral("record: expected start or stop, got '%1'").arg(quoteInput(p.at(1))));
+    return RecordStep{p.at(1) == QLatin1String("start")};
+}
+
+// -- expectations (the tokens are "expect", what, arguments…)
+
+std::optional<StepKind> parseExpectState(LineParser &p)
+{
+    const auto s = p.state(2);
+    if (!s)
+        return std::nullopt;
+    return ExpectStateStep{*s};
+}
+
+std::optional<StepKind> parseExpectTip(LineParser &p)
+{
+    const auto point = p.pointMm(2);
+    const auto tolerance = point ? p.number(5, "tolerance") : std::nullopt;
+    if (!tolerance)
+        return std::nullopt;
+    if (*tolerance <= 0.0)
+        return p.fail(QStringLiteral("tolerance %1 must be positive").arg(quoteInput(p.at(5))));
+    return ExpectTipStep{*point, *tolerance * kMm};
+}
+
+/// What `expect moved` and `expect stayed` have in common: Q MIN [MAX], in SI units.
+struct QuantityRange {
+    ScenarioQuantity quantity;
+    double min;
+    std::optional<double> max;
+};
+
+std::optional<QuantityRange> parseQuantityRange(LineParser &p, const char *usage, bool tipAllowed)
+{
+    const std::optional<ScenarioQuantity> q = quantityFromName(p.at(2));
+    if (!q || (!tipAllowed && isTipQuantity(*q)))
+        return p.fail(QStringLiteral("expect %1: unknown quantity '%2' (usage: %3)").arg(quoteInput(p.at(1)), quoteInput(p.at(2)), QLatin1String(usage)));
+    const auto lo = p.number(3, "MIN");
+    if (!lo)
+        return std::nullopt;
+    const double factor = 1.0 / displayFactor(*q);
+    QuantityRange range{*q, *lo * factor, std::nullopt};
+    if (p.size() == 5) {
+        const auto hi = p.number(4, "MAX");
+        if (!hi)
+            return std::nullopt;
+        if (*hi < *lo)
+            return p.fail(QStringLiteral("MAX %1 is below MIN %2").arg(quoteInput(p.at(4)), quoteInput(p.at(3))));
+        range.max = *hi * factor;
+    }
+    return range;
+}
+
+constexpr const char *kExpectMovedUsage = "expect moved x|y|z|norm|insertion|q1|q2|q3 MIN [MAX]";
+constexpr const char *kExpectStayedUsage = "expect stayed insertion|q1|q2|q3 MIN MAX";
+
+std::optional<StepKind> parseExpectMoved(LineParser &p)
+{
+    const auto r = parseQuantityRange(p, kExpectMovedUsage, true);
+    if (!r)
+        return std::nullopt;
+    return ExpectMovedStep{r->quantity, r->min, r->max};
+}
+
+std::optional<StepKind> parseExpectStayed(LineParser &p)
+{
+    const auto r = parseQuantityRange(p, kExpectStayedUsage, false);
+    if (!r)
+        return std::nullopt;
+    return ExpectStayedStep{r->quantity, r->min, *r->max}; // MAX is required (arity 4)
+}
+
+std::optional<StepKind> parseExpectFault(LineParser &p)
+{
+    const QString text = p.rest(2);
+    if (text.isEmpty())
+        return p.fail(QStringLiteral("expect fault needs part of the reason, e.g. 'expect fault emergency'"));
+    return ExpectFaultStep{text};
+}
+
+std::optional<StepKind> parseExpectRefused(LineParser &p) { return ExpectRefusedStep{p.rest(2)}; }
+std::optional<StepKind> parseExpectNearLimit(LineParser &p) { return ExpectNearLimitStep{p.rest(2)}; }
+
+std::optional<StepKind> parseExpectPlcBit(LineParser &p)
+{
+    const PlcBitName *bit = nullptr;
+    for (const PlcBitName &b : kPlcBits)
+        if (p.at(2) == QLatin1String(b.name))
+            bit = &b;
+    if (!bit) {
+        QStringList names;
+        for (const PlcBitName &b : kPlcBits)
+            names << QLatin1String(b.name);
+        return p.fail(QStringLiteral("unknown PLC STATUS bit '%1' (bits: %2)").arg(quoteInput(p.at(2)), names.join(QStringLiteral(", "))));
+    }
+    ExpectPlcBitStep step{p.at(2), bit->bit, true};
+    if (p.size() == 4) {
+        const auto on = p.onOff(3);
+        if (!on)
+            return std::nullopt;
+        step.on = *on;
+    }
+    return step;
+}
+
+/// `expect WHAT …`, in the order of the "unknown expectation" message.
+constexpr CommandSpec kExpectations[] = {
+    {"state", 2, 2, parseExpectState, "expect state STATE", "the console is in STATE"},
+    {"tip", 5, 5, parseExpectTip, "expect tip X_MM Y_MM Z_MM TOL_MM", "the measured tip is within TOL_MM of (X, Y, Z) mm"},
+    {"moved", 3, 4, parseExpectMoved, kExpectMovedUsage, "the displacement of Q since `mark` lies within MIN..MAX (or is at least MIN)"},
+    {"stayed", 4, 4, parseExpectStayed, kExpectStayedUsage, "every measurement of Q since `mark` stayed within MIN..MAX"},
+    {"within_limits", 1, 1, parseBare<ExpectWithinLimitsStep>, "expect within_limits", "since `mark`, no joint went beyond its soft limit"},
+    {"wrist_homed", 1, 1, parseBare<ExpectWristHomedStep>, "expect wrist_homed", "the instrument reports its wrist homed"},
+    {"fault", kFreeArity, 0, parseExpectFault, "expect fault TEXT", "the console reports a fault containing TEXT"},
+    {"refused", kFreeArity, 0, parseExpectRefused, "expect refused [TEXT]", "the action on the line before was refused (reason containing TEXT)"},
+    {"near_limit", kFreeArity, 0, parseExpectNearLimit, "expect near_limit [TEXT]", "since `mark`, a near-limit message (containing TEXT) was shown"},
+    {"plc_bit", 2, 3, parseExpectPlcBit, "expect plc_bit NAME [on|off]", "the PLC STATUS bit NAME is set (on) or clear"},
+};
+
+std::optional<StepKind> parseExpect(LineParser &p)
+{
+    if (p.size() < 2)
+        return p.fail(QStringLiteral("expect needs what to expect (state, tip, moved, stayed, within_limits, fault, refused, near_limit, plc_bit)"));
+    if (const CommandSpec *e = findCommand(kExpectations, p.at(1)))
+        return parseWith(*e, p);
+    QStringList names;
+    for (const CommandSpec &e : kExpectations)
+        names << QLatin1String(e.keyword);
+    return p.fail(QStringLiteral("unknown expectation '%1' (expected %2)").arg(quoteInput(p.at(1)), names.join(QStringLiteral(", "))));
+}
+
+/// Every command, in the order of docs/scenarios.md. The usage of a command without arguments
+/// is its keyword (as the arity error shows it).
+constexpr CommandSpec kCommands[] = {
+    // actions
+    {"enable", 0, 0, parseBare<EnableStep>, "enable", "drives on"},
+    {"disable", 0, 0, parseBare<DisableStep>, "disable", "drives off"},
+    {"home", 0, 4, parseHome, "home [all | q1 q2 q3 wrist]", "homes all axes (and the wrist), or the ones listed"},
+    {"tool", 1, 1, parseTool, "tool endoscope|instrument", "switches the tool profile (drives off)"},
+    {"sim", 2, 3, parseSim, "sim pico restart|drop|stall on|off|refuse_sets on|off|overcurrent AXIS",
+     "injects a fault into the simulated Pico (--simulate only)"},
+    {"move_to", 3, 3, parseMoveTo, "move_to X_MM Y_MM Z_MM", "planned move of the tip to (X, Y, Z) mm"},
+    {"engage", 0, 0, parseBare<EngageStep>, "engage", "teleoperation on"},
+    {"disengage", 0, 0, parseBare<DisengageStep>, "disengage", "teleoperation off"},
+    {"estop", 0, 0, parseBare<EStopStep>, "estop", "E-stop, as the red button"},
+    {"reset", 0, 0, parseBare<ResetStep>, "reset", "resets the E-stop in E-Stop, the fault otherwise"},
+    // operator input
+    {"scale", 1, 1, parseScale, "scale 0.05..1", "motion scale (the slider)"},
+    {"clutch", 1, 1, parseSwitch<ClutchStep>, "clutch on|off", "holds or releases the clutch"},
+    {"grip", 1, 1, parseSwitch<GripStep>, "grip on|off", "holds or releases the grip button"},
+    {"jog", 2, 2, parseJog, "jog +x|-x|+y|-y|+z|-z|+rx|-rx|+ry|-ry|+rz|-rz HOLD_MS", "holds a jog key for HOLD_MS ms"},
+    {"input", kFreeArity, 0, parseInput, "input T_MS X Y Z RX RY RZ [BUTTONS_HEX]",
+     "one 3D-mouse sample; consecutive lines form one block played in time"},
+    // pacing and bookkeeping
+    {"wait", 1, 1, parseWait, "wait MS", "lets time pass"},
+    {"wait_state", 1, 2, parseWaitState, "wait_state STATE [TIMEOUT_MS]", "waits until the console is in STATE"},
+    {"mark", 0, 0, parseBare<MarkStep>, "mark", "starts a measurement window"},
+    {"screenshot", 1, 1, parseScreenshot, "screenshot FILE.png", "saves the console window (skipped headless)"},
+    {"record", 1, 1, parseRecord, "record start|stop", "starts or stops the camera recording"},
+    // expectations
+    {"expect", kFreeArity, 0, parseExpect, "expect WHAT …", "checks an expectation (kExpectations)"},
+};
+
+/// Parses one line.
+std::optional<StepKind> parseLine(LineParser &p)
+{
+    if (const CommandSpec *c = findCommand(kCommands, p.at(0)))
+        return parseWith(*c, p);
+    return p.fail(QStringLiteral("unknown command '%1'").arg(quoteInput(p.at(0))));
+}
+
+/// Collects the steps of a file and checks where each may stand.
+class ScenarioBuilder {
+public:
+    explicit ScenarioBuilder(const QString &source) { m_scenario.source = source; }
+
+    /// Appends \a step (an input line to the block before it). The problem, if it cannot stand here.
+    std::optional<QString> add(ScenarioStep step)
+    {
+        std::vector<ScenarioStep> &steps = m_scenario.steps;
+        if (auto *input = std::get_if<InputStep>(&step.kind)) {
+            input->samples.front().line = step.line;
+            if (auto *block = steps.empty() ? nullptr : std::get_if<InputStep>(&steps.back().kind))
+                return join(*block, input->samples.front());
+        }
+        if (std::holds_alternative<ExpectRefusedStep>(step.kind) && (steps.empty() || !isAction(steps.back().kind)))
+            return QStringLiteral("expect refused must follow an action (enable, disable, home, move_to, engage, disengage, reset, estop)");
+        if (std::holds_alternative<ExpectMovedStep>(step.kind) && !m_seenMark)
+            return QStringLiteral("expect moved needs an earlier 'mark' (the displacement is measured from it)");
+        m_seenMark = m_seenMark || std::holds_alternative<MarkStep>(step.kind);
+        steps.push_back(std::move(step));
+        return std::nullopt;
+    }
+    Scenario take() { return std::move(m_scenario); }
+
+private:
+    static std::optional<QString> join(InputStep &block, const drivers::ScriptStep &sample)
+    {
+        if (sample.at < block.samples.back().at)
+            return QStringLiteral("input time %1 ms is before the previous sample's %2 ms (times are relative to the block's first line and must not decrease)")
+                .arg(sample.at.count())
+                .arg(block.samples.back().at.count());
+        block.samples.push_back(sample);
+        return std::nullopt;
+    }
+
+    Scenario m_scenario;
+    bool m_seenMark = false;
+};
+
+/// \a line without its comment, trimmed.
+QString withoutComment(QString line)
+{
+    if (const qsizetype hash = line.indexOf(QLatin1Char('#')); hash >= 0)
+        line.truncate(hash);
+    return line.trimmed();
 }
 
 } // namespace
+
+std::vector<ScenarioCommandInfo> scenarioCommands()
+{
+    // The expectations' keywords with their "expect ": static, so that the pointers stay valid.
+    static const std::vector<QByteArray> expectKeywords = [] {
+        std::vector<QByteArray> k;
+        for (const CommandSpec &e : kExpectations)
+            k.push_back(QByteArray("expect ") + e.keyword);
+        return k;
+    }();
+    std::vector<ScenarioCommandInfo> list;
+    for (const CommandSpec &c : kCommands)
+        if (c.parse != parseExpect)
+            list.push_back({c.keyword, c.usage, c.summary});
+    for (std::size_t i = 0; i < std::size(kExpectations); ++i)
+        list.push_back({expectKeywords[i].constData(), kExpectations[i].usage, kExpectations[i].summary});
+    return list;
+}
 
 QString quoteInput(QStringView text)
 {
@@ -609,103 +731,47 @@ QString ScenarioError::text() const
 
 std::variant<Scenario, ScenarioError> parseScenario(const QString &text, const QString &source)
 {
-    Scenario scenario;
-    scenario.source = source;
+    ScenarioBuilder builder(source);
     const QStringList lines = text.split(QLatin1Char('\n'));
-    bool seenMark = false;
     for (int n = 0; n < lines.size(); ++n) {
         const int lineNo = n + 1;
-        QString line = lines[n];
-        if (const qsizetype hash = line.indexOf(QLatin1Char('#')); hash >= 0)
-            line.truncate(hash);
-        line = line.trimmed();
+        const QString line = withoutComment(lines[n]);
         if (line.isEmpty())
             continue;
         static const QRegularExpression space(QStringLiteral("\\s+"));
         const QStringList tokens = line.split(space, Qt::SkipEmptyParts);
-        auto fail = [&](const QString &message) { return ScenarioError{source, lineNo, message}; };
-
-        if (tokens[0] == QLatin1String("input")) {
-            drivers::ScriptStep sample;
-            QString error;
-            if (!parseSample(tokens, sample, error))
-                return fail(error);
-            sample.line = lineNo;
-            const bool continues = !scenario.steps.empty() && scenario.steps.back().op == ScenarioOp::Input;
-            if (continues) {
-                ScenarioStep &block = scenario.steps.back();
-                if (sample.at < block.samples.back().at)
-                    return fail(QStringLiteral("input time %1 ms is before the previous sample's %2 ms (times are relative to the block's first line and must not decrease)")
-                                    .arg(sample.at.count())
-                                    .arg(block.samples.back().at.count()));
-                block.samples.push_back(sample);
-            } else {
-                ScenarioStep block;
-                block.op = ScenarioOp::Input;
-                block.line = lineNo;
-                block.text = line;
-                block.samples.push_back(sample);
-                scenario.steps.push_back(std::move(block));
-            }
-            continue;
-        }
-
-        ScenarioStep step;
-        step.line = lineNo;
-        step.text = line;
-        QString error;
-        if (!parseCommand(tokens, step, error))
-            return fail(error);
-        if (step.op == ScenarioOp::ExpectRefused && (scenario.steps.empty() || !isAction(scenario.steps.back().op)))
-            return fail(QStringLiteral("expect refused must follow an action (enable, disable, home, move_to, engage, disengage, reset, estop)"));
-        if (step.op == ScenarioOp::ExpectMoved && !seenMark)
-            return fail(QStringLiteral("expect moved needs an earlier 'mark' (the displacement is measured from it)"));
-        if (step.op == ScenarioOp::Mark)
-            seenMark = true;
-        scenario.steps.push_back(std::move(step));
+        LineParser parser(tokens);
+        std::optional<StepKind> kind = parseLine(parser);
+        if (!kind)
+            return ScenarioError{source, lineNo, parser.error};
+        if (const auto misplaced = builder.add(ScenarioStep{lineNo, line, std::move(*kind)}))
+            return ScenarioError{source, lineNo, *misplaced};
     }
+    Scenario scenario = builder.take();
     if (scenario.steps.empty())
         return ScenarioError{source, 0, QStringLiteral("the scenario has no steps")};
     return scenario;
 }
 
-std::variant<Scenario, ScenarioError> loadScenario(const QString &path)
+namespace {
+
+QString notRegular(mode_t mode)
 {
-    auto refuse = [&](const QString &why) { return ScenarioError{path, 0, QStringLiteral("cannot read the scenario: %1").arg(why)}; };
-    auto systemError = [](int error) { return QString::fromLocal8Bit(std::strerror(error)); };
-    auto kind = [](mode_t mode) {
-        return S_ISDIR(mode)    ? QStringLiteral("it is a directory")
-             : S_ISFIFO(mode)   ? QStringLiteral("it is a FIFO (named pipe)")
-             : S_ISSOCK(mode)   ? QStringLiteral("it is a socket")
-             : S_ISCHR(mode)    ? QStringLiteral("it is a character device")
-             : S_ISBLK(mode)    ? QStringLiteral("it is a block device")
-                                : QStringLiteral("it is a special file");
-    };
-    // Look before opening: opening a FIFO blocks until a writer comes, a device may never end
-    // (/dev/zero) or act on being opened.
-    const QByteArray name = QFile::encodeName(path);
-    struct stat st {};
-    if (::stat(name.constData(), &st) != 0)
-        return refuse(systemError(errno));
-    if (!S_ISREG(st.st_mode))
-        return refuse(kind(st.st_mode) + QStringLiteral(", not a regular file"));
-    if (st.st_size > kScenarioMaxBytes)
-        return refuse(QStringLiteral("it is larger than 16 MiB (%1 bytes)").arg(static_cast<qint64>(st.st_size)));
-    // Opened without blocking and checked again on the descriptor: the path may have been
-    // replaced since the look.
-    const int fd = ::open(name.constData(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-    if (fd < 0)
-        return refuse(systemError(errno));
-    QFile file;
-    if (!file.open(fd, QIODevice::ReadOnly | QIODevice::Text, QFileDevice::AutoCloseHandle)) {
-        ::close(fd);
-        return refuse(file.errorString());
-    }
-    if (::fstat(fd, &st) != 0)
-        return refuse(systemError(errno));
-    if (!S_ISREG(st.st_mode))
-        return refuse(kind(st.st_mode) + QStringLiteral(", not a regular file"));
-    // Never more than the cap + 1 bytes, whatever the size said (a file still being written).
+    const QString kind = S_ISDIR(mode)    ? QStringLiteral("it is a directory")
+                       : S_ISFIFO(mode)   ? QStringLiteral("it is a FIFO (named pipe)")
+                       : S_ISSOCK(mode)   ? QStringLiteral("it is a socket")
+                       : S_ISCHR(mode)    ? QStringLiteral("it is a character device")
+                       : S_ISBLK(mode)    ? QStringLiteral("it is a block device")
+                                          : QStringLiteral("it is a special file");
+    return kind + QStringLiteral(", not a regular file");
+}
+
+QString systemError(int error) { return QString::fromLocal8Bit(std::strerror(error)); }
+
+/// At most kScenarioMaxBytes + 1 bytes of \a file, whatever its size said (a file still being
+/// written); the error, if reading failed.
+std::variant<QByteArray, QString> readCapped(QFile &file)
+{
     QByteArray data;
     while (data.size() <= kScenarioMaxBytes) {
         const QByteArray chunk = file.read(std::min<qint64>(1 << 20, kScenarioMaxBytes + 1 - data.size()));
@@ -714,29 +780,70 @@ std::variant<Scenario, ScenarioError> loadScenario(const QString &path)
         data += chunk;
     }
     if (file.error() != QFileDevice::NoError)
-        return refuse(file.errorString());
-    if (data.size() > kScenarioMaxBytes)
-        return refuse(QStringLiteral("it is larger than 16 MiB"));
-    return parseScenario(QString::fromUtf8(data), path);
+        return file.errorString();
+    return data;
+}
+
+/// The content of the scenario file \a path, or why it is not read (see loadScenario()).
+std::variant<QByteArray, QString> readScenarioFile(const QString &path)
+{
+    // Look before opening: opening a FIFO blocks until a writer comes, a device may never end
+    // (/dev/zero) or act on being opened.
+    const QByteArray name = QFile::encodeName(path);
+    struct stat st {};
+    if (::stat(name.constData(), &st) != 0)
+        return systemError(errno);
+    if (!S_ISREG(st.st_mode))
+        return notRegular(st.st_mode);
+    if (st.st_size > kScenarioMaxBytes)
+        return QStringLiteral("it is larger than 16 MiB (%1 bytes)").arg(static_cast<qint64>(st.st_size));
+    // Opened without blocking and checked again on the descriptor: the path may have been
+    // replaced since the look.
+    const int fd = ::open(name.constData(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0)
+        return systemError(errno);
+    QFile file;
+    if (!file.open(fd, QIODevice::ReadOnly | QIODevice::Text, QFileDevice::AutoCloseHandle)) {
+        ::close(fd);
+        return file.errorString();
+    }
+    if (::fstat(fd, &st) != 0)
+        return systemError(errno);
+    if (!S_ISREG(st.st_mode))
+        return notRegular(st.st_mode);
+    auto data = readCapped(file);
+    if (const auto *bytes = std::get_if<QByteArray>(&data); bytes && bytes->size() > kScenarioMaxBytes)
+        return QStringLiteral("it is larger than 16 MiB");
+    return data;
+}
+
+} // namespace
+
+std::variant<Scenario, ScenarioError> loadScenario(const QString &path)
+{
+    auto content = readScenarioFile(path);
+    if (const auto *why = std::get_if<QString>(&content))
+        return ScenarioError{path, 0, QStringLiteral("cannot read the scenario: %1").arg(*why)};
+    return parseScenario(QString::fromUtf8(std::get<QByteArray>(content)), path);
 }
 
 std::optional<ScenarioError> checkScenario(const Scenario &scenario, const core::Kinematics &kinematics)
 {
     for (const ScenarioStep &step : scenario.steps) {
-        if (step.op != ScenarioOp::MoveTo)
+        const auto *move = std::get_if<MoveToStep>(&step.kind);
+        if (!move)
             continue;
-        const core::IkResult ik = kinematics.inverse(step.point, core::LimitSet::Soft);
+        const core::IkResult ik = kinematics.inverse(move->point, core::LimitSet::Soft);
         if (ik.status != core::KinematicsStatus::Ok) {
             QString why = QString::fromUtf8(core::describe(ik.status));
             if (ik.joint >= 0)
                 why += QStringLiteral(" (q%1)").arg(ik.joint + 1);
             return ScenarioError{scenario.source, step.line,
-                                 QStringLiteral("move_to %1 cannot be reached within the soft limits: %2").arg(mmText(step.point), why)};
+                                 QStringLiteral("move_to %1 cannot be reached within the soft limits: %2").arg(mmText(move->point), why)};
         }
     }
     return std::nullopt;
 }
-
 // --- runner ---------------------------------------------------------------------------------
 
 namespace {
@@ -762,6 +869,9 @@ struct Observed {
     double limitExcess = 0.0;            ///< by how much [rad | m]
 };
 
+/// The origin of the scenario's requests (event log, supervisor decisions).
+QString scenarioOrigin() { return QStringLiteral("scenario"); }
+
 class Runner {
 public:
     Runner(const Scenario &scenario, ConsoleSystem &system, ConsoleWindow *window, QTextStream &out, QTextStream &err)
@@ -782,11 +892,59 @@ private:
     bool windowClosed() const;
 
     /// Issues an action and waits for the loop's decision. nullopt: ok; otherwise the failure text.
-    std::optional<QString> action(const ScenarioStep &step, bool refusalExpected, std::optional<Decided> *decided);
-    std::optional<QString> execute(std::size_t index);
+    /// Runs step \a index: its handler below. nullopt: ok; otherwise the failure text.
+    std::optional<QString> executeAt(std::size_t index);
+    // One handler per step kind (the actions wait for the loop's decision).
+    std::optional<QString> execute(const EnableStep &) { return simpleAction(core::Request::Enable); }
+    std::optional<QString> execute(const DisableStep &) { return simpleAction(core::Request::Disable); }
+    std::optional<QString> execute(const HomeStep &step);
+    std::optional<QString> execute(const MoveToStep &step);
+    std::optional<QString> execute(const EngageStep &) { return simpleAction(core::Request::EngageTeleop); }
+    std::optional<QString> execute(const DisengageStep &) { return simpleAction(core::Request::DisengageTeleop); }
+    std::optional<QString> execute(const EStopStep &);
+    std::optional<QString> execute(const ResetStep &);
+    std::optional<QString> execute(const ScaleStep &step);
+    std::optional<QString> execute(const InputStep &step);
+    std::optional<QString> execute(const ClutchStep &step);
+    std::optional<QString> execute(const GripStep &step);
+    std::optional<QString> execute(const JogStep &step);
+    std::optional<QString> execute(const WaitStep &step);
+    std::optional<QString> execute(const WaitStateStep &step);
+    std::optional<QString> execute(const MarkStep &);
+    std::optional<QString> execute(const ScreenshotStep &step);
+    std::optional<QString> execute(const RecordStep &step);
+    std::optional<QString> execute(const ToolStep &step);
+    std::optional<QString> execute(const SimPicoStep &step);
+    std::optional<QString> execute(const ExpectStateStep &step);
+    std::optional<QString> execute(const ExpectTipStep &step);
+    std::optional<QString> execute(const ExpectMovedStep &step);
+    std::optional<QString> execute(const ExpectStayedStep &step);
+    std::optional<QString> execute(const ExpectWithinLimitsStep &);
+    std::optional<QString> execute(const ExpectWristHomedStep &);
+    std::optional<QString> execute(const ExpectFaultStep &step);
+    std::optional<QString> execute(const ExpectRefusedStep &step);
+    std::optional<QString> execute(const ExpectNearLimitStep &step);
+    std::optional<QString> execute(const ExpectPlcBitStep &step);
+
+    void clearDecisions();
+    /// Sends \a request (an action without arguments) and waits for the decision on it.
+    std::optional<QString> simpleAction(core::Request request);
+    /// Waits for the loop's decision on \a request, just sent. nullopt: accepted, or refused
+    /// when the next step expects it.
+    std::optional<QString> awaitDecision(core::Request request);
+    /// Takes the decisions received so far up to the first on \a request, into \a decided.
+    bool takeDecision(core::Request request, std::optional<Decided> &decided);
+    /// The failure of a step that pumped (wait, jog) when the window was closed meanwhile.
+    std::optional<QString> windowStillOpen() const;
+    std::optional<QString> startRecording(drivers::Recorder &recorder);
+    std::optional<QString> stopRecording(drivers::Recorder &recorder);
+    /// Follows the decisions of the loop, also of one recreated by `tool` (a new configuration).
+    void followDecisions(QMetaObject::Connection &connection);
+    void reportFailure(const ScenarioStep &step, double started, const QString &failure);
+    void reportOk(const ScenarioStep &step, double started);
+    void reportPassed();
     void leaveSafe();
     double seconds() const { return m_clock.elapsed() / 1000.0; }
-
     const Scenario &m_scenario;
     ConsoleSystem &m_system;
     ConsoleWindow *m_window;
@@ -796,6 +954,7 @@ private:
     std::mutex m_decidedMutex;
     std::deque<Decided> m_decided;
     std::optional<Decided> m_lastDecision; ///< of the last action
+    bool m_refusalExpected = false;        ///< the step after the current one is `expect refused`
     Observed m_seen;
     QString m_note; ///< detail printed after "ok"
 };
@@ -868,338 +1027,428 @@ void Runner::observe()
     }
 }
 
-std::optional<QString> Runner::action(const ScenarioStep &step, bool refusalExpected, std::optional<Decided> *decided)
+// -- actions
+
+void Runner::clearDecisions()
 {
-    {
-        std::lock_guard lock(m_decidedMutex);
-        m_decided.clear();
-    }
-    const core::SystemState now = loop()->latest().state;
-    core::Request request = core::Request::Enable;
-    const QString origin = QStringLiteral("scenario");
-    switch (step.op) {
-    case ScenarioOp::Enable: request = core::Request::Enable; break;
-    case ScenarioOp::Disable: request = core::Request::Disable; break;
-    case ScenarioOp::Engage: request = core::Request::EngageTeleop; break;
-    case ScenarioOp::Disengage: request = core::Request::DisengageTeleop; break;
-    case ScenarioOp::Reset:
-        request = now == core::SystemState::EStop ? core::Request::ResetEStop : core::Request::ResetFault;
-        break;
-    case ScenarioOp::EStop: request = core::Request::EStop; break;
-    case ScenarioOp::Home: request = core::Request::Home; break;
-    case ScenarioOp::MoveTo: request = core::Request::StartMove; break;
-    default: break;
-    }
-    if (step.op == ScenarioOp::Home) {
-        loop()->requestHome(step.mask, origin);
-    } else if (step.op == ScenarioOp::EStop) {
-        loop()->emergencyStop(origin);
-    } else if (step.op == ScenarioOp::MoveTo) {
-        const core::IkResult ik = loop()->kinematics().inverse(step.point, core::LimitSet::Soft);
-        if (ik.status != core::KinematicsStatus::Ok)
-            return QStringLiteral("expected move_to %1 to be reachable, got %2").arg(mmText(step.point), QString::fromUtf8(core::describe(ik.status)));
-        drivers::MoveRequest move;
-        move.target = ik.q;
-        QString why;
-        if (!loop()->requestMove(move, &why)) {
-            *decided = Decided{request, false, why, 0};
-            if (refusalExpected)
-                return std::nullopt;
-            return QStringLiteral("expected move_to to be accepted, got refused: %1").arg(why);
+    std::lock_guard lock(m_decidedMutex);
+    m_decided.clear();
+}
+
+std::optional<QString> Runner::simpleAction(core::Request request)
+{
+    clearDecisions();
+    loop()->request(request, scenarioOrigin());
+    return awaitDecision(request);
+}
+
+bool Runner::takeDecision(core::Request request, std::optional<Decided> &decided)
+{
+    std::lock_guard lock(m_decidedMutex);
+    while (!m_decided.empty()) {
+        const Decided x = m_decided.front();
+        m_decided.pop_front();
+        if (x.request == request) {
+            decided = x;
+            return true;
         }
-    } else {
-        loop()->request(request, origin);
     }
+    return false;
+}
+
+std::optional<QString> Runner::awaitDecision(core::Request request)
+{
     std::optional<Decided> d;
-    pumpUntil(
-        [&] {
-            std::lock_guard lock(m_decidedMutex);
-            while (!m_decided.empty()) {
-                const Decided x = m_decided.front();
-                m_decided.pop_front();
-                if (x.request == request) {
-                    d = x;
-                    return true;
-                }
-            }
-            return false;
-        },
-        kDecisionTimeoutMs);
+    pumpUntil([&] { return takeDecision(request, d); }, kDecisionTimeoutMs);
     if (!d)
         return QStringLiteral("expected a decision on %1 within %2 ms, got none").arg(QLatin1String(core::describe(request))).arg(kDecisionTimeoutMs);
     // Let the snapshot catch up with the decision's cycle, so the next step sees its new state.
     const std::uint64_t after = d->cycles + 2;
     pumpUntil([&] { return loop()->latest().cycles >= after; }, 1000);
-    *decided = d;
-    if (!d->accepted && !refusalExpected)
+    m_lastDecision = d;
+    if (!d->accepted && !m_refusalExpected)
         return QStringLiteral("expected %1 to be accepted, got refused: %2").arg(QLatin1String(core::describe(request)), d->reason);
     m_note = d->accepted ? QString() : QStringLiteral("refused: ") + d->reason;
     return std::nullopt;
 }
 
-std::optional<QString> Runner::execute(std::size_t index)
+std::optional<QString> Runner::execute(const HomeStep &step)
+{
+    clearDecisions();
+    loop()->requestHome(step.mask, scenarioOrigin());
+    return awaitDecision(core::Request::Home);
+}
+
+std::optional<QString> Runner::execute(const MoveToStep &step)
+{
+    clearDecisions();
+    const core::IkResult ik = loop()->kinematics().inverse(step.point, core::LimitSet::Soft);
+    if (ik.status != core::KinematicsStatus::Ok)
+        return QStringLiteral("expected move_to %1 to be reachable, got %2").arg(mmText(step.point), QString::fromUtf8(core::describe(ik.status)));
+    drivers::MoveRequest move;
+    move.target = ik.q;
+    QString why;
+    if (!loop()->requestMove(move, &why)) {
+        // Refused when queued: that is the decision.
+        m_lastDecision = Decided{core::Request::StartMove, false, why, 0};
+        if (m_refusalExpected)
+            return std::nullopt;
+        return QStringLiteral("expected move_to to be accepted, got refused: %1").arg(why);
+    }
+    return awaitDecision(core::Request::StartMove);
+}
+
+std::optional<QString> Runner::execute(const EStopStep &)
+{
+    clearDecisions();
+    loop()->emergencyStop(scenarioOrigin());
+    return awaitDecision(core::Request::EStop);
+}
+
+std::optional<QString> Runner::execute(const ResetStep &)
+{
+    clearDecisions();
+    const core::Request request = loop()->latest().state == core::SystemState::EStop ? core::Request::ResetEStop
+                                                                                      : core::Request::ResetFault;
+    loop()->request(request, scenarioOrigin());
+    return awaitDecision(request);
+}
+
+// -- operator input
+
+std::optional<QString> Runner::execute(const ScaleStep &step)
+{
+    if (m_window) // the slider shows it (and passes it on, as when the surgeon moves it)
+        m_window->controls()->setMotionScale(step.scale);
+    loop()->setMotionScale(step.scale);
+    pumpUntil([&] { return std::abs(loop()->latest().motionScale - step.scale) < 1e-9; }, 1000);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const InputStep &step)
+{
+    drivers::ScriptedInput *script = m_system.script();
+    script->setScript(step.samples);
+    bool finished = false;
+    const QMetaObject::Connection c = QObject::connect(script, &drivers::ScriptedInput::finished, [&] { finished = true; });
+    script->start();
+    const int length = static_cast<int>(step.samples.back().at.count());
+    const bool ok = pumpUntil([&] { return finished; }, length + 5000);
+    QObject::disconnect(c);
+    if (!ok) {
+        script->stop();
+        return QStringLiteral("expected the %1 samples to play within %2 ms, got %3 ms").arg(step.samples.size()).arg(length).arg(script->elapsed().count());
+    }
+    m_note = QStringLiteral("%1 samples over %2 ms").arg(step.samples.size()).arg(length);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ClutchStep &step)
+{
+    m_system.keyboard()->setActionHeld(drivers::JogAction::Clutch, step.on);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const GripStep &step)
+{
+    m_system.keyboard()->setActionHeld(drivers::JogAction::Grip, step.on);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::windowStillOpen() const
+{
+    if (windowClosed())
+        return QStringLiteral("expected the window to stay open, got it closed");
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const JogStep &step)
+{
+    drivers::KeyboardJogInput *keys = m_system.keyboard();
+    keys->setActionHeld(step.action, true);
+    QElapsedTimer t;
+    t.start();
+    pumpUntil([] { return false; }, step.holdMs);
+    keys->setActionHeld(step.action, false);
+    m_note = QStringLiteral("held %1 ms").arg(t.elapsed());
+    return windowStillOpen();
+}
+
+// -- pacing and bookkeeping
+
+std::optional<QString> Runner::execute(const WaitStep &step)
+{
+    pumpUntil([] { return false; }, step.durationMs);
+    return windowStillOpen();
+}
+
+/// The state as the messages show it, with the fault's text.
+QString stateText(const drivers::ControlSnapshot &s)
+{
+    QString text = QString::fromLatin1(core::describe(s.state));
+    if (!s.faultText.isEmpty())
+        text += QStringLiteral(" (%1)").arg(s.faultText);
+    return text;
+}
+
+std::optional<QString> Runner::execute(const WaitStateStep &step)
+{
+    QElapsedTimer t;
+    t.start();
+    // Entering Fault or E-Stop while waiting for another state ends the wait at once (a state
+    // the wait started in, e.g. E-Stop before a reset is confirmed, does not).
+    const core::SystemState initial = loop()->latest().state;
+    auto isStop = [](core::SystemState x) { return x == core::SystemState::Fault || x == core::SystemState::EStop; };
+    core::SystemState seen = initial;
+    const bool ok = pumpUntil(
+        [&] {
+            seen = loop()->latest().state;
+            return seen == step.state || (isStop(seen) && seen != initial);
+        },
+        step.timeoutMs);
+    if (ok && seen == step.state) {
+        m_note = QStringLiteral("after %1 ms").arg(t.elapsed());
+        return std::nullopt;
+    }
+    const QString got = stateText(loop()->latest());
+    if (ok)
+        return QStringLiteral("expected state %1, got %2 after %3 ms").arg(QLatin1String(core::describe(step.state)), got).arg(t.elapsed());
+    return QStringLiteral("expected state %1 within %2 ms, got %3").arg(QLatin1String(core::describe(step.state))).arg(step.timeoutMs).arg(got);
+}
+
+std::optional<QString> Runner::execute(const MarkStep &)
+{
+    resetObservation();
+    m_note = m_seen.markTipValid ? QStringLiteral("tip %1").arg(mmText(m_seen.markTip)) : QStringLiteral("tip not known");
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ScreenshotStep &step)
+{
+    if (!m_window) {
+        m_note = QStringLiteral("skipped (headless)");
+        return std::nullopt;
+    }
+    if (!m_window->window()->grab().save(step.file))
+        return QStringLiteral("expected the screenshot to be saved to %1, got a write error").arg(quoteInput(step.file));
+    m_note = quoteInput(step.file);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::startRecording(drivers::Recorder &recorder)
+{
+    if (recorder.isRecording())
+        return QStringLiteral("expected to start a recording, got one already running");
+    if (!recorder.start())
+        return QStringLiteral("expected the recording to start, got: %1").arg(recorder.errorString());
+    m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
+                             QStringLiteral("recording started in %1").arg(recorder.directory()));
+    m_note = QStringLiteral("recording in %1").arg(recorder.directory());
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::stopRecording(drivers::Recorder &recorder)
+{
+    if (!recorder.isRecording())
+        return QStringLiteral("expected a recording to stop, got none running");
+    recorder.stop();
+    const drivers::Recorder::Stats st = recorder.stats();
+    m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"), QStringLiteral("recording stopped"));
+    m_note = QStringLiteral("%1 frames, %2 dropped, %3 part(s)").arg(st.framesWritten).arg(st.framesDropped).arg(st.part);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const RecordStep &step)
+{
+    // The camera recording, as the Record button: recording.directory, telemetry per frame.
+    drivers::Recorder *rec = m_system.recorder();
+    if (const auto failure = step.start ? startRecording(*rec) : stopRecording(*rec))
+        return failure;
+    if (m_window)
+        m_window->controls()->setRecording(rec->isRecording(), false);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ToolStep &step)
+{
+    const QString name = step.tool == core::ToolKind::Instrument ? QStringLiteral("instrument") : QStringLiteral("endoscope");
+    QString error;
+    if (!m_system.setTool(step.tool, &error))
+        return QStringLiteral("tool %1 refused: %2").arg(quoteInput(name), error);
+    m_note = QStringLiteral("tool profile %1").arg(quoteInput(name));
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const SimPicoStep &step)
+{
+    drivers::PicoSimulator *sim = m_system.picoSimulator();
+    if (!sim)
+        return QStringLiteral("sim: the simulated Pico runs only with --simulate");
+    switch (step.injection) {
+    case SimPicoStep::Injection::Restart: sim->powerCycle(); break;
+    case SimPicoStep::Injection::Drop: sim->dropConnection(); break;
+    case SimPicoStep::Injection::Stall: sim->setTelemetryStalled(step.on); break;
+    case SimPicoStep::Injection::RefuseSets: sim->setRefuseSets(step.on); break;
+    case SimPicoStep::Injection::Overcurrent: sim->injectOvercurrent(step.axis); break;
+    }
+    m_note = QStringLiteral("injected into the simulated Pico");
+    return std::nullopt;
+}
+
+// -- expectations
+
+std::optional<QString> Runner::execute(const ExpectStateStep &step)
+{
+    const drivers::ControlSnapshot s = loop()->latest();
+    if (s.state == step.state)
+        return std::nullopt;
+    return QStringLiteral("expected state %1, got %2").arg(QLatin1String(core::describe(step.state)), stateText(s));
+}
+
+std::optional<QString> Runner::execute(const ExpectTipStep &step)
+{
+    const drivers::ControlSnapshot s = loop()->latest();
+    if (!s.tipValid)
+        return QStringLiteral("expected tip %1 ± %2 mm, got no valid tip").arg(mmText(step.point)).arg(step.tolerance / kMm);
+    const double d = (s.tip - step.point).norm();
+    if (d > step.tolerance)
+        return QStringLiteral("expected tip %1 ± %2 mm, got %3 (%4 mm away)")
+            .arg(mmText(step.point)).arg(step.tolerance / kMm).arg(mmText(s.tip)).arg(d / kMm, 0, 'f', 3);
+    m_note = QStringLiteral("%1 mm away").arg(d / kMm, 0, 'f', 3);
+    return std::nullopt;
+}
+
+/// The change of \a q from the mark in \a seen to the snapshot \a s [SI].
+double displacement(const drivers::ControlSnapshot &s, const Observed &seen, ScenarioQuantity q)
+{
+    const Eigen::Vector3d d = s.tip - seen.markTip;
+    switch (q) {
+    case ScenarioQuantity::TipX: return d.x();
+    case ScenarioQuantity::TipY: return d.y();
+    case ScenarioQuantity::TipZ: return d.z();
+    case ScenarioQuantity::TipNorm: return d.norm();
+    case ScenarioQuantity::Insertion: return s.insertion - seen.markInsertion;
+    case ScenarioQuantity::Q1: return s.measuredQ[0] - seen.markQ[0];
+    case ScenarioQuantity::Q2: return s.measuredQ[1] - seen.markQ[1];
+    case ScenarioQuantity::Q3: return s.measuredQ[2] - seen.markQ[2];
+    }
+    return 0.0;
+}
+
+std::optional<QString> Runner::execute(const ExpectMovedStep &step)
+{
+    const drivers::ControlSnapshot s = loop()->latest();
+    const double v = displacement(s, m_seen, step.quantity);
+    if (isTipQuantity(step.quantity) && (!s.tipValid || !m_seen.markTipValid))
+        return QStringLiteral("expected the tip to have moved, got no valid tip %1").arg(m_seen.markTipValid ? QStringLiteral("now") : QStringLiteral("at the mark"));
+    const double f = displayFactor(step.quantity);
+    const QLatin1String unit(displayUnit(step.quantity));
+    const QLatin1String name(quantityName(step.quantity));
+    const QString range = step.max ? QStringLiteral("%1..%2 %3").arg(step.min * f).arg(*step.max * f).arg(unit)
+                                   : QStringLiteral("at least %1 %2").arg(step.min * f).arg(unit);
+    if (v < step.min || (step.max && v > *step.max))
+        return QStringLiteral("expected %1 moved %2, got %3 %4").arg(name, range).arg(v * f, 0, 'f', 3).arg(unit);
+    m_note = QStringLiteral("%1 %2 %3").arg(name).arg(v * f, 0, 'f', 3).arg(unit);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ExpectStayedStep &step)
+{
+    const QLatin1String name(quantityName(step.quantity));
+    if (!m_seen.any)
+        return QStringLiteral("expected %1 to stay within its range, got no measurement (drives never enabled)").arg(name);
+    // Observed::min and max: insertion, q1, q2, q3.
+    const std::size_t i = step.quantity == ScenarioQuantity::Insertion ? 0 : step.quantity == ScenarioQuantity::Q1 ? 1 : step.quantity == ScenarioQuantity::Q2 ? 2 : 3;
+    const double f = displayFactor(step.quantity);
+    const QLatin1String unit(displayUnit(step.quantity));
+    const QString seen = QStringLiteral("%1..%2 %3").arg(m_seen.min[i] * f, 0, 'f', 3).arg(m_seen.max[i] * f, 0, 'f', 3).arg(unit);
+    if (m_seen.min[i] < step.min || m_seen.max[i] > step.max)
+        return QStringLiteral("expected %1 to stay within %2..%3 %4, got %5").arg(name).arg(step.min * f).arg(step.max * f).arg(unit, seen);
+    m_note = QStringLiteral("seen %1").arg(seen);
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ExpectWithinLimitsStep &)
+{
+    if (m_seen.limitExcessJoint < 0)
+        return std::nullopt;
+    const int j = m_seen.limitExcessJoint;
+    return QStringLiteral("expected every joint within its soft limits, got q%1 %2 %3 beyond")
+        .arg(j + 1).arg(m_seen.limitExcess * (j == 0 ? 1.0 / kDeg : 1.0 / kMm), 0, 'f', 3).arg(j == 0 ? "deg" : "mm");
+}
+
+std::optional<QString> Runner::execute(const ExpectWristHomedStep &)
+{
+    const drivers::ControlSnapshot s = loop()->latest();
+    if (s.pico.health == drivers::LinkHealth::Unused)
+        return QStringLiteral("expected the wrist homed, but the tool profile has no wrist");
+    if (!(s.picoFlags & drivers::pico::kFlagHomed))
+        return QStringLiteral("expected the wrist homed, the instrument reports flags 0x%1").arg(s.picoFlags, 2, 16, QLatin1Char('0'));
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ExpectFaultStep &step)
+{
+    const drivers::ControlSnapshot s = loop()->latest();
+    const QString text = s.faultText.isEmpty() ? QString::fromLatin1(core::describe(s.fault.reason)) : s.faultText;
+    if (s.fault.reason == core::FaultReason::None || !text.contains(step.text, Qt::CaseInsensitive))
+        return QStringLiteral("expected a fault containing '%1', got %2").arg(quoteInput(step.text), s.fault.reason == core::FaultReason::None ? QStringLiteral("no fault") : QStringLiteral("'%1'").arg(text));
+    m_note = text;
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ExpectRefusedStep &step)
+{
+    if (!m_lastDecision)
+        return QStringLiteral("expected a refusal, got no decision");
+    if (m_lastDecision->accepted)
+        return QStringLiteral("expected %1 to be refused, got accepted").arg(QLatin1String(core::describe(m_lastDecision->request)));
+    if (!m_lastDecision->reason.contains(step.text, Qt::CaseInsensitive))
+        return QStringLiteral("expected a refusal containing '%1', got '%2'").arg(quoteInput(step.text), m_lastDecision->reason);
+    m_note = m_lastDecision->reason;
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::execute(const ExpectNearLimitStep &step)
+{
+    for (const QString &t : m_seen.nearLimitTexts)
+        if (t.contains(step.text, Qt::CaseInsensitive)) {
+            m_note = t;
+            return std::nullopt;
+        }
+    return QStringLiteral("expected a near-limit message%1 since the mark, got %2")
+        .arg(step.text.isEmpty() ? QString() : QStringLiteral(" containing '%1'").arg(quoteInput(step.text)),
+             m_seen.nearLimitTexts.isEmpty() ? QStringLiteral("none") : QStringLiteral("'%1'").arg(m_seen.nearLimitTexts.join(QStringLiteral("', '"))));
+}
+
+std::optional<QString> Runner::execute(const ExpectPlcBitStep &step)
+{
+    // The PLC reports a command in its next status image(s): allow it a few of its cycles.
+    pumpUntil(
+        [&] {
+            const drivers::ControlSnapshot s = loop()->latest();
+            return s.plc.health == drivers::LinkHealth::Up && ((s.plcStatus & step.bit) != 0) == step.on;
+        },
+        kPlcBitGraceMs);
+    const drivers::ControlSnapshot s = loop()->latest();
+    const bool set = (s.plcStatus & step.bit) != 0;
+    if (s.plc.health != drivers::LinkHealth::Up)
+        return QStringLiteral("expected PLC STATUS.%1 %2, got no PLC link").arg(quoteInput(step.name.toUpper()), step.on ? "on" : "off");
+    if (set != step.on)
+        return QStringLiteral("expected PLC STATUS.%1 %2, got %3 (STATUS 0x%4)")
+            .arg(quoteInput(step.name.toUpper()), step.on ? "on" : "off", set ? "on" : "off")
+            .arg(s.plcStatus, 4, 16, QLatin1Char('0'));
+    return std::nullopt;
+}
+
+std::optional<QString> Runner::executeAt(std::size_t index)
 {
     const ScenarioStep &step = m_scenario.steps[index];
     m_note.clear();
-    if (isAction(step.op)) {
-        const bool refusalExpected = index + 1 < m_scenario.steps.size()
-                                     && m_scenario.steps[index + 1].op == ScenarioOp::ExpectRefused;
-        return action(step, refusalExpected, &m_lastDecision);
-    }
-    drivers::KeyboardJogInput *keys = m_system.keyboard();
-    switch (step.op) {
-    case ScenarioOp::Scale:
-        if (m_window) // the slider shows it (and passes it on, as when the surgeon moves it)
-            m_window->controls()->setMotionScale(step.value);
-        loop()->setMotionScale(step.value);
-        pumpUntil([&] { return std::abs(loop()->latest().motionScale - step.value) < 1e-9; }, 1000);
-        return std::nullopt;
-    case ScenarioOp::Clutch:
-        keys->setActionHeld(drivers::JogAction::Clutch, step.on);
-        return std::nullopt;
-    case ScenarioOp::Grip:
-        keys->setActionHeld(drivers::JogAction::Grip, step.on);
-        return std::nullopt;
-    case ScenarioOp::Jog: {
-        keys->setActionHeld(step.action, true);
-        QElapsedTimer t;
-        t.start();
-        pumpUntil([] { return false; }, step.durationMs);
-        keys->setActionHeld(step.action, false);
-        m_note = QStringLiteral("held %1 ms").arg(t.elapsed());
-        return windowClosed() ? std::optional<QString>(QStringLiteral("expected the window to stay open, got it closed")) : std::nullopt;
-    }
-    case ScenarioOp::Input: {
-        drivers::ScriptedInput *script = m_system.script();
-        script->setScript(step.samples);
-        bool finished = false;
-        const QMetaObject::Connection c = QObject::connect(script, &drivers::ScriptedInput::finished, [&] { finished = true; });
-        script->start();
-        const int length = static_cast<int>(step.samples.back().at.count());
-        const bool ok = pumpUntil([&] { return finished; }, length + 5000);
-        QObject::disconnect(c);
-        if (!ok) {
-            script->stop();
-            return QStringLiteral("expected the %1 samples to play within %2 ms, got %3 ms").arg(step.samples.size()).arg(length).arg(script->elapsed().count());
-        }
-        m_note = QStringLiteral("%1 samples over %2 ms").arg(step.samples.size()).arg(length);
-        return std::nullopt;
-    }
-    case ScenarioOp::Wait:
-        pumpUntil([] { return false; }, step.durationMs);
-        return windowClosed() ? std::optional<QString>(QStringLiteral("expected the window to stay open, got it closed")) : std::nullopt;
-    case ScenarioOp::WaitState: {
-        QElapsedTimer t;
-        t.start();
-        // Entering Fault or E-Stop while waiting for another state ends the wait at once (a state
-        // the wait started in, e.g. E-Stop before a reset is confirmed, does not).
-        const core::SystemState initial = loop()->latest().state;
-        auto isStop = [](core::SystemState x) { return x == core::SystemState::Fault || x == core::SystemState::EStop; };
-        core::SystemState seen = initial;
-        const bool ok = pumpUntil(
-            [&] {
-                seen = loop()->latest().state;
-                return seen == step.state || (isStop(seen) && seen != initial);
-            },
-            step.durationMs);
-        if (ok && seen == step.state) {
-            m_note = QStringLiteral("after %1 ms").arg(t.elapsed());
-            return std::nullopt;
-        }
-        const drivers::ControlSnapshot s = loop()->latest();
-        QString got = QString::fromLatin1(core::describe(s.state));
-        if (!s.faultText.isEmpty())
-            got += QStringLiteral(" (%1)").arg(s.faultText);
-        if (ok)
-            return QStringLiteral("expected state %1, got %2 after %3 ms").arg(QLatin1String(core::describe(step.state)), got).arg(t.elapsed());
-        return QStringLiteral("expected state %1 within %2 ms, got %3").arg(QLatin1String(core::describe(step.state))).arg(step.durationMs).arg(got);
-    }
-    case ScenarioOp::Mark:
-        resetObservation();
-        m_note = m_seen.markTipValid ? QStringLiteral("tip %1").arg(mmText(m_seen.markTip)) : QStringLiteral("tip not known");
-        return std::nullopt;
-    case ScenarioOp::Screenshot: {
-        if (!m_window) {
-            m_note = QStringLiteral("skipped (headless)");
-            return std::nullopt;
-        }
-        if (!m_window->window()->grab().save(step.word))
-            return QStringLiteral("expected the screenshot to be saved to %1, got a write error").arg(quoteInput(step.word));
-        m_note = quoteInput(step.word);
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectState: {
-        const drivers::ControlSnapshot s = loop()->latest();
-        if (s.state == step.state)
-            return std::nullopt;
-        QString got = QString::fromLatin1(core::describe(s.state));
-        if (!s.faultText.isEmpty())
-            got += QStringLiteral(" (%1)").arg(s.faultText);
-        return QStringLiteral("expected state %1, got %2").arg(QLatin1String(core::describe(step.state)), got);
-    }
-    case ScenarioOp::ExpectTip: {
-        const drivers::ControlSnapshot s = loop()->latest();
-        if (!s.tipValid)
-            return QStringLiteral("expected tip %1 ± %2 mm, got no valid tip").arg(mmText(step.point)).arg(step.value / kMm);
-        const double d = (s.tip - step.point).norm();
-        if (d > step.value)
-            return QStringLiteral("expected tip %1 ± %2 mm, got %3 (%4 mm away)")
-                .arg(mmText(step.point)).arg(step.value / kMm).arg(mmText(s.tip)).arg(d / kMm, 0, 'f', 3);
-        m_note = QStringLiteral("%1 mm away").arg(d / kMm, 0, 'f', 3);
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectMoved: {
-        const drivers::ControlSnapshot s = loop()->latest();
-        double v = 0.0;
-        const Eigen::Vector3d d = s.tip - m_seen.markTip;
-        switch (step.quantity) {
-        case ScenarioQuantity::TipX: v = d.x(); break;
-        case ScenarioQuantity::TipY: v = d.y(); break;
-        case ScenarioQuantity::TipZ: v = d.z(); break;
-        case ScenarioQuantity::TipNorm: v = d.norm(); break;
-        case ScenarioQuantity::Insertion: v = s.insertion - m_seen.markInsertion; break;
-        case ScenarioQuantity::Q1: v = s.measuredQ[0] - m_seen.markQ[0]; break;
-        case ScenarioQuantity::Q2: v = s.measuredQ[1] - m_seen.markQ[1]; break;
-        case ScenarioQuantity::Q3: v = s.measuredQ[2] - m_seen.markQ[2]; break;
-        }
-        const bool tipQuantity = step.quantity == ScenarioQuantity::TipX || step.quantity == ScenarioQuantity::TipY
-                                 || step.quantity == ScenarioQuantity::TipZ || step.quantity == ScenarioQuantity::TipNorm;
-        if (tipQuantity && (!s.tipValid || !m_seen.markTipValid))
-            return QStringLiteral("expected the tip to have moved, got no valid tip %1").arg(m_seen.markTipValid ? QStringLiteral("now") : QStringLiteral("at the mark"));
-        const double f = displayFactor(step.quantity);
-        const QString range = step.upper ? QStringLiteral("%1..%2 %3").arg(step.value * f).arg(*step.upper * f).arg(QLatin1String(displayUnit(step.quantity)))
-                                         : QStringLiteral("at least %1 %2").arg(step.value * f).arg(QLatin1String(displayUnit(step.quantity)));
-        if (v < step.value || (step.upper && v > *step.upper))
-            return QStringLiteral("expected %1 moved %2, got %3 %4").arg(QLatin1String(quantityName(step.quantity)), range).arg(v * f, 0, 'f', 3).arg(QLatin1String(displayUnit(step.quantity)));
-        m_note = QStringLiteral("%1 %2 %3").arg(QLatin1String(quantityName(step.quantity))).arg(v * f, 0, 'f', 3).arg(QLatin1String(displayUnit(step.quantity)));
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectStayed: {
-        if (!m_seen.any)
-            return QStringLiteral("expected %1 to stay within its range, got no measurement (drives never enabled)").arg(QLatin1String(quantityName(step.quantity)));
-        const std::size_t i = step.quantity == ScenarioQuantity::Insertion ? 0 : step.quantity == ScenarioQuantity::Q1 ? 1 : step.quantity == ScenarioQuantity::Q2 ? 2 : 3;
-        const double f = displayFactor(step.quantity);
-        const char *unit = displayUnit(step.quantity);
-        const QString seen = QStringLiteral("%1..%2 %3").arg(m_seen.min[i] * f, 0, 'f', 3).arg(m_seen.max[i] * f, 0, 'f', 3).arg(QLatin1String(unit));
-        if (m_seen.min[i] < step.value || m_seen.max[i] > *step.upper)
-            return QStringLiteral("expected %1 to stay within %2..%3 %4, got %5").arg(QLatin1String(quantityName(step.quantity))).arg(step.value * f).arg(*step.upper * f).arg(QLatin1String(unit), seen);
-        m_note = QStringLiteral("seen %1").arg(seen);
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectWristHomed: {
-        const drivers::ControlSnapshot s = loop()->latest();
-        if (s.pico.health == drivers::LinkHealth::Unused)
-            return QStringLiteral("expected the wrist homed, but the tool profile has no wrist");
-        if (!(s.picoFlags & drivers::pico::kFlagHomed))
-            return QStringLiteral("expected the wrist homed, the instrument reports flags 0x%1").arg(s.picoFlags, 2, 16, QLatin1Char('0'));
-        return std::nullopt;
-    }
-    case ScenarioOp::Record: {
-        // The camera recording, as the Record button: recording.directory, telemetry per frame.
-        drivers::Recorder *rec = m_system.recorder();
-        if (step.on) {
-            if (rec->isRecording())
-                return QStringLiteral("expected to start a recording, got one already running");
-            if (!rec->start())
-                return QStringLiteral("expected the recording to start, got: %1").arg(rec->errorString());
-            m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
-                                     QStringLiteral("recording started in %1").arg(rec->directory()));
-            m_note = QStringLiteral("recording in %1").arg(rec->directory());
-        } else {
-            if (!rec->isRecording())
-                return QStringLiteral("expected a recording to stop, got none running");
-            rec->stop();
-            const drivers::Recorder::Stats st = rec->stats();
-            m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"), QStringLiteral("recording stopped"));
-            m_note = QStringLiteral("%1 frames, %2 dropped, %3 part(s)").arg(st.framesWritten).arg(st.framesDropped).arg(st.part);
-        }
-        if (m_window)
-            m_window->controls()->setRecording(rec->isRecording(), false);
-        return std::nullopt;
-    }
-    case ScenarioOp::Tool: {
-        QString error;
-        const core::ToolKind tool = step.word == QLatin1String("instrument") ? core::ToolKind::Instrument : core::ToolKind::Endoscope;
-        if (!m_system.setTool(tool, &error))
-            return QStringLiteral("tool %1 refused: %2").arg(quoteInput(step.word), error);
-        m_note = QStringLiteral("tool profile %1").arg(quoteInput(step.word));
-        return std::nullopt;
-    }
-    case ScenarioOp::Sim: {
-        drivers::PicoSimulator *sim = m_system.picoSimulator();
-        if (!sim)
-            return QStringLiteral("sim: the simulated Pico runs only with --simulate");
-        if (step.word == QLatin1String("restart"))
-            sim->powerCycle();
-        else if (step.word == QLatin1String("drop"))
-            sim->dropConnection();
-        else if (step.word == QLatin1String("stall"))
-            sim->setTelemetryStalled(step.on);
-        else if (step.word == QLatin1String("refuse_sets"))
-            sim->setRefuseSets(step.on);
-        else if (step.word == QLatin1String("overcurrent"))
-            sim->injectOvercurrent(static_cast<drivers::pico::Axis>(step.mask));
-        m_note = QStringLiteral("injected into the simulated Pico");
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectWithinLimits:
-        if (m_seen.limitExcessJoint >= 0) {
-            const int j = m_seen.limitExcessJoint;
-            return QStringLiteral("expected every joint within its soft limits, got q%1 %2 %3 beyond")
-                .arg(j + 1).arg(m_seen.limitExcess * (j == 0 ? 1.0 / kDeg : 1.0 / kMm), 0, 'f', 3).arg(j == 0 ? "deg" : "mm");
-        }
-        return std::nullopt;
-    case ScenarioOp::ExpectFault: {
-        const drivers::ControlSnapshot s = loop()->latest();
-        const QString text = s.faultText.isEmpty() ? QString::fromLatin1(core::describe(s.fault.reason)) : s.faultText;
-        if (s.fault.reason == core::FaultReason::None || !text.contains(step.word, Qt::CaseInsensitive))
-            return QStringLiteral("expected a fault containing '%1', got %2").arg(quoteInput(step.word), s.fault.reason == core::FaultReason::None ? QStringLiteral("no fault") : QStringLiteral("'%1'").arg(text));
-        m_note = text;
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectRefused: {
-        if (!m_lastDecision)
-            return QStringLiteral("expected a refusal, got no decision");
-        if (m_lastDecision->accepted)
-            return QStringLiteral("expected %1 to be refused, got accepted").arg(QLatin1String(core::describe(m_lastDecision->request)));
-        if (!m_lastDecision->reason.contains(step.word, Qt::CaseInsensitive))
-            return QStringLiteral("expected a refusal containing '%1', got '%2'").arg(quoteInput(step.word), m_lastDecision->reason);
-        m_note = m_lastDecision->reason;
-        return std::nullopt;
-    }
-    case ScenarioOp::ExpectNearLimit: {
-        for (const QString &t : m_seen.nearLimitTexts)
-            if (t.contains(step.word, Qt::CaseInsensitive)) {
-                m_note = t;
-                return std::nullopt;
-            }
-        return QStringLiteral("expected a near-limit message%1 since the mark, got %2")
-            .arg(step.word.isEmpty() ? QString() : QStringLiteral(" containing '%1'").arg(quoteInput(step.word)),
-                 m_seen.nearLimitTexts.isEmpty() ? QStringLiteral("none") : QStringLiteral("'%1'").arg(m_seen.nearLimitTexts.join(QStringLiteral("', '"))));
-    }
-    case ScenarioOp::ExpectPlcBit: {
-        // The PLC reports a command in its next status image(s): allow it a few of its cycles.
-        pumpUntil(
-            [&] {
-                const drivers::ControlSnapshot s = loop()->latest();
-                return s.plc.health == drivers::LinkHealth::Up && ((s.plcStatus & step.bit) != 0) == step.on;
-            },
-            kPlcBitGraceMs);
-        const drivers::ControlSnapshot s = loop()->latest();
-        const bool set = (s.plcStatus & step.bit) != 0;
-        if (s.plc.health != drivers::LinkHealth::Up)
-            return QStringLiteral("expected PLC STATUS.%1 %2, got no PLC link").arg(quoteInput(step.word.toUpper()), step.on ? "on" : "off");
-        if (set != step.on)
-            return QStringLiteral("expected PLC STATUS.%1 %2, got %3 (STATUS 0x%4)")
-                .arg(quoteInput(step.word.toUpper()), step.on ? "on" : "off", set ? "on" : "off")
-                .arg(s.plcStatus, 4, 16, QLatin1Char('0'));
-        return std::nullopt;
-    }
-    default:
-        return std::nullopt;
-    }
+    m_refusalExpected = index + 1 < m_scenario.steps.size()
+                        && std::holds_alternative<ExpectRefusedStep>(m_scenario.steps[index + 1].kind);
+    return std::visit([this](const auto &s) { return execute(s); }, step.kind);
 }
-
 void Runner::leaveSafe()
 {
     m_system.script()->stop();
@@ -1221,58 +1470,74 @@ void Runner::leaveSafe()
     }
 }
 
+
+void Runner::followDecisions(QMetaObject::Connection &connection)
+{
+    QObject::disconnect(connection);
+    connection = QObject::connect(
+        loop(), &drivers::ControlLoop::requestDecided, loop(),
+        [this](core::Request r, bool accepted, const QString &reason) {
+            const std::uint64_t cycles = loop()->latest().cycles;
+            std::lock_guard lock(m_decidedMutex);
+            m_decided.push_back({r, accepted, reason, cycles});
+        },
+        Qt::DirectConnection);
+}
+
+void Runner::reportFailure(const ScenarioStep &step, double started, const QString &failure)
+{
+    m_out << QStringLiteral("[%1 s] line %2: %3 — FAILED").arg(started, 8, 'f', 3).arg(step.line, 3).arg(quoteInput(step.text)) << Qt::endl;
+    m_err << QStringLiteral("%1:%2: %3").arg(m_scenario.source).arg(step.line).arg(failure) << Qt::endl;
+    if (m_system.eventLog())
+        m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
+                                 QStringLiteral("scenario failed at line %1: %2").arg(step.line).arg(failure));
+}
+
+void Runner::reportOk(const ScenarioStep &step, double started)
+{
+    m_out << QStringLiteral("[%1 s] line %2: %3 — ok%4")
+                 .arg(started, 8, 'f', 3)
+                 .arg(step.line, 3)
+                 .arg(quoteInput(step.text), m_note.isEmpty() ? QString() : QStringLiteral(" (%1)").arg(m_note))
+          << Qt::endl;
+}
+
+void Runner::reportPassed()
+{
+    m_out << QStringLiteral("scenario %1: every expectation held (%2 steps, %3 s)")
+                 .arg(m_scenario.source).arg(m_scenario.steps.size()).arg(seconds(), 0, 'f', 1)
+          << Qt::endl;
+    if (m_system.eventLog())
+        m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"), QStringLiteral("scenario passed"));
+}
+
 int Runner::run()
 {
     // The decisions of the loop, also of a loop recreated by `tool` (a new configuration).
-    QMetaObject::Connection c;
-    auto follow = [this, &c] {
-        QObject::disconnect(c);
-        c = QObject::connect(
-            loop(), &drivers::ControlLoop::requestDecided, loop(),
-            [this](core::Request r, bool accepted, const QString &reason) {
-                const std::uint64_t cycles = loop()->latest().cycles;
-                std::lock_guard lock(m_decidedMutex);
-                m_decided.push_back({r, accepted, reason, cycles});
-            },
-            Qt::DirectConnection);
-    };
-    follow();
-    const QMetaObject::Connection recreated = QObject::connect(&m_system, &ConsoleSystem::loopRecreated, &m_system, follow);
+    QMetaObject::Connection decisions;
+    followDecisions(decisions);
+    const QMetaObject::Connection recreated =
+        QObject::connect(&m_system, &ConsoleSystem::loopRecreated, &m_system, [this, &decisions] { followDecisions(decisions); });
     m_clock.start();
     if (m_system.eventLog())
         m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
                                  QStringLiteral("scenario %1 started (%2 steps)").arg(m_scenario.source).arg(m_scenario.steps.size()));
     resetObservation();
     int code = 0;
-    for (std::size_t i = 0; i < m_scenario.steps.size(); ++i) {
-        const ScenarioStep &step = m_scenario.steps[i];
+    for (std::size_t i = 0; i < m_scenario.steps.size() && code == 0; ++i) {
         const double started = seconds();
-        const std::optional<QString> failure = execute(i);
-        if (failure) {
-            m_out << QStringLiteral("[%1 s] line %2: %3 — FAILED").arg(started, 8, 'f', 3).arg(step.line, 3).arg(quoteInput(step.text)) << Qt::endl;
-            m_err << QStringLiteral("%1:%2: %3").arg(m_scenario.source).arg(step.line).arg(*failure) << Qt::endl;
-            if (m_system.eventLog())
-                m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"),
-                                         QStringLiteral("scenario failed at line %1: %2").arg(step.line).arg(*failure));
+        if (const std::optional<QString> failure = executeAt(i)) {
+            reportFailure(m_scenario.steps[i], started, *failure);
             code = 1;
-            break;
+        } else {
+            reportOk(m_scenario.steps[i], started);
         }
-        m_out << QStringLiteral("[%1 s] line %2: %3 — ok%4")
-                     .arg(started, 8, 'f', 3)
-                     .arg(step.line, 3)
-                     .arg(quoteInput(step.text), m_note.isEmpty() ? QString() : QStringLiteral(" (%1)").arg(m_note))
-              << Qt::endl;
     }
     leaveSafe();
     QObject::disconnect(recreated);
-    QObject::disconnect(c);
-    if (code == 0) {
-        m_out << QStringLiteral("scenario %1: every expectation held (%2 steps, %3 s)")
-                     .arg(m_scenario.source).arg(m_scenario.steps.size()).arg(seconds(), 0, 'f', 1)
-              << Qt::endl;
-        if (m_system.eventLog())
-            m_system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("scenario"), QStringLiteral("scenario passed"));
-    }
+    QObject::disconnect(decisions);
+    if (code == 0)
+        reportPassed();
     return code;
 }
 

@@ -12,6 +12,7 @@
 #include "sc/core/supervisor.h"
 #include "sc/drivers/config.h"
 #include "sc/drivers/keyboard_jog_input.h"
+#include "sc/drivers/pico_codec.h"
 #include "sc/drivers/scripted_input.h"
 
 #include <Eigen/Core>
@@ -30,23 +31,6 @@ namespace sc::app {
 class ConsoleSystem;
 class ConsoleWindow;
 
-/// What one scenario line does.
-enum class ScenarioOp {
-    // actions (requests to the control loop: their acceptance is checked)
-    Enable, Disable, Home, MoveTo, Engage, Disengage, EStop, Reset,
-    // operator input
-    Scale, Input, Clutch, Grip, Jog,
-    // pacing and bookkeeping
-    Wait, WaitState, Mark, Screenshot,
-    // expectations
-    ExpectState, ExpectTip, ExpectMoved, ExpectFault, ExpectRefused, ExpectPlcBit, ExpectNearLimit,
-    ExpectStayed, ExpectWithinLimits, ExpectWristHomed,
-    // the tool profile (drives off) and the simulated devices (with --simulate only)
-    Tool, Sim,
-    // the camera recording (record start|stop)
-    Record,
-};
-
 /// What `expect moved` and `expect stayed` measure.
 enum class ScenarioQuantity {
     TipX, TipY, TipZ, TipNorm, ///< tip displacement since the mark, base frame [m]
@@ -54,24 +38,128 @@ enum class ScenarioQuantity {
     Q1, Q2, Q3,                ///< measured joints [rad, m, m]
 };
 
-/// One step of a scenario. Only the fields of its op are meaningful.
-struct ScenarioStep {
-    ScenarioOp op = ScenarioOp::Wait;
-    int line = 0;                      ///< 1-based source line (first line of an input block)
-    QString text;                      ///< the source line, trimmed, without its comment
-    core::SystemState state = core::SystemState::Disconnected; ///< wait_state, expect state
-    std::uint8_t mask = core::kHomeAll; ///< home: b0 q1, b1 q2, b2 q3, b3 the wrist
-    Eigen::Vector3d point = Eigen::Vector3d::Zero(); ///< move_to, expect tip [m]
-    double value = 0.0;                ///< scale; tolerance [m]; lower bound [SI]
-    std::optional<double> upper;       ///< upper bound [SI] (expect moved, expect stayed)
-    int durationMs = 0;                ///< jog hold, wait, wait_state timeout [ms]
-    bool on = true;                    ///< clutch/grip on|off, plc_bit on|off, record start|stop
-    QString word;                      ///< fault/refusal/near-limit substring, plc bit name, file
-    std::uint16_t bit = 0;             ///< expect plc_bit: STATUS bit mask
-    ScenarioQuantity quantity = ScenarioQuantity::TipNorm;
-    drivers::JogAction action = drivers::JogAction::XPlus;
-    std::vector<drivers::ScriptStep> samples; ///< input block, times relative to its start
+/// \name Scenario steps
+/// One struct per command of docs/scenarios.md, holding only what that command needs. Adding a
+/// command: a struct here (and in StepKind), a row of the command table and a Runner handler in
+/// scenario.cpp.
+///@{
+// actions (requests to the control loop: their acceptance is checked)
+struct EnableStep {};
+struct DisableStep {};
+struct HomeStep {
+    std::uint8_t mask = core::kHomeAll; ///< b0 q1, b1 q2, b2 q3, b3 the wrist
 };
+struct MoveToStep {
+    Eigen::Vector3d point = Eigen::Vector3d::Zero(); ///< tip target, base frame [m]
+};
+struct EngageStep {};
+struct DisengageStep {};
+struct EStopStep {};
+struct ResetStep {}; ///< the E-stop in E-Stop, the fault otherwise
+// operator input
+struct ScaleStep {
+    double scale = 1.0; ///< motion scale, 0.05..1
+};
+/// A block of consecutive `input` lines.
+struct InputStep {
+    std::vector<drivers::ScriptStep> samples; ///< times relative to the block's first line
+};
+struct ClutchStep {
+    bool on = true;
+};
+struct GripStep {
+    bool on = true;
+};
+struct JogStep {
+    drivers::JogAction action = drivers::JogAction::XPlus;
+    int holdMs = 0; ///< [ms]
+};
+// pacing and bookkeeping
+struct WaitStep {
+    int durationMs = 0; ///< [ms]
+};
+struct WaitStateStep {
+    core::SystemState state = core::SystemState::Disconnected;
+    int timeoutMs = 0; ///< [ms]
+};
+struct MarkStep {};
+struct ScreenshotStep {
+    QString file; ///< as written (relative to the working directory)
+};
+/// The camera recording, as the Record button.
+struct RecordStep {
+    bool start = true; ///< record start (true) or record stop
+};
+// the tool profile (drives off) and the simulated devices (with --simulate only)
+struct ToolStep {
+    core::ToolKind tool = core::ToolKind::Endoscope;
+};
+/// `sim pico …`: a fault injected into the simulated Pico.
+struct SimPicoStep {
+    enum class Injection { Restart, Drop, Stall, RefuseSets, Overcurrent };
+    Injection injection = Injection::Restart;
+    bool on = true;                                    ///< stall, refuse_sets
+    drivers::pico::Axis axis = drivers::pico::kAxisRoll; ///< overcurrent
+};
+// expectations
+struct ExpectStateStep {
+    core::SystemState state = core::SystemState::Disconnected;
+};
+struct ExpectTipStep {
+    Eigen::Vector3d point = Eigen::Vector3d::Zero(); ///< base frame [m]
+    double tolerance = 0.0;                          ///< [m], > 0
+};
+struct ExpectMovedStep {
+    ScenarioQuantity quantity = ScenarioQuantity::TipNorm;
+    double min = 0.0;          ///< lower bound of the displacement since the mark [SI]
+    std::optional<double> max; ///< upper bound [SI]; none: at least min
+};
+struct ExpectStayedStep {
+    ScenarioQuantity quantity = ScenarioQuantity::Insertion; ///< Insertion, Q1, Q2 or Q3
+    double min = 0.0; ///< [SI]
+    double max = 0.0; ///< [SI]
+};
+struct ExpectWithinLimitsStep {};
+struct ExpectWristHomedStep {};
+struct ExpectFaultStep {
+    QString text; ///< part of the fault's description (not empty)
+};
+struct ExpectRefusedStep {
+    QString text; ///< part of the refusal's reason (may be empty)
+};
+struct ExpectNearLimitStep {
+    QString text; ///< part of a near-limit message (may be empty)
+};
+struct ExpectPlcBitStep {
+    QString name;          ///< as written, e.g. "homed"
+    std::uint16_t bit = 0; ///< STATUS bit mask
+    bool on = true;
+};
+///@}
+
+/// What one scenario step does.
+using StepKind = std::variant<EnableStep, DisableStep, HomeStep, MoveToStep, EngageStep, DisengageStep, EStopStep,
+                              ResetStep, ScaleStep, InputStep, ClutchStep, GripStep, JogStep, WaitStep, WaitStateStep,
+                              MarkStep, ScreenshotStep, RecordStep, ToolStep, SimPicoStep, ExpectStateStep,
+                              ExpectTipStep, ExpectMovedStep, ExpectStayedStep, ExpectWithinLimitsStep,
+                              ExpectWristHomedStep, ExpectFaultStep, ExpectRefusedStep, ExpectNearLimitStep,
+                              ExpectPlcBitStep>;
+
+/// One step of a scenario: a line (or a block of `input` lines) and what it does.
+struct ScenarioStep {
+    int line = 0;  ///< 1-based source line (first line of an input block)
+    QString text;  ///< the source line, trimmed, without its comment
+    StepKind kind;
+};
+
+/// One command of the scenario language, as the parser's table holds it.
+struct ScenarioCommandInfo {
+    const char *keyword; ///< "wait", "expect tip", … (an expectation with its "expect ")
+    const char *usage;   ///< the syntax, as the arity errors show it
+    const char *summary; ///< one line: what it does or checks
+};
+/// Every command and expectation the parser knows, in the table's order.
+std::vector<ScenarioCommandInfo> scenarioCommands();
 
 struct Scenario {
     QString source;                    ///< file path as given (used in messages)
