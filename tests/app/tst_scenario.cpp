@@ -17,6 +17,8 @@
 
 #include <sys/stat.h>
 
+#include <cmath>
+
 class TestScenario : public QObject {
     Q_OBJECT
 private:
@@ -310,6 +312,67 @@ private slots:
         if (const auto *e = std::get_if<sc::app::ScenarioError>(&loaded))
             QFAIL(qPrintable(e->text()));
         QCOMPARE(std::get<sc::app::Scenario>(loaded).steps.size(), std::size_t(2));
+    }
+
+    // Each line becomes the step of its command, holding that command's values in SI units; the
+    // lines of an input block become one step.
+    void parsesIntoOneStepPerCommand()
+    {
+        using namespace sc::app;
+        const auto parsed = parseScenario(QStringLiteral("wait 250\n"
+                                                         "wait_state Ready\n"
+                                                         "home q1 wrist   # a comment\n"
+                                                         "input 0 0.5 0 0 0 0 0 0x1\n"
+                                                         "input 100 0 0 0 0 0 0\n"
+                                                         "mark\n"
+                                                         "expect moved q1 -5 5\n"
+                                                         "sim pico overcurrent yaw\n"
+                                                         "expect plc_bit homed off\n"),
+                                          QStringLiteral("kinds.scn"));
+        if (const auto *e = std::get_if<ScenarioError>(&parsed))
+            QFAIL(qPrintable(e->text()));
+        const std::vector<ScenarioStep> &steps = std::get<Scenario>(parsed).steps;
+        QCOMPARE(steps.size(), std::size_t(8));
+        QCOMPARE(std::get<WaitStep>(steps[0].kind).durationMs, 250);
+        QCOMPARE(std::get<WaitStateStep>(steps[1].kind).state, sc::core::SystemState::Ready);
+        QCOMPARE(std::get<WaitStateStep>(steps[1].kind).timeoutMs, 10000);
+        QCOMPARE(std::get<HomeStep>(steps[2].kind).mask, std::uint8_t(0b1001));
+        QCOMPARE(steps[2].text, QStringLiteral("home q1 wrist"));
+        const InputStep &input = std::get<InputStep>(steps[3].kind);
+        QCOMPARE(steps[3].line, 4);
+        QCOMPARE(input.samples.size(), std::size_t(2));
+        QCOMPARE(input.samples[0].buttons, 1u);
+        QCOMPARE(input.samples[1].at.count(), 100);
+        QCOMPARE(input.samples[1].line, 5);
+        QVERIFY(std::holds_alternative<MarkStep>(steps[4].kind));
+        const ExpectMovedStep &moved = std::get<ExpectMovedStep>(steps[5].kind);
+        QCOMPARE(moved.quantity, ScenarioQuantity::Q1);
+        QVERIFY(std::abs(moved.min + 5.0 * M_PI / 180.0) < 1e-12);
+        QVERIFY(moved.max && std::abs(*moved.max - 5.0 * M_PI / 180.0) < 1e-12);
+        QCOMPARE(std::get<SimPicoStep>(steps[6].kind).injection, SimPicoStep::Injection::Overcurrent);
+        QCOMPARE(std::get<SimPicoStep>(steps[6].kind).axis, sc::drivers::pico::kAxisYaw);
+        QCOMPARE(std::get<ExpectPlcBitStep>(steps[7].kind).on, false);
+    }
+
+    // docs/scenarios.md's command tables list the parser's commands and expectations, row for row.
+    void commandTableIsTheDocs()
+    {
+        QFile doc(QStringLiteral(SURGEON_SOURCE_DIR "/docs/scenarios.md"));
+        QVERIFY(doc.open(QIODevice::ReadOnly));
+        QStringList documented;
+        static const QRegularExpression row(QStringLiteral("^\\| `(expect [a-z_]+|[a-z_]+)"));
+        for (const QString &line : QString::fromUtf8(doc.readAll()).split(QLatin1Char('\n')))
+            if (const QRegularExpressionMatch m = row.match(line); m.hasMatch())
+                documented << m.captured(1);
+        QStringList parsed;
+        for (const sc::app::ScenarioCommandInfo &c : sc::app::scenarioCommands()) {
+            parsed << QLatin1String(c.keyword);
+            QVERIFY2(QLatin1String(c.usage).startsWith(QLatin1String(c.keyword)), c.usage);
+            QVERIFY2(*c.summary, c.keyword);
+        }
+        documented.sort();
+        parsed.sort();
+        QCOMPARE(documented, parsed);
     }
 
     void withWindowOffscreen()
