@@ -253,6 +253,30 @@ bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
     return applyConfig(next, error);
 }
 
+std::uint32_t ConsoleSystem::applyPlcParameters(const drivers::Config &config, QString *error)
+{
+    using S = core::SystemState;
+    const S state = m_loop ? m_loop->latest().state : S::Disconnected;
+    QString why;
+    if (m_motionBusy)
+        why = QStringLiteral("a validation or self-test run owns the motion: wait until it ends");
+    else if (state == S::Homing || state == S::Moving || state == S::Teleoperation)
+        why = QStringLiteral("the robot is in %1: stop the motion first").arg(QString::fromLatin1(core::describe(state)));
+    if (!why.isEmpty()) {
+        m_log->log(drivers::EventKind::Config, QStringLiteral("technician"), QStringLiteral("Apply to PLC refused: %1").arg(why));
+        if (error)
+            *error = why;
+        return 0;
+    }
+    const drivers::PlcTicket t = m_plc->writeParameters(drivers::PlcParameters::fromRobot(config.robot, config.plc.watchdogMs));
+    if (!t.ok()) {
+        if (error)
+            *error = t.error.describe();
+        return 0;
+    }
+    return t.id;
+}
+
 bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
 {
     if (m_motionBusy) {

@@ -72,6 +72,14 @@ public:
     /// Replaces the configuration after a calibration save (restarts the loop; drives must be off).
     bool applyConfig(const drivers::Config &config, QString *error = nullptr);
 
+    /// The technician's "Apply to PLC": writes the joint limits and the watchdog of \a config to
+    /// the PLC (PlcClient::writeParameters) and returns the write's id, which parametersFinished
+    /// reports. 0 with the reason in \a error when not sent: refused (and logged) while the robot
+    /// moves (homing, a planned move, teleoperation) or a validation or self-test run owns the
+    /// motion, so that the PLC's limits never change under a moving robot (HZ-038); or the
+    /// client's own refusal (not connected, a value outside the ICD).
+    std::uint32_t applyPlcParameters(const drivers::Config &config, QString *error);
+
     /// Set while an in-process validation run moves the robot through the loop: the
     /// configuration (and with it the loop) is not replaced meanwhile.
     void setMotionBusy(bool busy) { m_motionBusy = busy; }

@@ -150,13 +150,11 @@ ConsoleWindow::ConsoleWindow(ConsoleSystem &system, QObject *parent) : QObject(p
     connect(tech, &ui::TechnicianPanel::homeRequested, this,
             [this](quint8 mask) { m_system.loop()->requestHome(mask, QStringLiteral("technician")); });
     connect(tech, &ui::TechnicianPanel::applyToPlcRequested, this, [this, tech](const drivers::Config &cfg) {
-        const drivers::PlcTicket t = m_system.plc()->writeParameters(
-            drivers::PlcParameters::fromRobot(cfg.robot, cfg.plc.watchdogMs));
-        if (!t.ok()) {
-            tech->calibrationPage()->showApplyResult(false, t.error.describe());
-            return;
-        }
-        m_pendingApply = t.id;
+        QString error;
+        if (const std::uint32_t id = m_system.applyPlcParameters(cfg, &error))
+            m_pendingApply = id;
+        else
+            tech->calibrationPage()->showApplyResult(false, error);
     });
     connect(m_system.plc(), &drivers::PlcClient::parametersFinished, this,
             [this, tech](quint32 id, const drivers::PlcError &result) {

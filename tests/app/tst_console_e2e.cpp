@@ -358,6 +358,20 @@ private slots:
         QString moveError;
         QVERIFY2(system.loop()->requestMove(move, &moveError), qPrintable(moveError));
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("MOVING"), 5000);
+        // HZ-038: no "Apply to PLC" under a moving robot: refused, logged, nothing written.
+        {
+            drivers::Config faster = tech->config();
+            faster.robot.joints[0].maxVelocity *= 2.0;
+            QString why;
+            QCOMPARE(system.applyPlcParameters(faster, &why), 0u);
+            QVERIFY2(why.contains(QStringLiteral("Moving")), qPrintable(why));
+            QTest::qWait(100);
+            QCOMPARE(vmaxOnPlc(), static_cast<std::int32_t>(std::lround(18.0 * M_PI / 180.0 * 1e6)));
+            bool logged = false;
+            for (const drivers::Event &e : system.eventLog()->recent())
+                logged |= e.message.startsWith(QStringLiteral("Apply to PLC refused"));
+            QVERIFY(logged);
+        }
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("READY"), 60000);
         QVERIFY((system.loop()->latest().tip - config.validation.from).norm() < 0.0005);
 
