@@ -350,6 +350,27 @@ private slots:
         }
     }
 
+    // The calibration form marks the field the configuration check names: each form field's
+    // key is the key the check reports for a value beyond its rule, and its accessors are the
+    // member the file's key fills.
+    void calibrationFieldsAreTheCheckedKeys()
+    {
+        for (const sc::drivers::CalibrationFieldSpec &f : sc::drivers::calibrationFields()) {
+            const QString key = QLatin1String(f.key);
+            Config c = ConfigStore::defaults();
+            const double before = f.get(c);
+            f.set(c, before + 1.0 * f.scale);
+            QVERIFY2(std::abs(f.get(c) - (before + f.scale)) < 1e-12, qPrintable(key));
+            QVERIFY2(!ConfigStore::validate(c), qPrintable(key)); // +1 in the file's unit is within the rule
+            const Config again = std::get<Config>(ConfigStore::fromJson(ConfigStore::toJson(c)));
+            QVERIFY2(std::abs(f.get(again) - f.get(c)) < 1e-9, qPrintable(key)); // written and read back as that key
+            f.set(c, (f.max + 1.0) * f.scale); // beyond the form's range, so beyond the rule too
+            const auto error = ConfigStore::validate(c);
+            QVERIFY2(error, qPrintable(key));
+            QCOMPARE(error->key, key);
+        }
+    }
+
     void roundTripIsLossless()
     {
         const Config c = ConfigStore::defaults();
