@@ -15,7 +15,7 @@
 #include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
 #include "sc/ui/technician/homing_page.h"
-#include "sc/ui/self_test_page.h"
+#include "sc/ui/technician/self_test_page.h"
 #include "sc/ui/camera_view.h"
 #include "fake_spnavd.h"
 #include "sc/drivers/plc_icd.h"

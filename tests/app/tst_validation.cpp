@@ -14,7 +14,7 @@
 #include "sc/ui/technician/calibration_page.h"
 #include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
-#include "sc/ui/validation_page.h"
+#include "sc/ui/technician/validation_page.h"
 
 #include <QDir>
 #include <QFile>

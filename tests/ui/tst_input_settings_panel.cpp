@@ -2,8 +2,8 @@
 // button cannot be assigned twice, the live view shows raw and mapped values.
 #include "sc/drivers/keyboard_jog_input.h"
 #include "sc/drivers/scripted_input.h"
-#include "sc/ui/input_settings_panel.h"
-#include "sc/ui/jog_pad.h"
+#include "sc/ui/technician/input_settings_panel.h"
+#include "sc/ui/technician/jog_pad.h"
 #include "sc/ui/main_window.h"
 
 #include <QApplication>

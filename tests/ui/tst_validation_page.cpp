@@ -3,7 +3,7 @@
 // controls ask for a run; a missing or foreign summary is refused with a message.
 #include "validation_plot.h"
 
-#include "sc/ui/validation_page.h"
+#include "sc/ui/technician/validation_page.h"
 
 #include <QApplication>
 #include <QCheckBox>

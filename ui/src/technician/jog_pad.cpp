@@ -1,4 +1,4 @@
-#include "sc/ui/jog_pad.h"
+#include "sc/ui/technician/jog_pad.h"
 
 #include <QDoubleSpinBox>
 #include <QGridLayout>

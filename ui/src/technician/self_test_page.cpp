@@ -1,4 +1,4 @@
-#include "sc/ui/self_test_page.h"
+#include "sc/ui/technician/self_test_page.h"
 
 #include <QCheckBox>
 #include <QHBoxLayout>

@@ -1,4 +1,4 @@
-#include "sc/ui/input_settings_panel.h"
+#include "sc/ui/technician/input_settings_panel.h"
 
 #include <QCheckBox>
 #include <QComboBox>

@@ -1,4 +1,4 @@
-#include "sc/ui/validation_page.h"
+#include "sc/ui/technician/validation_page.h"
 
 #include <QCheckBox>
 #include <QComboBox>
