@@ -11,6 +11,8 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include <functional>
+
 #include <sys/stat.h>
 
 #include <cmath>
@@ -330,8 +332,19 @@ private slots:
                 return QStringLiteral("(the %1 markers are missing from docs/configuration.md)").arg(name);
             return text.mid(begin, end - begin).split(QLatin1Char('\n')).mid(3).join(QLatin1Char('\n')); // marker, header, separator
         };
-        QCOMPARE(table(QStringLiteral("joint-keys")), sc::drivers::jointFieldsMarkdown());
-        QCOMPARE(table(QStringLiteral("scalar-keys")), sc::drivers::scalarKeysMarkdown());
+        // A table that differs fails, and the rows the schema makes are written where a maintainer
+        // can paste them from.
+        for (const auto &[name, rows] : {std::pair{QStringLiteral("joint-keys"), sc::drivers::jointFieldsMarkdown()},
+                                         std::pair{QStringLiteral("scalar-keys"), sc::drivers::scalarKeysMarkdown()},
+                                         std::pair{QStringLiteral("structured-keys"), sc::drivers::structuredKeysMarkdown()}}) {
+            if (table(name) == rows)
+                continue;
+            const QString path = QStringLiteral(SURGEON_TEST_ARTIFACTS "/%1.md").arg(name);
+            QFile out(path);
+            QVERIFY(out.open(QIODevice::WriteOnly | QIODevice::Truncate));
+            out.write(rows.toUtf8());
+            QFAIL(qPrintable(QStringLiteral("docs/configuration.md's %1 table is not the schema's: its rows are in %2").arg(name, path)));
+        }
         // Every scalar key is in the shipped defaults, with its section (the optional ones may be absent).
         const QJsonObject defaults = defaultsObject();
         for (const sc::drivers::ScalarKeySpec &k : sc::drivers::scalarKeys()) {
@@ -347,6 +360,52 @@ private slots:
             QCOMPARE(j.size(), static_cast<qsizetype>(sc::drivers::jointFields().size()));
             for (const sc::drivers::JointFieldSpec &f : sc::drivers::jointFields())
                 QVERIFY2(j.contains(sc::drivers::jointFieldKey(axis, f)), qPrintable(sc::drivers::jointFieldKey(axis, f)));
+        }
+    }
+
+    // One definition of which keys exist: every key of the shipped defaults is in exactly one of
+    // the schema's tables (scalar, joint, structured), and every key of a table is in the defaults
+    // (or marked optional).
+    void everyKeyIsInTheSchema()
+    {
+        QStringList leaves;
+        std::function<void(const QJsonObject &, const QString &)> walk = [&](const QJsonObject &o, const QString &prefix) {
+            for (auto it = o.begin(); it != o.end(); ++it) {
+                const QString key = prefix.isEmpty() ? it.key() : prefix + QLatin1Char('.') + it.key();
+                if (it.value().isObject())
+                    walk(it.value().toObject(), key);
+                else
+                    leaves << key;
+            }
+        };
+        walk(defaultsObject(), QString());
+        QMap<QString, int> tables; // key → how many tables name it
+        QStringList optional;
+        for (const sc::drivers::ScalarKeySpec &k : sc::drivers::scalarKeys()) {
+            const QString key = QStringLiteral("%1.%2").arg(QLatin1String(k.section), QLatin1String(k.key));
+            ++tables[key];
+            if (k.optional)
+                optional << key;
+        }
+        for (int axis = 0; axis < 3; ++axis)
+            for (const sc::drivers::JointFieldSpec &f : sc::drivers::jointFields())
+                ++tables[QStringLiteral("robot.joints.q%1.%2").arg(axis + 1).arg(sc::drivers::jointFieldKey(axis, f))];
+        for (const sc::drivers::StructuredKeySpec &k : sc::drivers::structuredKeys())
+            for (const QString &key : k.keys)
+                for (const char *tool : {"endoscope", "instrument"}) {
+                    const QString expanded = QString(key).replace(QStringLiteral("<tool>"), QLatin1String(tool));
+                    if (expanded == key && QLatin1String(tool) == QLatin1String("instrument"))
+                        continue; // no <tool> in it: once
+                    ++tables[expanded];
+                    if (k.optional)
+                        optional << expanded;
+                }
+        for (const QString &leaf : std::as_const(leaves))
+            QVERIFY2(tables.value(leaf) == 1, qPrintable(QStringLiteral("%1: in %2 schema tables").arg(leaf).arg(tables.value(leaf))));
+        for (auto it = tables.begin(); it != tables.end(); ++it) {
+            const bool optionalSection = it.key().startsWith(QLatin1String("ui.")) || it.key().startsWith(QLatin1String("dds."));
+            QVERIFY2(leaves.contains(it.key()) || optional.contains(it.key()) || optionalSection,
+                     qPrintable(QStringLiteral("%1: in the schema, not in the defaults").arg(it.key())));
         }
     }
 

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <numbers>
 #include <type_traits>
+#include <vector>
 
 namespace sc::drivers {
 namespace {
@@ -247,6 +248,67 @@ std::span<const CalibrationFieldSpec> calibrationFields()
                              watchdog.set},
     };
     return fields;
+}
+
+std::span<const StructuredKeySpec> structuredKeys()
+{
+    auto keys = [](std::initializer_list<const char *> k) {
+        QStringList out;
+        for (const char *key : k)
+            out << QLatin1String(key);
+        return out;
+    };
+    static const std::vector<StructuredKeySpec> table{
+        {keys({"schema_version"}), QStringLiteral("format version"),
+         QStringLiteral("%1 (version 1 is read; its SHA-256 PIN is dropped, see below)").arg(Config::kSchemaVersion)},
+        {keys({"revision"}), QStringLiteral("incremented on every save"), QStringLiteral("≥ 1")},
+        {keys({"robot.rail_radius_mm"}), QStringLiteral("R"), QStringLiteral("> 0, ≤ 5000")},
+        {keys({"robot.rcm_mm"}), QStringLiteral("RCM in the base frame"), QStringLiteral("3 numbers, each within ±%1").arg(cap(kRcmLimitMm))},
+        {keys({"robot.active_tool"}), QStringLiteral("`endoscope` or `instrument` (the instrument uses the Pico)"), QString()},
+        {keys({"robot.tools.<tool>.offset_m_mm"}), QStringLiteral("the tool offset m: q3 = (R − m) + insertion"),
+         QStringLiteral("> 0, ≤ %1").arg(cap(kToolOffsetMaxMm))},
+        {keys({"robot.tools.<tool>.min_insertion_mm"}), QStringLiteral("smallest insertion during teleoperation"), QStringLiteral("0..1000")},
+        {keys({"plc.host", "plc.port"}), QStringLiteral("PLC endpoint"), QStringLiteral("port 1..65535")},
+        {keys({"pico.host", "pico.port", "pico.token"}), QStringLiteral("Pico endpoint and shared secret"),
+         QStringLiteral("token 1..64 of `[A-Za-z0-9_-]`")},
+        {keys({"camera.source"}), QStringLiteral("camera (docs/camera.md); its size and rate are scalar keys below"), QStringLiteral("not empty")},
+        {keys({"recording.directory", "recording.codec", "recording.container"}),
+         QStringLiteral("where, FOURCC, container; split and space keys below"),
+         QStringLiteral("container `mkv`, `avi`, `mp4`; MJPG into `mp4` is refused (not crash-safe, see docs/camera.md)")},
+        {keys({"input.axis_map", "input.axis_invert"}),
+         QStringLiteral("which device axis drives each output, inverted or not (6 each)"),
+         QStringLiteral("`axis_map` uses each device axis once; a button (below) has one function")},
+        {keys({"validation.from_mm", "validation.to_mm"}), QStringLiteral("the points A and B of the validation (base frame)"),
+         QStringLiteral("3 numbers each, within ±10000")},
+        {keys({"validation.position_tolerance.q1_mrad", "validation.position_tolerance.q2_mm", "validation.position_tolerance.q3_mm"}),
+         QStringLiteral("the position tolerance per joint; the other tolerances are scalar keys below"),
+         QStringLiteral("> 0; ≤ 1000 mrad, ≤ 100 mm")},
+        {keys({"technician.pin_hash"}),
+         QStringLiteral("Argon2id hash of the PIN (`$argon2id$v=19$m=262144,t=3,p=1$salt$hash`), or `\"\"` for none (nothing unlocks)"),
+         QStringLiteral("written by the console only")},
+        {keys({"safety.require_self_test"}),
+         QStringLiteral("teleoperation without a passed self-test in this session: `off`, `warn`, `block` (docs/self-test.md)"),
+         QStringLiteral("default `warn`; the section may be absent"), true},
+        {keys({"dds.namespace"}),
+         QStringLiteral("ROS 2 namespace: topics `/<namespace>/<topic>`, on the wire `rt/<namespace>/<topic>`"),
+         QStringLiteral("letters, digits, `_`, a letter first, up to 4 tokens separated by `/`; default `surgeon_console`"), true},
+        {keys({"dds.interface"}),
+         QStringLiteral("the one network interface DDS uses: an address (`127.0.0.1`) or a name (`eth1`); on loopback without multicast"),
+         QStringLiteral("1..64 of `[A-Za-z0-9.:_-]`, default `127.0.0.1`"), true},
+    };
+    return table;
+}
+
+QString structuredKeysMarkdown()
+{
+    QString out;
+    for (const StructuredKeySpec &k : structuredKeys()) {
+        QStringList quoted;
+        for (const QString &key : k.keys)
+            quoted << QStringLiteral("`%1`").arg(key);
+        out += QStringLiteral("| %1 | %2 | %3 |\n").arg(quoted.join(QStringLiteral(", ")), k.meaning, k.range);
+    }
+    return out;
 }
 
 QString jointFieldsMarkdown()

@@ -104,4 +104,18 @@ struct CalibrationFieldSpec {
 /// The calibration form's fields besides the joints, row by row.
 std::span<const CalibrationFieldSpec> calibrationFields();
 
+/// Keys with a structure of their own (an endpoint, a string, an enumeration, an array, an
+/// object): config.cpp reads and checks them by hand; this table names them, once, for
+/// docs/configuration.md and for tst_config, which checks that every key of the shipped defaults
+/// is in one of the three tables (scalar, joint, structured) and every key here is in the defaults.
+struct StructuredKeySpec {
+    QStringList keys; ///< full keys as in the file ("plc.host", "plc.port"); `<tool>` stands for either tool
+    QString meaning;
+    QString range;
+    bool optional = false; ///< may be absent from a file (then its default)
+};
+std::span<const StructuredKeySpec> structuredKeys();
+/// The Markdown rows of the main key table of docs/configuration.md.
+QString structuredKeysMarkdown();
+
 } // namespace sc::drivers
