@@ -3,6 +3,7 @@
 #include "console_system.h"
 #include "console_window.h"
 
+#include "sc/drivers/bounded_file.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/pico_simulator.h"
@@ -14,13 +15,8 @@
 #include <QCoreApplication>
 #include <QElapsedTimer>
 #include <QEventLoop>
-#include <QFile>
 #include <QRegularExpression>
 #include <QTimer>
-
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -755,66 +751,25 @@ std::variant<Scenario, ScenarioError> parseScenario(const QString &text, const Q
 
 namespace {
 
-QString notRegular(mode_t mode)
-{
-    const QString kind = S_ISDIR(mode)    ? QStringLiteral("it is a directory")
-                       : S_ISFIFO(mode)   ? QStringLiteral("it is a FIFO (named pipe)")
-                       : S_ISSOCK(mode)   ? QStringLiteral("it is a socket")
-                       : S_ISCHR(mode)    ? QStringLiteral("it is a character device")
-                       : S_ISBLK(mode)    ? QStringLiteral("it is a block device")
-                                          : QStringLiteral("it is a special file");
-    return kind + QStringLiteral(", not a regular file");
-}
-
-QString systemError(int error) { return QString::fromLocal8Bit(std::strerror(error)); }
-
-/// At most kScenarioMaxBytes + 1 bytes of \a file, whatever its size said (a file still being
-/// written); the error, if reading failed.
-std::variant<QByteArray, QString> readCapped(QFile &file)
-{
-    QByteArray data;
-    while (data.size() <= kScenarioMaxBytes) {
-        const QByteArray chunk = file.read(std::min<qint64>(1 << 20, kScenarioMaxBytes + 1 - data.size()));
-        if (chunk.isEmpty())
-            break;
-        data += chunk;
-    }
-    if (file.error() != QFileDevice::NoError)
-        return file.errorString();
-    return data;
-}
-
-/// The content of the scenario file \a path, or why it is not read (see loadScenario()).
+/// The content of the scenario file \a path, CRs dropped as a text file is read, or why it is
+/// not read (see loadScenario()), in the scenario's words.
 std::variant<QByteArray, QString> readScenarioFile(const QString &path)
 {
-    // Look before opening: opening a FIFO blocks until a writer comes, a device may never end
-    // (/dev/zero) or act on being opened.
-    const QByteArray name = QFile::encodeName(path);
-    struct stat st {};
-    if (::stat(name.constData(), &st) != 0)
-        return systemError(errno);
-    if (!S_ISREG(st.st_mode))
-        return notRegular(st.st_mode);
-    if (st.st_size > kScenarioMaxBytes)
-        return QStringLiteral("it is larger than 16 MiB (%1 bytes)").arg(static_cast<qint64>(st.st_size));
-    // Opened without blocking and checked again on the descriptor: the path may have been
-    // replaced since the look.
-    const int fd = ::open(name.constData(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-    if (fd < 0)
-        return systemError(errno);
-    QFile file;
-    if (!file.open(fd, QIODevice::ReadOnly | QIODevice::Text, QFileDevice::AutoCloseHandle)) {
-        ::close(fd);
-        return file.errorString();
+    auto content = drivers::readRegularFile(path, kScenarioMaxBytes);
+    if (auto *data = std::get_if<QByteArray>(&content)) {
+        data->removeIf([](char c) { return c == '\r'; });
+        return std::move(*data);
     }
-    if (::fstat(fd, &st) != 0)
-        return systemError(errno);
-    if (!S_ISREG(st.st_mode))
-        return notRegular(st.st_mode);
-    auto data = readCapped(file);
-    if (const auto *bytes = std::get_if<QByteArray>(&data); bytes && bytes->size() > kScenarioMaxBytes)
-        return QStringLiteral("it is larger than 16 MiB");
-    return data;
+    const drivers::FileRefusal &r = std::get<drivers::FileRefusal>(content);
+    switch (r.reason) {
+    case drivers::FileRefusal::Reason::System: return QString::fromLocal8Bit(std::strerror(r.error));
+    case drivers::FileRefusal::Reason::NotRegular:
+        return QStringLiteral("it is %1, not a regular file").arg(drivers::describeFileKind(r.mode));
+    case drivers::FileRefusal::Reason::TooLarge:
+        return QStringLiteral("it is larger than %1 (%2 bytes)").arg(drivers::describeByteLimit(kScenarioMaxBytes)).arg(r.size);
+    case drivers::FileRefusal::Reason::Grew: break;
+    }
+    return QStringLiteral("it is larger than %1").arg(drivers::describeByteLimit(kScenarioMaxBytes));
 }
 
 } // namespace

@@ -200,7 +200,7 @@ private slots:
         QTest::newRow("/dev/zero") << "/dev/zero" << "a character device, not a regular file";
         QTest::newRow("/dev/urandom") << "/dev/urandom" << "a character device, not a regular file";
         QTest::newRow("directory") << "/tmp" << "a directory, not a regular file";
-        QTest::newRow("fifo") << "FIFO" << "a FIFO, not a regular file";
+        QTest::newRow("fifo") << "FIFO" << "a FIFO (named pipe), not a regular file";
         QTest::newRow("1 MiB + 1") << "BIG" << "larger than 1 MiB";
     }
     void endlessOrHugeFilesAreRefusedUnread()

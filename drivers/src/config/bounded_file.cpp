@@ -11,21 +11,6 @@ namespace sc::drivers {
 
 namespace {
 
-QString fileKind(mode_t mode)
-{
-    if (S_ISDIR(mode))
-        return QStringLiteral("a directory");
-    if (S_ISCHR(mode))
-        return QStringLiteral("a character device");
-    if (S_ISBLK(mode))
-        return QStringLiteral("a block device");
-    if (S_ISFIFO(mode))
-        return QStringLiteral("a FIFO");
-    if (S_ISSOCK(mode))
-        return QStringLiteral("a socket");
-    return QStringLiteral("not a regular file");
-}
-
 struct Fd {
     int fd = -1;
     ~Fd()
@@ -35,7 +20,37 @@ struct Fd {
     }
 };
 
+FileRefusal systemRefusal(int error)
+{
+    return {FileRefusal::Reason::System, error, 0, 0};
+}
+
+/// The refusal of a file \a st describes, if it is one.
+std::optional<FileRefusal> refusalOf(const struct stat &st, qint64 maxBytes)
+{
+    if (!S_ISREG(st.st_mode))
+        return FileRefusal{FileRefusal::Reason::NotRegular, 0, static_cast<unsigned>(st.st_mode), 0};
+    if (st.st_size > maxBytes)
+        return FileRefusal{FileRefusal::Reason::TooLarge, 0, 0, static_cast<qint64>(st.st_size)};
+    return std::nullopt;
+}
+
 } // namespace
+
+QString describeFileKind(unsigned mode)
+{
+    if (S_ISDIR(mode))
+        return QStringLiteral("a directory");
+    if (S_ISFIFO(mode))
+        return QStringLiteral("a FIFO (named pipe)");
+    if (S_ISCHR(mode))
+        return QStringLiteral("a character device");
+    if (S_ISBLK(mode))
+        return QStringLiteral("a block device");
+    if (S_ISSOCK(mode))
+        return QStringLiteral("a socket");
+    return QStringLiteral("a special file");
+}
 
 QString describeByteLimit(qint64 bytes)
 {
@@ -46,20 +61,22 @@ QString describeByteLimit(qint64 bytes)
     return QStringLiteral("%1 bytes").arg(bytes);
 }
 
-std::variant<QByteArray, QString> readBoundedFile(const QString &path, qint64 maxBytes)
+std::variant<QByteArray, FileRefusal> readRegularFile(const QString &path, qint64 maxBytes)
 {
     const QByteArray native = path.toLocal8Bit();
-    // O_NONBLOCK: opening a FIFO without a writer must not hang; it is refused below anyway.
+    struct stat st {};
+    if (::stat(native.constData(), &st) != 0)
+        return systemRefusal(errno);
+    if (const auto refused = refusalOf(st, maxBytes))
+        return *refused;
+    // O_NONBLOCK: should the path have become a FIFO since the look, the open must not hang.
     Fd f{::open(native.constData(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY)};
     if (f.fd < 0)
-        return QStringLiteral("cannot read %1: %2").arg(path, QString::fromLocal8Bit(std::strerror(errno)));
-    struct stat st {};
+        return systemRefusal(errno);
     if (::fstat(f.fd, &st) != 0)
-        return QStringLiteral("cannot read %1: %2").arg(path, QString::fromLocal8Bit(std::strerror(errno)));
-    if (!S_ISREG(st.st_mode))
-        return QStringLiteral("cannot read %1: %2, not a regular file").arg(path, fileKind(st.st_mode));
-    if (st.st_size > maxBytes)
-        return QStringLiteral("%1 is larger than %2 (%3 bytes): refused").arg(path, describeByteLimit(maxBytes)).arg(st.st_size);
+        return systemRefusal(errno);
+    if (const auto refused = refusalOf(st, maxBytes))
+        return *refused;
     QByteArray data;
     data.resize(static_cast<qsizetype>(st.st_size) + 1);
     qsizetype got = 0;
@@ -70,16 +87,35 @@ std::variant<QByteArray, QString> readBoundedFile(const QString &path, qint64 ma
         if (n < 0) {
             if (errno == EINTR)
                 continue;
-            return QStringLiteral("cannot read %1: %2").arg(path, QString::fromLocal8Bit(std::strerror(errno)));
+            return systemRefusal(errno);
         }
         if (n == 0)
             break;
         got += n;
     }
     if (got > maxBytes)
-        return QStringLiteral("%1 is larger than %2: refused (it grew while being read)").arg(path, describeByteLimit(maxBytes));
+        return FileRefusal{FileRefusal::Reason::Grew, 0, 0, got};
     data.resize(got);
     return data;
+}
+
+std::variant<QByteArray, QString> readBoundedFile(const QString &path, qint64 maxBytes)
+{
+    auto content = readRegularFile(path, maxBytes);
+    if (auto *data = std::get_if<QByteArray>(&content))
+        return std::move(*data);
+    const FileRefusal &r = std::get<FileRefusal>(content);
+    switch (r.reason) {
+    case FileRefusal::Reason::System:
+        return QStringLiteral("cannot read %1: %2").arg(path, QString::fromLocal8Bit(std::strerror(r.error)));
+    case FileRefusal::Reason::NotRegular:
+        return QStringLiteral("cannot read %1: %2, not a regular file").arg(path, describeFileKind(r.mode));
+    case FileRefusal::Reason::TooLarge:
+        return QStringLiteral("%1 is larger than %2 (%3 bytes): refused").arg(path, describeByteLimit(maxBytes)).arg(r.size);
+    case FileRefusal::Reason::Grew:
+        break;
+    }
+    return QStringLiteral("%1 is larger than %2: refused (it grew while being read)").arg(path, describeByteLimit(maxBytes));
 }
 
 } // namespace sc::drivers
