@@ -35,6 +35,9 @@
 #include <QScreen>
 #include <QScrollArea>
 #include <QScrollBar>
+#include <QStyle>
+#include <QTableView>
+#include <QHeaderView>
 #include <QTabBar>
 #include <QTemporaryDir>
 #include <QTest>
@@ -116,6 +119,30 @@ QStringList layoutProblems(QWidget *window)
         if (area->isVisible() && area->horizontalScrollBar()->isVisible())
             problems << QStringLiteral("scrolls sideways: %1 %2 shows %3 of %4 px").arg(QString::fromLatin1(area->metaObject()->className()), area->objectName())
                             .arg(area->viewport()->width()).arg(area->horizontalScrollBar()->maximum() + area->viewport()->width());
+    // A table's cells are read: none is cut, unless its rows grow to their wrapped text or the
+    // view says the whole text is shown elsewhere (the event log's detail line).
+    for (QTableView *table : window->findChildren<QTableView *>()) {
+        if (!table->isVisible() || !table->model() || table->property("cellsShownElsewhere").toBool()
+            || table->verticalHeader()->sectionResizeMode(0) == QHeaderView::ResizeToContents)
+            continue;
+        const QFontMetrics fm(table->font());
+        const int margin = 2 * (table->style()->pixelMetric(QStyle::PM_FocusFrameHMargin, nullptr, table) + 1);
+        const int firstRow = std::max(0, table->rowAt(0));
+        const int lastRow = table->rowAt(table->viewport()->height() - 1) < 0 ? table->model()->rowCount() - 1
+                                                                               : table->rowAt(table->viewport()->height() - 1);
+        for (int r = firstRow; r <= lastRow; ++r)
+            for (int c = 0; c < table->model()->columnCount(); ++c) {
+                const QString text = table->model()->index(r, c).data(Qt::DisplayRole).toString();
+                if (table->isColumnHidden(c) || text.isEmpty())
+                    continue;
+                int needed = 0;
+                for (const QString &line : text.split(QLatin1Char('\n')))
+                    needed = std::max(needed, fm.horizontalAdvance(line) + margin);
+                if (table->columnWidth(c) < needed)
+                    problems << QStringLiteral("cell cut: %1 row %2 column %3 \"%4\" is %5 px wide, needs %6")
+                                    .arg(table->objectName()).arg(r).arg(c).arg(text.left(40)).arg(table->columnWidth(c)).arg(needed);
+            }
+    }
     for (qsizetype i = 0; i < leaves.size(); ++i)
         for (qsizetype j = i + 1; j < leaves.size(); ++j) {
             if (leaves[i]->isAncestorOf(leaves[j]) || leaves[j]->isAncestorOf(leaves[i]))

@@ -437,8 +437,6 @@ private slots:
         QCOMPARE(t->item(12, 3)->text(), QString::number(12007));
         QCOMPARE(t->item(35, 1)->text(), QStringLiteral("SETPOINT_ACC_Q1 (low)"));
         QCOMPARE(t->item(40, 1)->text(), QStringLiteral("PLC_CYCLE_US"));
-        QVERIFY(panel.diagnosticsPage()->linkTable()->item(1, 0)->text().contains(QStringLiteral("no answer")));
-        QCOMPARE(panel.diagnosticsPage()->linkTable()->item(0, 1)->text(), QStringLiteral("1.8"));
         QVERIFY(panel.diagnosticsPage()->loopLabel()->text().contains(QStringLiteral("10420")));
         QVERIFY(panel.diagnosticsPage()->telemetryLabel()->text().contains(QStringLiteral("120 / 80 / 95 / 40")));
         QVERIFY(panel.grab().save(artifact("technician_diagnostics.png")));

@@ -6,6 +6,7 @@
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QScrollBar>
 #include <QTableWidget>
 #include <QVBoxLayout>
 
@@ -27,15 +28,6 @@ void setCell(QTableWidget *table, int row, int column, const QString &text)
         item->setText(text);
     }
 }
-
-QString healthText(const drivers::LinkView &link)
-{
-    QString text = QString::fromLatin1(drivers::toString(link.health));
-    if (!link.detail.isEmpty())
-        text += QStringLiteral(" (") + link.detail + QLatin1Char(')');
-    return text;
-}
-
 } // namespace
 
 /// Input register names of ICD-PLC v1 (int32 values: high word first).
@@ -69,7 +61,9 @@ DiagnosticsPage::DiagnosticsPage(QWidget *parent) : QWidget(parent)
 {
     QWidget *page = this;
     setObjectName(QStringLiteral("diagnosticsPage"));
-    auto *layout = new QHBoxLayout(page);
+    // The PLC's input registers (44 rows, scrolled) beside the Pico's telemetry and the loop. Every column is as wide as its text: a
+    // technician reads each cell, none is cut (tst_layout checks).
+    auto *top = new QHBoxLayout(page);
 
     m_registerTable = new QTableWidget(drivers::icd::kInputCount, 4, page);
     m_registerTable->setObjectName(QStringLiteral("registerTable"));
@@ -77,39 +71,27 @@ DiagnosticsPage::DiagnosticsPage(QWidget *parent) : QWidget(parent)
     m_registerTable->verticalHeader()->hide();
     m_registerTable->setAlternatingRowColors(true);
     m_registerTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
-    m_registerTable->horizontalHeader()->setSectionResizeMode(1, QHeaderView::Stretch);
+    m_registerTable->setTextElideMode(Qt::ElideNone);
     m_registerTable->verticalHeader()->setDefaultSectionSize(26);
     for (int a = 0; a < drivers::icd::kInputCount; ++a) {
         setCell(m_registerTable, a, 0, QString::number(a));
         setCell(m_registerTable, a, 1, registerName(a));
+        setCell(m_registerTable, a, 2, QStringLiteral("0xDDDD")); // the widest values, for the columns' widths
+        setCell(m_registerTable, a, 3, QStringLiteral("88888"));
+    }
+    m_registerTable->resizeColumnsToContents();
+    m_registerTable->horizontalHeader()->setStretchLastSection(true);
+    int width = m_registerTable->verticalScrollBar()->sizeHint().width() + 2 * m_registerTable->frameWidth();
+    for (int c = 0; c < 4; ++c)
+        width += m_registerTable->columnWidth(c);
+    m_registerTable->setMinimumWidth(width);
+    for (int a = 0; a < drivers::icd::kInputCount; ++a) {
         setCell(m_registerTable, a, 2, QStringLiteral("0x0000"));
         setCell(m_registerTable, a, 3, QStringLiteral("0"));
     }
-    m_registerTable->resizeColumnToContents(0);
-    m_registerTable->setColumnWidth(2, 90);
-    m_registerTable->setColumnWidth(3, 80);
-    m_registerTable->setMinimumWidth(360);
-    // Left: the PLC's input registers (scrolled: 44 rows) above the links; right: the Pico's
-    // telemetry and the loop, wide enough to read at 1280×720.
-    auto *left = new QVBoxLayout;
-    left->addWidget(m_registerTable, 1);
-    layout->addLayout(left, 3);
+    top->addWidget(m_registerTable, 3);
 
     auto *right = new QVBoxLayout;
-    auto *links = new QGroupBox(tr("Links"), page);
-    auto *linksLayout = new QVBoxLayout(links);
-    m_linkTable = new QTableWidget(4, 3, links);
-    m_linkTable->setObjectName(QStringLiteral("linkTable"));
-    m_linkTable->setHorizontalHeaderLabels({tr("Health"), tr("RTT [ms]"), tr("Age [ms]")});
-    m_linkTable->setVerticalHeaderLabels({tr("PLC"), tr("Pico"), tr("Input"), tr("Camera")});
-    m_linkTable->setEditTriggers(QAbstractItemView::NoEditTriggers);
-    m_linkTable->horizontalHeader()->setSectionResizeMode(0, QHeaderView::Stretch);
-    m_linkTable->verticalHeader()->setDefaultSectionSize(24);
-    m_linkTable->setStyleSheet(QStringLiteral("font-size: 11pt;"));
-    m_linkTable->setFixedHeight(4 * 24 + 32);
-    linksLayout->addWidget(m_linkTable);
-    left->addWidget(links);
-
     auto *pico = new QGroupBox(tr("Pico telemetry"), page);
     auto *picoLayout = new QVBoxLayout(pico);
     m_telemetry = new QLabel(pico);
@@ -130,9 +112,11 @@ DiagnosticsPage::DiagnosticsPage(QWidget *parent) : QWidget(parent)
     right->addStretch();
     for (QLabel *l : {m_telemetry, m_loopLabel})
         l->setStyleSheet(QStringLiteral("font-size: 11pt;"));
-    layout->addLayout(right, 2);
-}
+    top->addLayout(right, 2);
 
+    // The links' health, round trip and age are not repeated here: the status panel beside the
+    // page shows them, always in view (at 1280×720 a second table of them was cut).
+}
 
 void DiagnosticsPage::refresh(const drivers::ControlSnapshot &s)
 {
@@ -140,12 +124,6 @@ void DiagnosticsPage::refresh(const drivers::ControlSnapshot &s)
         const std::uint16_t v = s.plcRegisters[static_cast<std::size_t>(a)];
         setCell(m_registerTable, a, 2, QStringLiteral("0x%1").arg(v, 4, 16, QLatin1Char('0')).toUpper().replace(QLatin1String("0X"), QLatin1String("0x")));
         setCell(m_registerTable, a, 3, QString::number(v));
-    }
-    const drivers::LinkView *views[] = {&s.plc, &s.pico, &s.inputLink, &s.camera};
-    for (int r = 0; r < 4; ++r) {
-        setCell(m_linkTable, r, 0, healthText(*views[r]));
-        setCell(m_linkTable, r, 1, QString::number(views[r]->rttMs, 'f', 1));
-        setCell(m_linkTable, r, 2, QString::number(views[r]->ageMs, 'f', 0));
     }
     m_telemetry->setText(tr("flags 0x%1, axis faults 0x%2\n"
                             "measured r %3° p %4° y %5° grip %6\n"

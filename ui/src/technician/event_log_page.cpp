@@ -7,6 +7,8 @@
 #include <QHeaderView>
 #include <QLabel>
 #include <QLineEdit>
+#include <QItemSelectionModel>
+#include <QJsonDocument>
 #include <QScrollBar>
 #include <QTableView>
 #include <QVBoxLayout>
@@ -164,7 +166,16 @@ EventLogPage::EventLogPage(drivers::EventLog *log, QWidget *parent) : QWidget(pa
     m_view->verticalHeader()->setDefaultSectionSize(m_view->fontMetrics().height() + 6);
     m_view->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
     m_view->horizontalHeader()->setStretchLastSection(true);
+    // A long message is cut in its column, by design: it is whole in the tool tip and in the
+    // detail line below the table (tst_layout accepts cut cells only where this is set).
+    m_view->setProperty("cellsShownElsewhere", true);
     layout->addWidget(m_view, 1);
+    m_detail = new QLabel(tr("Select an event to read it in full."), this);
+    m_detail->setObjectName(QStringLiteral("eventDetail"));
+    m_detail->setWordWrap(true);
+    m_detail->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    layout->addWidget(m_detail);
+    connect(m_view->selectionModel(), &QItemSelectionModel::currentRowChanged, this, &EventLogPage::showDetail);
 
     connect(m_kind, &QComboBox::currentIndexChanged, this, [this] { m_proxy->setKind(m_kind->currentData().toInt()); });
     connect(m_origin, &QComboBox::currentIndexChanged, this, [this] { m_proxy->setOrigin(m_origin->currentData().toString()); });
@@ -176,6 +187,22 @@ EventLogPage::EventLogPage(drivers::EventLog *log, QWidget *parent) : QWidget(pa
             add(e);
         connect(log, &drivers::EventLog::eventLogged, this, &EventLogPage::add);
     }
+}
+
+void EventLogPage::showDetail()
+{
+    const QModelIndex current = m_proxy->mapToSource(m_view->currentIndex());
+    if (!current.isValid()) {
+        m_detail->setText(tr("Select an event to read it in full."));
+        return;
+    }
+    const drivers::Event &e = m_model->event(current.row());
+    QString text = QStringLiteral("%1  %2  %3: %4")
+                       .arg(QDateTime::fromMSecsSinceEpoch(e.wallMs).toString(QStringLiteral("yyyy-MM-dd HH:mm:ss.zzz")),
+                            QString::fromLatin1(drivers::toString(e.kind)), e.source, e.message);
+    if (!e.data.isEmpty())
+        text += QStringLiteral("\n") + QString::fromUtf8(QJsonDocument(e.data).toJson(QJsonDocument::Compact));
+    m_detail->setText(text);
 }
 
 void EventLogPage::add(const drivers::Event &event)

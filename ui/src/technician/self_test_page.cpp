@@ -62,6 +62,9 @@ SelfTestPage::SelfTestPage(QWidget *parent) : QWidget(parent)
     m_table->horizontalHeader()->setSectionResizeMode(LimitColumn, QHeaderView::Stretch);
     m_table->horizontalHeader()->setSectionResizeMode(FigureColumn, QHeaderView::Stretch);
     m_table->horizontalHeader()->setSectionResizeMode(VerdictColumn, QHeaderView::ResizeToContents);
+    // Rows follow their wrapped text whenever the columns change width (a row sized once, when
+    // the columns were narrow, stayed four times too high).
+    m_table->verticalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
     layout->addWidget(m_table, 1);
     m_result = new QLabel(this);
     m_result->setObjectName(QStringLiteral("selfTestResult"));
@@ -121,7 +124,6 @@ void SelfTestPage::setPlan(const std::vector<ChecklistRow> &rows)
         m_table->setItem(r, VerdictColumn, verdict);
         updateRow(row);
     }
-    m_table->resizeRowsToContents();
     m_result->clear();
 }
 

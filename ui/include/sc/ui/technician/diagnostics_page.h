@@ -1,8 +1,8 @@
 #pragma once
 /// \file diagnostics_page.h
 /// The technician's "Diagnostics" page: the PLC's input registers (ICD-PLC v1, hex and decimal),
-/// the health of the four links, the Pico's telemetry and the control loop's timing, redrawn from
-/// the latest snapshot while the page is visible.
+/// the Pico's telemetry and the control loop's timing (the links are on the status panel beside it),
+/// redrawn from the latest snapshot while the page is visible.
 
 #include "sc/drivers/control_loop.h"
 
@@ -22,7 +22,6 @@ public:
     void refresh(const drivers::ControlSnapshot &snapshot);
 
     QTableWidget *registerTable() const { return m_registerTable; } ///< "registerTable", 44 rows
-    QTableWidget *linkTable() const { return m_linkTable; }         ///< "linkTable"
     QLabel *telemetryLabel() const { return m_telemetry; }          ///< "picoTelemetry"
     QLabel *loopLabel() const { return m_loopLabel; }               ///< "loopPeriod"
 
@@ -31,7 +30,6 @@ public:
 
 private:
     QTableWidget *m_registerTable = nullptr;
-    QTableWidget *m_linkTable = nullptr;
     QLabel *m_telemetry = nullptr;
     QLabel *m_loopLabel = nullptr;
 };

@@ -13,6 +13,7 @@
 #include <deque>
 
 class QComboBox;
+class QLabel;
 class QLineEdit;
 class QTableView;
 
@@ -76,9 +77,13 @@ public:
     QComboBox *kindFilter() const { return m_kind; }        ///< "eventKindFilter"
     QComboBox *originFilter() const { return m_origin; }    ///< "eventOriginFilter"
     QLineEdit *textFilter() const { return m_text; }        ///< "eventTextFilter"
+    /// The selected event in full (time, kind, origin, message, details), word-wrapped: the
+    /// table's message column may cut a long message ("eventDetail").
+    QLabel *detail() const { return m_detail; }
 
 private:
     void add(const drivers::Event &event);
+    void showDetail();
 
     EventLogModel *m_model = nullptr;
     EventFilterProxy *m_proxy = nullptr;
@@ -86,6 +91,7 @@ private:
     QComboBox *m_kind = nullptr;
     QComboBox *m_origin = nullptr;
     QLineEdit *m_text = nullptr;
+    QLabel *m_detail = nullptr;
 };
 
 } // namespace sc::ui
