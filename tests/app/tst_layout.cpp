@@ -13,9 +13,11 @@
 
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/plc_simulator.h"
+#include "sc/drivers/recording_reader.h"
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/page_navigator.h"
+#include "sc/ui/review_window.h"
 #include "sc/ui/technician/calibration_page.h"
 #include "sc/ui/technician/pin_pages.h"
 #include "sc/ui/technician_panel.h"
@@ -35,6 +37,7 @@
 #include <QScreen>
 #include <QScrollArea>
 #include <QScrollBar>
+#include <QSignalSpy>
 #include <QStyle>
 #include <QTableView>
 #include <QHeaderView>
@@ -83,6 +86,11 @@ QString describe(const QWidget *w)
 QStringList layoutProblems(QWidget *window)
 {
     QStringList problems;
+    // A window whose layout needs more than the screen is cut by the screen's edge.
+    const QScreen *screen = window->screen();
+    if (screen && (window->width() > screen->availableGeometry().width() || window->height() > screen->availableGeometry().height()))
+        problems << QStringLiteral("the window is %1x%2, the screen %3x%4").arg(window->width()).arg(window->height())
+                        .arg(screen->availableGeometry().width()).arg(screen->availableGeometry().height());
     QList<QWidget *> leaves;
     collectLeaves(window, leaves);
     const QRect bounds = window->rect();
@@ -166,9 +174,10 @@ class TestLayout : public QObject {
     ui::TechnicianPanel *technician() const { return static_cast<ui::TechnicianPanel *>(m_console->technician()); }
 
     /// Saves the screen as \a name and fails with every problem found.
-    void check(const QString &name)
+    void check(const QString &name, QWidget *window = nullptr)
     {
-        QWidget *window = m_console->window();
+        if (!window)
+            window = m_console->window();
         QTest::qWait(250); // the 10 Hz refresh has run, layouts settled
         QVERIFY(window->grab().save(m_artifacts + QLatin1Char('/') + name + QStringLiteral(".png")));
         const QStringList problems = layoutProblems(window);
@@ -263,6 +272,27 @@ private slots:
         QTest::mouseClick(technician()->changePinButton(), Qt::LeftButton);
         QTRY_VERIFY(technician()->changePinPage()->isVisible());
         check(QStringLiteral("technician-change-pin"));
+        QTest::mouseClick(technician()->changePinPage()->cancelButton(), Qt::LeftButton);
+    }
+
+    // The session review (--replay) is a screen of its own: two seconds recorded by the Record
+    // button, opened maximised as the command opens it.
+    void reviewWindow()
+    {
+        QTest::mouseClick(m_console->controls()->technicianButton(), Qt::LeftButton); // back to the camera
+        QTest::mouseClick(m_console->controls()->recordButton(), Qt::LeftButton);
+        QTest::qWait(2000);
+        QTest::mouseClick(m_console->controls()->recordButton(), Qt::LeftButton);
+        QTest::qWait(500); // the recorder closes its file
+        auto reader = std::make_unique<drivers::RecordingReader>();
+        QString error;
+        QVERIFY2(reader->open(m_dir.filePath(QStringLiteral("rec")), &error), qPrintable(error));
+        ui::ReviewWindow review(std::move(reader), {m_dir.path()});
+        QSignalSpy scanned(&review, &ui::ReviewWindow::scanFinished);
+        review.showMaximized();
+        QVERIFY(QTest::qWaitForWindowExposed(&review));
+        QVERIFY(scanned.count() > 0 || scanned.wait(10000));
+        check(QStringLiteral("review-window"), &review);
     }
 };
 

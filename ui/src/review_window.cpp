@@ -339,10 +339,14 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
     m_status = new QLabel(this);
     m_status->setObjectName(QStringLiteral("reviewStatus"));
     bar->addWidget(m_status, 1);
+    layout->addLayout(bar);
+    // The range and the exports on a row of their own: on one row with the transport the window
+    // was wider than a 1280×720 screen.
+    auto *exports = new QHBoxLayout;
     auto textButton = [&](const QString &text, auto fn) {
         auto *b = new QPushButton(text, this);
         connect(b, &QPushButton::clicked, this, fn);
-        bar->addWidget(b);
+        exports->addWidget(b);
     };
     textButton(tr("Range start"), [this] { setRange(m_position, std::max(m_position, m_rangeTo)); });
     textButton(tr("Range end"), [this] { setRange(std::min(m_rangeFrom, m_position), m_position); });
@@ -373,7 +377,8 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
         if (!path.isEmpty() && !saveSnapshot(path, &error))
             QMessageBox::warning(this, tr("Snapshot"), error);
     });
-    layout->addLayout(bar);
+    exports->addStretch(1);
+    layout->addLayout(exports);
 
     m_problems = new QLabel(this);
     m_problems->setObjectName(QStringLiteral("reviewProblems"));
