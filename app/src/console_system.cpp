@@ -227,6 +227,9 @@ void ConsoleSystem::createLoop()
     m_guiHeartbeat->start(heartbeatPeriodFor(m_config.teleop.staleInputMs));
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
     m_loop->setInput(m_input.get());
+    // The surgeon steers by this picture: teleoperation holds when it is stale or lost (HZ-020),
+    // also when the camera never started (a console without a picture must not teleoperate).
+    m_loop->setVideo(&m_camera->videoClock());
     // Every recording gets the robot's data with each frame, with a window or without (scenario
     // `record start`): straight from the reporter thread, without a trip through the GUI queue
     // (setTelemetry is thread-safe and short), so the sidecar lags the loop by ≤ one publish period.

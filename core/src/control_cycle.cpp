@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace sc::core {
 
@@ -69,6 +70,37 @@ namespace {
 bool button(std::uint32_t buttons, int n)
 {
     return n >= 0 && n < 32 && ((buttons >> n) & 1u) != 0;
+}
+
+/// The surgeon's picture: live enough to steer by (or not supervised), none at all, or older than
+/// the hold age. An age that is not a number or negative (a clock gone wrong) is stale too.
+enum class Picture { Live, Stale, None };
+
+Picture pictureOf(const VideoStatus &v, double holdAgeS)
+{
+    if (!v.required || (v.frameAgeS >= 0.0 && v.frameAgeS <= holdAgeS))
+        return Picture::Live;
+    return v.frameAgeS == std::numeric_limits<double>::infinity() ? Picture::None : Picture::Stale;
+}
+
+/// What the snapshot, the event log and a refused engage say of a picture ("" when live).
+struct PictureWords {
+    const char *hold, *notice, *refusal;
+};
+
+PictureWords wordsFor(Picture p)
+{
+    switch (p) {
+    case Picture::Live: break;
+    case Picture::None:
+        return {"no video: holding", "no video (camera lost or no frame): teleoperation holds until the picture is back",
+                "no video: teleoperation needs a live camera picture"};
+    case Picture::Stale:
+        return {"video stale: holding",
+                "video stale (no new camera frame within teleop.video_hold_ms): teleoperation holds until the picture is live again",
+                "video stale: teleoperation needs a live camera picture"};
+    }
+    return {"", "", ""};
 }
 
 } // namespace
@@ -385,6 +417,22 @@ void ControlCycle::remoteStep(const CycleInputs &in, CycleOutputs &out)
     out.robot.push(op);
 }
 
+void ControlCycle::noteVideoHold(const char *notice, double t, CycleOutputs &out)
+{
+    // Once when the hold starts and once when it ends: the event log says why the robot stood.
+    const bool holding = *notice != '\0';
+    if (holding == m_videoHolding)
+        return;
+    m_videoHolding = holding;
+    CycleEvent e;
+    e.kind = CycleEventKind::Notice;
+    e.t = t;
+    e.text = holding ? notice
+           : m_supervisor.streamingAllowed() ? "video live again: teleoperation resumes"
+                                             : "video hold ends with teleoperation";
+    event(out, e);
+}
+
 void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
 {
     out.clear();
@@ -430,6 +478,7 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
         estopRequest.origin.assign("3D-mouse E-stop button");
     }
 
+    const Picture picture = pictureOf(in.video, m_params.videoHoldAgeS);
     auto decide = [&](const CycleRequest &r) {
         Decision d;
         if (r.request == Request::StartMove
@@ -442,6 +491,10 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
         } else if (r.request == Request::EngageTeleop && in.teleopBlockedReason) {
             d.accepted = false;
             d.reason = in.teleopBlockedReason;
+        } else if (r.request == Request::EngageTeleop && picture != Picture::Live && m_supervisor.check(r.request, sin).accepted) {
+            // Only where the supervisor would engage: elsewhere its own reason is the one to fix.
+            d.accepted = false;
+            d.reason = wordsFor(picture).refusal;
         } else {
             d = m_supervisor.request(r.request, sin, in.t);
         }
@@ -506,8 +559,13 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     w.slowdown = 1.0;
     // Stale device data is a safety input: teleoperation holds (no target, no wrist SET; the PLC
     // keeps the last target) until it is fresh again; the supervisor faults beyond the ICD's limits.
+    // So is a stale or lost picture: the surgeon would steer by what the robot no longer does.
+    const PictureWords video = wordsFor(m_supervisor.streamingAllowed() ? picture : Picture::Live);
+    noteVideoHold(video.notice, in.t, out);
     const char *deviceHold = "";
-    if (m_params.wristRequired && (!in.wrist.hasTelemetry || !(in.wrist.telemetryAgeS <= m_params.wristHoldAgeS)))
+    if (*video.hold)
+        deviceHold = video.hold; // the picture first: it is what the surgeon sees
+    else if (m_params.wristRequired && (!in.wrist.hasTelemetry || !(in.wrist.telemetryAgeS <= m_params.wristHoldAgeS)))
         deviceHold = "instrument telemetry stale: holding";
     else if (m_stateRefusalSince >= 0.0)
         deviceHold = "instrument refused a target: holding";

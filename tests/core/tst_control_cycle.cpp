@@ -1610,6 +1610,116 @@ private slots:
         QCOMPARE(cyclesWithoutOneTarget, 0);
     }
 
+    // HZ-020: the surgeon steers by the camera picture. While it is stale (no new frame for longer
+    // than teleop.video_hold_ms, the age of the screen's STALE banner) or gone (NO SIGNAL),
+    // teleoperation holds like the device holds: no stream target, the target stands, one line in
+    // the event log when the hold starts and one when it ends, and motion resumes by itself with a
+    // live picture. Without a camera to supervise (required = false) nothing holds.
+    void staleVideoHoldsTeleoperation_data()
+    {
+        const double inf = std::numeric_limits<double>::infinity();
+        QTest::addColumn<bool>("required");
+        QTest::addColumn<double>("ageS");
+        QTest::addColumn<QString>("holdReason"); // "": moves
+        QTest::newRow("fresh picture moves") << true << 0.033 << QString();
+        QTest::newRow("exactly at the limit moves") << true << 0.500 << QString();
+        QTest::newRow("just beyond the limit holds") << true << 0.502 << QStringLiteral("video stale: holding");
+        QTest::newRow("long frozen picture holds") << true << 30.0 << QStringLiteral("video stale: holding");
+        QTest::newRow("no picture holds") << true << inf << QStringLiteral("no video: holding");
+        QTest::newRow("age NaN holds") << true << kNaN << QStringLiteral("video stale: holding");
+        QTest::newRow("negative age holds") << true << -0.010 << QStringLiteral("video stale: holding");
+        QTest::newRow("not required, no picture moves") << false << inf << QString();
+        QTest::newRow("not required, age NaN moves") << false << kNaN << QString();
+    }
+    void staleVideoHoldsTeleoperation()
+    {
+        QFETCH(bool, required);
+        QFETCH(double, ageS);
+        QFETCH(QString, holdReason);
+        const bool holds = !holdReason.isEmpty();
+        Rig rig;
+        VideoStatus video{required, 0.020};
+        rig.perturb = [&video](CycleInputs &in) { in.video = video; };
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        rig.input.axes = {0.0, 0.8, 0.0, 0.0, 0.0, 0.0};
+        rig.input.rawNeutral = false;
+        rig.input.buttons = 1u;
+        // Steps \a cycles; true when the target moved. Every stream target is the standing one
+        // while held; the video notices are counted.
+        int videoNotices = 0;
+        auto run = [&](int cycles, bool held) -> bool {
+            const Eigen::Vector3d from = rig.snap().targetQ;
+            for (int i = 0; i < cycles; ++i) {
+                const CycleOutputs &out = rig.step();
+                if (held)
+                    for (const RobotOp &op : out.robot)
+                        if (op.kind == RobotOpKind::StreamTarget && op.target != from)
+                            return true;
+                for (const CycleEvent &e : out.events)
+                    if (e.kind == CycleEventKind::Notice && std::string(e.text).find("video") != std::string::npos)
+                        ++videoNotices;
+            }
+            return (rig.snap().targetQ - from).norm() > 1e-7;
+        };
+        QVERIFY(run(10, false));
+
+        video.frameAgeS = ageS;
+        QCOMPARE(run(50, holds), !holds);
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), holdReason);
+        QCOMPARE(rig.state(), SystemState::Teleoperation); // a hold, not a fault
+        QCOMPARE(videoNotices, holds ? 1 : 0);             // one line when it starts, not one per cycle
+        if (holds)
+            QVERIFY(!anyMotion(rig.out));
+
+        // The picture is live again, the clutch and the deflection still held: it moves by itself.
+        video.frameAgeS = 0.020;
+        QVERIFY(run(20, false));
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString());
+        QCOMPARE(videoNotices, holds ? 2 : 0);
+    }
+
+    void engageRefusedWithoutALivePicture_data()
+    {
+        QTest::addColumn<bool>("required");
+        QTest::addColumn<double>("ageS");
+        QTest::addColumn<QString>("refusal"); // "": engaged
+        QTest::newRow("fresh picture") << true << 0.033 << QString();
+        QTest::newRow("stale picture") << true << 0.7 << QStringLiteral("video stale: teleoperation needs a live camera picture");
+        QTest::newRow("no picture") << true << std::numeric_limits<double>::infinity()
+                                    << QStringLiteral("no video: teleoperation needs a live camera picture");
+        QTest::newRow("NaN age") << true << kNaN << QStringLiteral("video stale: teleoperation needs a live camera picture");
+        QTest::newRow("not required") << false << std::numeric_limits<double>::infinity() << QString();
+    }
+    void engageRefusedWithoutALivePicture()
+    {
+        QFETCH(bool, required);
+        QFETCH(double, ageS);
+        QFETCH(QString, refusal);
+        Rig rig;
+        VideoStatus video{required, ageS};
+        rig.perturb = [&video](CycleInputs &in) { in.video = video; };
+        // Where the supervisor refuses anyway, its reason is the one to act on, not the picture's.
+        QVERIFY(rig.bringTo(SystemState::Connected));
+        rig.step({rig.request(Request::EngageTeleop)});
+        QCOMPARE(rig.state(), SystemState::Connected);
+        QVERIFY(!QString::fromLatin1(rig.snap().lastRefusal.c_str()).contains(QStringLiteral("video")));
+
+        QVERIFY(rig.bringTo(SystemState::Ready));
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString()); // nothing to hold outside teleoperation
+        rig.step({rig.request(Request::EngageTeleop)});
+        rig.step();
+        if (refusal.isEmpty()) {
+            QCOMPARE(rig.state(), SystemState::Teleoperation);
+            return;
+        }
+        QCOMPARE(rig.state(), SystemState::Ready);
+        QCOMPARE(QString::fromLatin1(rig.snap().lastRefusal.c_str()), refusal);
+        QVERIFY(!anyMotion(rig.out));
+        video.frameAgeS = 0.020; // live again: the same request is accepted
+        rig.step({rig.request(Request::EngageTeleop)});
+        QVERIFY(rig.runUntil(SystemState::Teleoperation, 5));
+    }
+
     void eventsReportTransitionsAndRefusals()
     {
         Rig rig;

@@ -181,6 +181,8 @@ void CameraSource::setState(State state, const QString &reason)
         m_stats.state = state;
         m_stats.reason = reason;
     }
+    if (state != State::Running)
+        m_videoClock.pictureGone(); // as the display: NO SIGNAL, not an old frame's age
     if (state == State::Lost)
         qWarning().noquote() << "camera: lost:" << reason;
     emit stateChanged(state, reason);
@@ -242,6 +244,7 @@ void CameraSource::publish(cv::Mat &image, Clock::time_point captured)
         const double span = std::chrono::duration<double>(m_fpsWindow.back() - m_fpsWindow.front()).count();
         m_stats.measuredFps = span > 0.0 ? double(m_fpsWindow.size() - 1) / span : 0.0;
     }
+    m_videoClock.frameArrived(captured);
     emit frameCaptured(shared);
     if (!m_notifyPending.exchange(true))
         emit frameAvailable();

@@ -109,6 +109,8 @@ const std::array kScalarKeys{
                                                            "clutch held and no input sample for longer: hold"),
     scalar<&Config::teleop, &TeleopSettings::refusalLimit>("teleop", "refusal_limit", K::Integer, 1, 50, 1,
                                                            "consecutive refused stream or wrist targets that make a Fault", true, 5),
+    scalar<&Config::teleop, &TeleopSettings::videoHoldMs>("teleop", "video_hold_ms", K::Integer, 100, 5000, 1,
+                                                          "no new camera frame for longer: teleoperation holds", true, 500),
     scalar<&Config::validation, &ValidationSettings::velocityRmsFraction>("validation", "velocity_rms_fraction", K::Positive, 0, 1.0, 1,
                                                                           "velocity RMS error, of the peak planned velocity"),
     scalar<&Config::validation, &ValidationSettings::accelerationRmsFraction>("validation", "acceleration_rms_fraction", K::Positive, 0, 1.0,

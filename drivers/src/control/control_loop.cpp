@@ -41,6 +41,7 @@ core::CycleParams cycleParams(const Config &c)
     p.staleInputS = c.teleop.staleInputMs / 1000.0;
     p.wristRequired = c.robot.activeTool == core::ToolKind::Instrument;
     p.refusalLimit = c.teleop.refusalLimit;
+    p.videoHoldAgeS = c.teleop.videoHoldMs / 1000.0;
     p.robotHoldAgeS = std::max(0.030, 3.0 / std::max(1, c.plc.cycleHz)); // 3 read periods
     return p;
 }
@@ -540,6 +541,10 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         in.input.ageFromLiveSource = raw.liveSource;
         for (double a : raw.axes)
             in.input.nonFinite = in.input.nonFinite || !std::isfinite(a);
+    }
+    if (const VideoClock *video = m_video.load()) {
+        in.video.required = true;
+        in.video.frameAgeS = video->ageS(now);
     }
     in.motionScale = m_motionScale.load();
     in.teleopBlockedReason = m_teleopBlock.load();

@@ -143,6 +143,13 @@ struct RemoteServo {
     double ageS = 0.0;      ///< since the target arrived [s]
 };
 
+/// The surgeon's camera picture as the cycle sees it (HZ-020): teleoperation holds on a picture
+/// that no longer shows what the robot does, as the screen's STALE and NO SIGNAL banners say.
+struct VideoStatus {
+    bool required = false;  ///< a camera runs for the surgeon; false: nothing is supervised (unit rigs, headless runs)
+    double frameAgeS = 0.0; ///< since the newest frame arrived [s]; +inf when none or the camera is lost
+};
+
 /// Request::Home masks: the robot's axes and the instrument's wrist.
 inline constexpr std::uint8_t kHomeRobot = 0x7;
 inline constexpr std::uint8_t kHomeWrist = 0x8;
@@ -240,6 +247,7 @@ struct CycleParams {
     double robotHoldAgeS = 0.030;    ///< PLC image older than this (3 read periods): hold
     double wristStateRefusalGraceS = 0.045; ///< ERR STATE on a SET: hold, Fault after this unless STAT explains it
     double remoteStaleS = 0.100;     ///< a remote servo target older than this: hold
+    double videoHoldAgeS = 0.500;    ///< a camera frame older than this (the STALE banner's age): hold
 };
 
 /// Everything one cycle needs.
@@ -254,6 +262,7 @@ struct CycleInputs {
     /// requires one). A static string; null: teleoperation may be engaged.
     const char *teleopBlockedReason = nullptr;
     RemoteServo remote;
+    VideoStatus video;
     std::span<const CycleRequest> requests;
     std::span<const CommandOutcome> outcomes;
 };
@@ -288,8 +297,9 @@ struct CycleSnapshot {
     bool clutch = false;
     bool inputStale = false;
     /// Why teleoperation holds this cycle ("" when it does not): the operator's input first
-    /// (the display not responding, a re-clutch needed, 3D-mouse input stale), then the devices'
-    /// data (instrument telemetry, a refused wrist target, the PLC's image).
+    /// (the display not responding, a re-clutch needed, 3D-mouse input stale), then the video
+    /// (no picture, a stale one), then the devices' data (instrument telemetry, a refused wrist
+    /// target, the PLC's image).
     const char *holdReason = "";
     /// The display stopped responding with the clutch held: motion only after the clutch is
     /// released and pressed again (set until the clutch is released).
@@ -337,6 +347,7 @@ private:
     void issue(Command command, const CycleRequest *request, double t, const char *why, CycleOutputs &out);
     void event(CycleOutputs &out, const CycleEvent &e);
     void remoteStep(const CycleInputs &in, CycleOutputs &out);
+    void noteVideoHold(const char *notice, double t, CycleOutputs &out);
 
     const Kinematics &m_kin;
     CycleParams m_params;
@@ -349,6 +360,7 @@ private:
     double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
     ReasonText m_stateRefusal;
     bool m_remoteWasGranted = false;
+    bool m_videoHolding = false; ///< teleoperation held for the video (its start and end are logged)
 };
 
 /// Whether \a op may be sent when the supervisor is in \a state after the cycle that issued it:

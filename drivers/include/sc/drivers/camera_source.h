@@ -5,6 +5,7 @@
 /// reconnects by itself when the picture is lost. See docs/camera.md.
 
 #include "sc/drivers/config.h"
+#include "sc/drivers/video_clock.h"
 
 #include <QObject>
 #include <QSize>
@@ -92,6 +93,10 @@ public:
     /// The latest frame (taken or not), or null before the first one. Does not consume it.
     CameraFramePtr latestFrame() const;
 
+    /// When the newest frame arrived, lock-free (the control loop holds teleoperation on a stale
+    /// or lost picture, HZ-020); no picture while not Running.
+    const VideoClock &videoClock() const { return m_videoClock; }
+
     Stats stats() const;
     State state() const;
     QString stateReason() const;
@@ -144,6 +149,7 @@ private:
     std::vector<cv::Mat> m_pool;                  ///< capture thread only: reusable frame buffers
     std::vector<cv::Mat> m_displayPool;           ///< capture thread only: reusable display buffers
     std::atomic<bool> m_wantDisplay{false};       ///< a display consumer took a frame
+    VideoClock m_videoClock;
 };
 
 } // namespace sc::drivers

@@ -74,6 +74,7 @@ struct TeleopSettings {
     double slowdownZoneLength = 0.010;    ///< q2/q3/insertion slow-down zone [m]
     int staleInputMs = 100;           ///< clutch held and no sample for longer → hold
     int refusalLimit = 5;             ///< consecutive refused stream/wrist targets → Fault, 1..50
+    int videoHoldMs = 500;            ///< no new camera frame for longer → hold (the STALE banner's age), 100..5000
 };
 
 struct ValidationSettings {

@@ -16,6 +16,7 @@
 #include "sc/drivers/config.h"
 #include "sc/drivers/input.h"
 #include "sc/drivers/robot_link.h"
+#include "sc/drivers/video_clock.h"
 
 #include <QObject>
 #include <QString>
@@ -129,6 +130,10 @@ public:
 
     /// Thread-safe: the input the loop reads each cycle (may be changed while running; null: none).
     void setInput(InputSource *input);
+    /// Thread-safe: the surgeon's camera picture; set, teleoperation holds (and is not engaged)
+    /// while its newest frame is older than teleop.video_hold_ms or there is none (HZ-020).
+    /// Null: video is not supervised (rigs and runs without a camera). Must outlive the loop.
+    void setVideo(const VideoClock *video) { m_video.store(video); }
     /// The camera's health, shown with the links (the loop does not use it).
     void setCameraHealth(const LinkView &camera);
 
@@ -196,6 +201,7 @@ private:
     EventLog *m_log;
 
     std::atomic<InputSource *> m_input{nullptr};
+    std::atomic<const VideoClock *> m_video{nullptr};
     QMetaObject::Connection m_inputConnection;
     // A new input sample during teleoperation runs a cycle at once (between the scheduled ones):
     // Shared::wake() / waitUntil().
