@@ -23,6 +23,7 @@
 #include "sc/drivers/pico_simulator.h"
 
 #include <QDoubleSpinBox>
+#include <QElapsedTimer>
 #include <QLabel>
 #include <cmath>
 
@@ -284,6 +285,93 @@ private slots:
         QVERIFY(page->figureOf(QStringLiteral("input.clutch")).contains(QStringLiteral("button %1 seen").arg(config.input.clutchButton)));
         QTRY_VERIFY_WITH_TIMEOUT(page->runButton()->isEnabled(), 60000);
         QVERIFY2(page->resultLabel()->text().startsWith(QStringLiteral("Self-test passed")), qPrintable(page->resultLabel()->text()));
+        system.shutdown();
+    }
+
+    void videoStallHoldsTeleoperation()
+    {
+        // HZ-020: the synthetic camera freezes during teleoperation with the jog held. Within one
+        // hold time (teleop.video_hold_ms, 500 ms) the commanded target stops following the
+        // input, the status panel and the event log name the video; with frames again the robot
+        // follows by itself. Then the camera is lost (NO SIGNAL): the same, as "no video".
+        drivers::Config config = smallConfig(QStringLiteral("rec-video"));
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        app::ConsoleWindow console(system);
+        console.window()->resize(1280, 720);
+        console.window()->show();
+        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        auto state = [&] { return system.loop()->latest().state; };
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
+        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Enabled, 5000);
+        system.loop()->requestHome(0, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 30000);
+        // Away from the almost vertical home pose, to the reference point A (as surgeonSession).
+        drivers::MoveRequest move;
+        move.target = system.loop()->kinematics().inverse(config.validation.from, core::LimitSet::Soft).q;
+        QVERIFY(system.loop()->requestMove(move));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Moving, 5000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 60000);
+        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Teleoperation, 5000);
+
+        auto target = [&] { return system.loop()->latest().targetQ; };
+        auto follows = [&] {
+            const Eigen::Vector3d from = target();
+            QTest::qWait(200);
+            return (target() - from).norm() > 1e-6;
+        };
+        auto logged = [&](const QString &needle) {
+            for (const drivers::Event &e : system.eventLog()->recent())
+                if (e.message.contains(needle))
+                    return true;
+            return false;
+        };
+        auto panelSays = [&](const QString &needle) {
+            for (const QLabel *l : console.status()->findChildren<QLabel *>())
+                if (l->text().contains(needle))
+                    return true;
+            return false;
+        };
+        system.keyboard()->setActionHeld(drivers::JogAction::Clutch, true);
+        system.keyboard()->setActionHeld(drivers::JogAction::XPlus, true);
+        QVERIFY(follows());
+
+        // Frozen: the pipeline delivers nothing, the camera still "runs" (the screen shows STALE).
+        QElapsedTimer sinceStall;
+        sinceStall.start();
+        QVERIFY(system.camera()->simulateStall(std::chrono::milliseconds(2000)));
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().holdReason, QStringLiteral("video stale: holding"), 2000);
+        // 500 ms after the last frame and a loop cycle; slack for the snapshot and a loaded machine.
+        QVERIFY2(sinceStall.elapsed() < config.teleop.videoHoldMs + 500, qPrintable(QString::number(sinceStall.elapsed())));
+        QVERIFY(!follows());
+        QCOMPARE(state(), core::SystemState::Teleoperation); // a hold, not a fault
+        QTRY_VERIFY_WITH_TIMEOUT(panelSays(QStringLiteral("video stale: holding")), 2000);
+        QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("video stale (no new camera frame")), 2000);
+        save(console.window(), "console_teleop_video_stale");
+
+        // Frames again, the jog still held: the robot follows without a new engage.
+        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().holdReason.isEmpty(), 5000);
+        QVERIFY(follows());
+        QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("video live again: teleoperation resumes")), 2000);
+
+        // Lost (a pulled cable): no picture at all. Back the other way, to stay clear of the limits.
+        system.keyboard()->setActionHeld(drivers::JogAction::XPlus, false);
+        system.keyboard()->setActionHeld(drivers::JogAction::XMinus, true);
+        QVERIFY(system.camera()->simulateLoss(std::chrono::milliseconds(1000)));
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().holdReason, QStringLiteral("no video: holding"), 2000);
+        QVERIFY(!follows());
+        QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("no video (camera lost")), 2000);
+        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().holdReason.isEmpty(), 10000);
+        QVERIFY(follows());
+        QCOMPARE(state(), core::SystemState::Teleoperation);
+        system.keyboard()->releaseAll();
+        system.loop()->request(core::Request::DisengageTeleop, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 5000);
         system.shutdown();
     }
 
