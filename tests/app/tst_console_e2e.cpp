@@ -293,7 +293,9 @@ private slots:
         // HZ-020: the synthetic camera freezes during teleoperation with the jog held. Within one
         // hold time (teleop.video_hold_ms, 500 ms) the commanded target stops following the
         // input, the status panel and the event log name the video; with frames again the robot
-        // follows by itself. Then the camera is lost (NO SIGNAL): the same, as "no video".
+        // follows by itself. Then the camera is lost (NO SIGNAL): the same, as "no video". No
+        // screenshot while the jog key is held: a slow grab on a loaded machine can stall the
+        // GUI thread, and with it the keyboard's input, into the display-not-responding latch.
         drivers::Config config = smallConfig(QStringLiteral("rec-video"));
         app::ConsoleOptions options;
         options.simulate = true;
@@ -352,10 +354,9 @@ private slots:
         QCOMPARE(state(), core::SystemState::Teleoperation); // a hold, not a fault
         QTRY_VERIFY_WITH_TIMEOUT(panelSays(QStringLiteral("video stale: holding")), 2000);
         QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("video stale (no new camera frame")), 2000);
-        save(console.window(), "console_teleop_video_stale");
 
         // Frames again, the jog still held: the robot follows without a new engage.
-        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().holdReason.isEmpty(), 5000);
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().holdReason, QString(), 5000);
         QVERIFY(follows());
         QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("video live again: teleoperation resumes")), 2000);
 
@@ -366,7 +367,7 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().holdReason, QStringLiteral("no video: holding"), 2000);
         QVERIFY(!follows());
         QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("no video (camera lost")), 2000);
-        QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().holdReason.isEmpty(), 10000);
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().holdReason, QString(), 10000);
         QVERIFY(follows());
         QCOMPARE(state(), core::SystemState::Teleoperation);
         system.keyboard()->releaseAll();
