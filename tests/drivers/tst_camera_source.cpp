@@ -3,12 +3,15 @@
 // that cannot open.
 #include "sc/drivers/camera_source.h"
 #include "sc/drivers/synthetic_scene.h"
+#include "sc/drivers/video_clock.h"
 
 #include <QSignalSpy>
 #include <QTemporaryDir>
 #include <QTest>
 
 #include <opencv2/videoio.hpp>
+
+#include <cmath>
 
 using namespace std::chrono_literals;
 using sc::drivers::CameraFramePtr;
@@ -47,6 +50,22 @@ QList<CameraSource::State> states(const QSignalSpy &spy)
 class TestCameraSource : public QObject {
     Q_OBJECT
 private slots:
+    // The loop's view of the picture (HZ-020): the age of the newest frame, +inf without one,
+    // and never negative for a frame stored after the loop took its cycle's time.
+    void videoClockAgesTheNewestFrame()
+    {
+        sc::drivers::VideoClock clock;
+        const auto t0 = sc::drivers::VideoClock::Clock::now();
+        QVERIFY(std::isinf(clock.ageS(t0)));
+        clock.frameArrived(t0);
+        QCOMPARE(clock.ageS(t0 - 1ms), 0.0);
+        QVERIFY(std::abs(clock.ageS(t0 + 250ms) - 0.250) < 1e-9);
+        clock.frameArrived(t0 + 300ms);
+        QVERIFY(std::abs(clock.ageS(t0 + 350ms) - 0.050) < 1e-9);
+        clock.pictureGone();
+        QVERIFY(std::isinf(clock.ageS(t0 + 350ms)));
+    }
+
     void classify_data()
     {
         QTest::addColumn<QString>("source");

@@ -3,6 +3,7 @@
 /// When the newest camera frame arrived, for the control loop (HZ-020): the capture thread stores
 /// it per frame, the loop reads it each cycle; one atomic, no lock on either side.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -18,11 +19,15 @@ public:
     void frameArrived(Clock::time_point captured) { m_ns.store(nanoseconds(captured), std::memory_order_release); }
     /// No picture (lost, opening, stopped): the screen shows NO SIGNAL, whatever the last frame's age.
     void pictureGone() { m_ns.store(0, std::memory_order_release); }
-    /// Since the newest frame arrived at \a now [s]; +inf without a picture.
+    /// Since the newest frame arrived at \a now [s]; +inf without a picture. A frame stored
+    /// after the caller took \a now (the loop takes its cycle's time first) is 0 s old, not
+    /// negative: the cycle treats a negative age as a clock gone wrong, and would hold.
     double ageS(Clock::time_point now) const
     {
         const std::int64_t at = m_ns.load(std::memory_order_acquire);
-        return at == 0 ? std::numeric_limits<double>::infinity() : double(nanoseconds(now) - at) * 1e-9;
+        if (at == 0)
+            return std::numeric_limits<double>::infinity();
+        return std::max(0.0, double(nanoseconds(now) - at) * 1e-9);
     }
 
 private:
