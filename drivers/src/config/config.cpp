@@ -230,7 +230,7 @@ core::ToolProfile readTool(const Reader &r, bool usesPico)
 {
     core::ToolProfile t;
     t.offsetM = r.positive(QStringLiteral("offset_m_mm"), kToolOffsetMaxMm) * kMm;
-    t.minInsertion = r.number(QStringLiteral("min_insertion_mm"), 0.0, 1000.0) * kMm;
+    t.minInsertion = r.number(QStringLiteral("min_insertion_mm"), 0.0, kMinInsertionMaxMm) * kMm;
     t.usesPico = usesPico;
     r.rejectUnknown({QStringLiteral("offset_m_mm"), QStringLiteral("min_insertion_mm")});
     return t;
@@ -293,7 +293,7 @@ Config parse(const QJsonObject &root)
     c.revision = top.integer(QStringLiteral("revision"), 1, std::numeric_limits<int>::max());
 
     const Reader robot = top.object(QStringLiteral("robot"));
-    c.robot.railRadius = robot.positive(QStringLiteral("rail_radius_mm"), 5000.0) * kMm;
+    c.robot.railRadius = robot.positive(QStringLiteral("rail_radius_mm"), kRailRadiusMaxMm) * kMm;
     c.robot.rcm = robot.vector3(QStringLiteral("rcm_mm"), kRcmLimitMm) * kMm;
     const QString tool = robot.string(QStringLiteral("active_tool"));
     if (tool == QLatin1String("endoscope"))
@@ -392,12 +392,12 @@ Config parse(const QJsonObject &root)
     rejectUnknown(tel, "teleop", {});
 
     const Reader val = top.object(QStringLiteral("validation"));
-    c.validation.from = val.vector3(QStringLiteral("from_mm"), 10000.0) * kMm;
-    c.validation.to = val.vector3(QStringLiteral("to_mm"), 10000.0) * kMm;
+    c.validation.from = val.vector3(QStringLiteral("from_mm"), kValidationPointLimitMm) * kMm;
+    c.validation.to = val.vector3(QStringLiteral("to_mm"), kValidationPointLimitMm) * kMm;
     const Reader ptol = val.object(QStringLiteral("position_tolerance"));
-    c.validation.positionTolerance = {ptol.positive(QStringLiteral("q1_mrad"), 1000.0) * 1e-3,
-                                      ptol.positive(QStringLiteral("q2_mm"), 100.0) * kMm,
-                                      ptol.positive(QStringLiteral("q3_mm"), 100.0) * kMm};
+    c.validation.positionTolerance = {ptol.positive(QStringLiteral("q1_mrad"), kToleranceMaxMrad) * 1e-3,
+                                      ptol.positive(QStringLiteral("q2_mm"), kToleranceMaxMm) * kMm,
+                                      ptol.positive(QStringLiteral("q3_mm"), kToleranceMaxMm) * kMm};
     ptol.rejectUnknown({QStringLiteral("q1_mrad"), QStringLiteral("q2_mm"), QStringLiteral("q3_mm")});
     readScalars(val, "validation", c);
     rejectUnknown(val, "validation", {QStringLiteral("from_mm"), QStringLiteral("to_mm"), QStringLiteral("position_tolerance")});

@@ -82,9 +82,15 @@ QString scalarKeyRange(const ScalarKeySpec &key);
 /// The Markdown rows of the scalar key table of docs/configuration.md.
 QString scalarKeysMarkdown();
 
-/// The limits of the structured robot keys the parser reads by hand (in the file's unit).
-inline constexpr double kRcmLimitMm = 10000.0;     ///< robot.rcm_mm: each coordinate within ±
-inline constexpr double kToolOffsetMaxMm = 2000.0; ///< robot.tools.*.offset_m_mm: > 0, ≤
+/// The limits of the structured keys the parser reads by hand (in the file's unit); the parser
+/// and structuredKeys()' range column both use them.
+inline constexpr double kRailRadiusMaxMm = 5000.0;        ///< robot.rail_radius_mm: > 0, ≤
+inline constexpr double kRcmLimitMm = 10000.0;            ///< robot.rcm_mm: each coordinate within ±
+inline constexpr double kToolOffsetMaxMm = 2000.0;        ///< robot.tools.*.offset_m_mm: > 0, ≤
+inline constexpr double kMinInsertionMaxMm = 1000.0;      ///< robot.tools.*.min_insertion_mm: 0..
+inline constexpr double kValidationPointLimitMm = 10000.0; ///< validation.from_mm, to_mm: each coordinate within ±
+inline constexpr double kToleranceMaxMrad = 1000.0;       ///< validation.position_tolerance.q1_mrad: > 0, ≤
+inline constexpr double kToleranceMaxMm = 100.0;          ///< validation.position_tolerance.q2_mm, q3_mm: > 0, ≤
 
 /// A number on the technician's calibration form that is not a joint field: the RCM, the tool
 /// offsets, the PLC watchdog. The joint fields follow jointFields().
