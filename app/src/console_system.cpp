@@ -230,6 +230,12 @@ void ConsoleSystem::createLoop()
     // The surgeon steers by this picture: teleoperation holds when it is stale or lost (HZ-020),
     // also when the camera never started (a console without a picture must not teleoperate).
     m_loop->setVideo(&m_camera->videoClock());
+    // The picture reaches the surgeon through the console's display, on this (the GUI) thread: a
+    // display that stopped shows a frozen frame without its STALE banner, so teleoperation holds
+    // on the thread's heartbeat too, whichever input steers (the 3D mouse lives on its own thread;
+    // HZ-028). Headless runs have no display.
+    if (!m_options.headless)
+        m_loop->setDisplay(&m_guiHeartbeat->clock());
     // Every recording gets the robot's data with each frame, with a window or without (scenario
     // `record start`): straight from the reporter thread, without a trip through the GUI queue
     // (setTelemetry is thread-safe and short), so the sidecar lags the loop by ≤ one publish period.

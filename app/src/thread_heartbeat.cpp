@@ -37,12 +37,12 @@ std::chrono::milliseconds ThreadHeartbeat::period() const
 
 ThreadHeartbeat::Clock::time_point ThreadHeartbeat::last() const
 {
-    return Clock::time_point(Clock::duration(m_last.load(std::memory_order_acquire)));
+    return m_clock.last();
 }
 
 void ThreadHeartbeat::beat(Clock::time_point t)
 {
-    m_last.store(t.time_since_epoch().count(), std::memory_order_release);
+    m_clock.frameArrived(t);
 }
 
 std::chrono::milliseconds heartbeatPeriodFor(int staleInputMs)

@@ -6,6 +6,8 @@
 /// and those sources' samples age (MergedInput), so the control loop's stale-input rule holds
 /// the robot. See docs/input.md.
 
+#include "sc/drivers/video_clock.h"
+
 #include <QObject>
 
 #include <atomic>
@@ -35,10 +37,12 @@ public:
     Clock::time_point last() const;
     /// Records a beat at \a t. The timer calls it with the current time; tests inject times.
     void beat(Clock::time_point t);
+    /// The beats as a clock the control loop reads: on the GUI thread, each beat is a moment the
+    /// screen could be redrawn, so a display that stopped beating shows a frozen picture (HZ-028).
+    const drivers::VideoClock &clock() const { return m_clock; }
 
 private:
-    static_assert(std::atomic<Clock::rep>::is_always_lock_free);
-    std::atomic<Clock::rep> m_last{0}; ///< [Clock ticks since its epoch]
+    drivers::VideoClock m_clock; ///< the last beat (lock-free)
     QTimer *m_timer;
 };
 

@@ -1,6 +1,7 @@
 #include "sc/core/control_cycle.h"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <limits>
 
@@ -72,13 +73,22 @@ bool button(std::uint32_t buttons, int n)
     return n >= 0 && n < 32 && ((buttons >> n) & 1u) != 0;
 }
 
-/// The surgeon's picture: live enough to steer by (or not supervised), none at all, or older than
-/// the hold age. An age that is not a number or negative (a clock gone wrong) is stale too.
-enum class Picture { Live, Stale, None };
+/// The surgeon's picture: live enough to steer by (or not supervised), none at all, older than
+/// the hold age, or on a display that has not run for longer than the hold age (it shows a frozen
+/// frame whatever the camera does, so it decides first). An age that is not a number or negative
+/// (a clock gone wrong) is stale too.
+enum class Picture { Live, Stale, None, DisplayFrozen };
+
+bool fresh(double ageS, double holdAgeS)
+{
+    return ageS >= 0.0 && ageS <= holdAgeS;
+}
 
 Picture pictureOf(const VideoStatus &v, double holdAgeS)
 {
-    if (!v.required || (v.frameAgeS >= 0.0 && v.frameAgeS <= holdAgeS))
+    if (v.displayRequired && !fresh(v.displayAgeS, holdAgeS))
+        return Picture::DisplayFrozen;
+    if (!v.required || fresh(v.frameAgeS, holdAgeS))
         return Picture::Live;
     return v.frameAgeS == std::numeric_limits<double>::infinity() ? Picture::None : Picture::Stale;
 }
@@ -99,6 +109,11 @@ PictureWords wordsFor(Picture p)
         return {"video stale: holding",
                 "video stale (no new camera frame within teleop.video_hold_ms): teleoperation holds until the picture is live again",
                 "video stale: teleoperation needs a live camera picture"};
+    case Picture::DisplayFrozen:
+        return {"console display frozen: holding",
+                "console display frozen (the screen not redrawn within teleop.video_hold_ms): teleoperation holds until "
+                "it responds again",
+                "console display frozen: teleoperation needs a responding display"};
     }
     return {"", "", ""};
 }
@@ -419,17 +434,20 @@ void ControlCycle::remoteStep(const CycleInputs &in, CycleOutputs &out)
 
 void ControlCycle::noteVideoHold(const char *notice, double t, CycleOutputs &out)
 {
-    // Once when the hold starts and once when it ends: the event log says why the robot stood.
-    const bool holding = *notice != '\0';
-    if (holding == m_videoHolding)
+    // Once when a hold starts (or changes its reason: a stale camera, then a frozen display) and
+    // once when it ends: the event log says why the robot stood.
+    if (std::strcmp(notice, m_videoHold) == 0)
         return;
-    m_videoHolding = holding;
+    const bool holding = *notice != '\0';
+    const bool wasDisplay = std::strcmp(m_videoHold, wordsFor(Picture::DisplayFrozen).notice) == 0;
+    m_videoHold = notice;
     CycleEvent e;
     e.kind = CycleEventKind::Notice;
     e.t = t;
-    e.text = holding ? notice
-           : m_supervisor.streamingAllowed() ? "video live again: teleoperation resumes"
-                                             : "video hold ends with teleoperation";
+    e.text = holding                              ? notice
+           : !m_supervisor.streamingAllowed()     ? "video hold ends with teleoperation"
+           : wasDisplay                           ? "console display responding again: teleoperation resumes"
+                                                  : "video live again: teleoperation resumes";
     event(out, e);
 }
 

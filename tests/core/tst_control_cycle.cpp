@@ -1678,6 +1678,123 @@ private slots:
         QCOMPARE(videoNotices, holds ? 2 : 0);
     }
 
+    // HZ-028: the console display shows the picture. A display thread that has not run for longer
+    // than teleop.video_hold_ms shows a frozen frame, without its STALE banner, however live the
+    // camera is: the 3D mouse (a device on its own thread, fresh) holds as the picture's holds do,
+    // resumes by itself once the display runs again, and the event log says which hold it was.
+    void frozenDisplayHoldsTeleoperation_data()
+    {
+        const double inf = std::numeric_limits<double>::infinity();
+        QTest::addColumn<bool>("displayRequired");
+        QTest::addColumn<double>("displayAgeS");
+        QTest::addColumn<double>("frameAgeS");
+        QTest::addColumn<QString>("holdReason"); // "": moves
+        QTest::newRow("display running moves") << true << 0.020 << 0.033 << QString();
+        QTest::newRow("display at the limit moves") << true << 0.500 << 0.033 << QString();
+        QTest::newRow("display just beyond the limit holds") << true << 0.502 << 0.033 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("display hung for seconds holds") << true << 12.0 << 0.033 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("display never ran holds") << true << inf << 0.033 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("display age NaN holds") << true << kNaN << 0.033 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("display age negative holds") << true << -0.010 << 0.033 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("frozen display before a stale camera") << true << 2.0 << 2.0 << QStringLiteral("console display frozen: holding");
+        QTest::newRow("running display, stale camera") << true << 0.020 << 2.0 << QStringLiteral("video stale: holding");
+        QTest::newRow("no display (headless), age NaN moves") << false << kNaN << 0.033 << QString();
+    }
+    void frozenDisplayHoldsTeleoperation()
+    {
+        QFETCH(bool, displayRequired);
+        QFETCH(double, displayAgeS);
+        QFETCH(double, frameAgeS);
+        QFETCH(QString, holdReason);
+        const bool holds = !holdReason.isEmpty();
+        Rig rig;
+        VideoStatus video{true, 0.033, displayRequired, 0.020};
+        rig.perturb = [&video](CycleInputs &in) { in.video = video; };
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        rig.input.axes = {0.0, 0.8, 0.0, 0.0, 0.0, 0.0};
+        rig.input.rawNeutral = false;
+        rig.input.buttons = 1u;
+        QVERIFY(!rig.input.ageFromLiveSource); // the 3D mouse: fresh samples from its own thread
+        QStringList notices;
+        auto run = [&](int cycles, bool held) -> bool {
+            const Eigen::Vector3d from = rig.snap().targetQ;
+            for (int i = 0; i < cycles; ++i) {
+                const CycleOutputs &out = rig.step();
+                if (held)
+                    for (const RobotOp &op : out.robot)
+                        if (op.kind == RobotOpKind::StreamTarget && op.target != from)
+                            return true;
+                for (const CycleEvent &e : out.events)
+                    if (e.kind == CycleEventKind::Notice)
+                        notices << QString::fromLatin1(e.text);
+            }
+            return (rig.snap().targetQ - from).norm() > 1e-7;
+        };
+        QVERIFY(run(10, false));
+
+        video.displayAgeS = displayAgeS;
+        video.frameAgeS = frameAgeS;
+        QCOMPARE(run(50, holds), !holds);
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), holdReason);
+        QCOMPARE(rig.state(), SystemState::Teleoperation); // a hold, not a fault
+        QCOMPARE(notices.size(), holds ? 1 : 0);          // one line when it starts, not one per cycle
+        if (!holds)
+            return;
+        QVERIFY(!anyMotion(rig.out));
+        const bool display = holdReason.startsWith(QStringLiteral("console display"));
+        QVERIFY2(notices.last().startsWith(display ? QStringLiteral("console display frozen (") : QStringLiteral("video stale (")),
+                 qPrintable(notices.last()));
+
+        // Engaging again is refused for the same reason while it lasts (the clutch released: it
+        // has a refusal of its own).
+        rig.input.buttons = 0;
+        rig.step({rig.request(Request::DisengageTeleop)});
+        QVERIFY(rig.runUntil(SystemState::Ready, 5));
+        rig.step({rig.request(Request::EngageTeleop)});
+        rig.step();
+        QCOMPARE(rig.state(), SystemState::Ready);
+        QVERIFY2(QString::fromLatin1(rig.snap().lastRefusal.c_str())
+                     .startsWith(display ? QStringLiteral("console display frozen: teleoperation needs a responding display")
+                                         : QStringLiteral("video stale")),
+                 qPrintable(QString::fromLatin1(rig.snap().lastRefusal.c_str())));
+
+        // Running again: engaged, and the hand moves the robot by itself (no re-clutch for a device).
+        video.displayAgeS = 0.020;
+        video.frameAgeS = 0.033;
+        rig.step({rig.request(Request::EngageTeleop)});
+        QVERIFY(rig.runUntil(SystemState::Teleoperation, 5));
+        rig.input.buttons = 1u;
+        QVERIFY(run(20, false));
+        QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString());
+    }
+
+    void aFrozenDisplayAfterAStaleCameraIsLoggedAsSuch()
+    {
+        // One hold that changes its reason: each reason has its line, and the end names the last.
+        Rig rig;
+        VideoStatus video{true, 0.033, true, 0.020};
+        rig.perturb = [&video](CycleInputs &in) { in.video = video; };
+        QVERIFY(rig.bringTo(SystemState::Teleoperation));
+        QStringList notices;
+        auto run = [&](int cycles) {
+            for (int i = 0; i < cycles; ++i)
+                for (const CycleEvent &e : rig.step().events)
+                    if (e.kind == CycleEventKind::Notice)
+                        notices << QString::fromLatin1(e.text);
+        };
+        video.frameAgeS = 1.0;
+        run(10);
+        video.displayAgeS = 1.0;
+        run(10);
+        video.frameAgeS = 0.033;
+        video.displayAgeS = 0.020;
+        run(10);
+        QCOMPARE(notices.size(), 3);
+        QVERIFY2(notices[0].startsWith(QStringLiteral("video stale (")), qPrintable(notices[0]));
+        QVERIFY2(notices[1].startsWith(QStringLiteral("console display frozen (")), qPrintable(notices[1]));
+        QCOMPARE(notices[2], QStringLiteral("console display responding again: teleoperation resumes"));
+    }
+
     void engageRefusedWithoutALivePicture_data()
     {
         QTest::addColumn<bool>("required");

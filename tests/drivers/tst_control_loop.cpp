@@ -185,6 +185,7 @@ private slots:
         merged.addLive(&keys, &heartbeat);
         heartbeat.start(app::heartbeatPeriodFor(r->config.teleop.staleInputMs));
         r->loop->setInput(&merged);
+        r->loop->setDisplay(&heartbeat.clock()); // the console's display is this thread (HZ-028)
         QVERIFY(toTeleop(*r, false));
 
         std::atomic<bool> feeding{!keyboard};
@@ -217,7 +218,8 @@ private slots:
             Eigen::Vector3d targetQ;
             std::array<std::int32_t, 3> wire;
             Clock::time_point at;    ///< when the wire was read
-            bool displayHold;
+            bool displayHold;  ///< the live sources' hold (keyboard)
+            bool displayFrozen; ///< the display's hold (every input)
         };
         std::vector<Seen> seen;
         seen.reserve(4000);
@@ -226,29 +228,57 @@ private slots:
             while (watching && seen.size() < seen.capacity()) {
                 const drivers::ControlSnapshot s = r->loop->latest();
                 seen.push_back({s.time, s.targetQ, wireTargets(*r->plcSim), Clock::now(),
-                                s.holdReason == QStringLiteral("console display not responding: holding")});
+                                s.holdReason == QStringLiteral("console display not responding: holding"),
+                                s.holdReason == QStringLiteral("console display frozen: holding")});
                 std::this_thread::sleep_for(1ms);
             }
         });
+        // The GUI thread hangs: longer than the display's hold time for the 3D mouse.
+        const double staleMs = r->config.teleop.staleInputMs, periodMs = 1000.0 / r->config.teleop.loopHz;
+        const double displayHoldMs = r->config.teleop.videoHoldMs;
+        const auto blockFor = keyboard ? 500ms : std::chrono::milliseconds(static_cast<int>(displayHoldMs) + 500);
         const Clock::time_point blockStart = Clock::now();
-        std::this_thread::sleep_for(500ms); // the GUI thread hangs
+        std::this_thread::sleep_for(blockFor);
         const Clock::time_point blockEnd = Clock::now();
         watching = false;
         watcher.join();
 
-        const double staleMs = r->config.teleop.staleInputMs, periodMs = 1000.0 / r->config.teleop.loopHz;
         auto msAfterStart = [&](Clock::time_point t) { return std::chrono::duration<double, std::milli>(t - blockStart).count(); };
         double lastChangeMs = -1e9;
         for (std::size_t i = 1; i < seen.size(); ++i)
             if (seen[i].cycle <= blockEnd && (seen[i].targetQ - seen[i - 1].targetQ).norm() > 0.0)
                 lastChangeMs = msAfterStart(seen[i].cycle);
-        qInfo("%s: the last change of the commanded target %.1f ms into the 500 ms block (stale_input_ms %.0f, cycle %.0f ms), %zu snapshots",
-              keyboard ? "keyboard" : "3D mouse", lastChangeMs, staleMs, periodMs, seen.size());
+        qInfo("%s: the last change of the commanded target %.1f ms into the %lld ms block (stale_input_ms %.0f, video_hold_ms %.0f, cycle %.0f ms), %zu snapshots",
+              keyboard ? "keyboard" : "3D mouse", lastChangeMs, static_cast<long long>(blockFor.count()), staleMs, displayHoldMs, periodMs,
+              seen.size());
         QVERIFY(seen.size() > 200);
         if (!keyboard) {
-            QVERIFY2(lastChangeMs > 500.0 - 3 * periodMs, qPrintable(QString::number(lastChangeMs)));
+            // The 3D mouse is fresh on its own thread: it moves the robot until the display's
+            // heartbeat is older than video_hold_ms, then holds as for a frozen picture.
+            // (The last beat came up to one heartbeat period before the block.)
+            const double beatMs = static_cast<double>(app::heartbeatPeriodFor(r->config.teleop.staleInputMs).count());
+            QVERIFY2(lastChangeMs > displayHoldMs - beatMs - 3 * periodMs, qPrintable(QString::number(lastChangeMs)));
+            QVERIFY2(lastChangeMs <= displayHoldMs + periodMs + 5.0, qPrintable(QString::number(lastChangeMs)));
+            const Seen *firstHeld = nullptr;
             for (const Seen &x : seen)
-                QVERIFY(!x.displayHold);
+                if (!firstHeld && x.at > blockStart + std::chrono::milliseconds(static_cast<int>(displayHoldMs + periodMs + 10.0)))
+                    firstHeld = &x;
+            QVERIFY(firstHeld);
+            bool frozenSeen = false;
+            for (const Seen &x : seen) {
+                QVERIFY(!x.displayHold); // not the live sources' rule: its samples are fresh
+                if (&x < firstHeld)
+                    continue;
+                QCOMPARE(x.wire, firstHeld->wire);
+                frozenSeen = frozenSeen || x.displayFrozen;
+            }
+            QVERIFY2(frozenSeen, "the snapshot never said why it held");
+            // Running again, the hand still on the puck: it moves by itself, as after a stale
+            // picture (the device's samples were never queued behind the display).
+            const Eigen::Vector3d held = r->loop->latest().targetQ;
+            QTRY_VERIFY_WITH_TIMEOUT((r->loop->latest().targetQ - held).norm() > 1e-6, 1000);
+            QVERIFY(r->loop->latest().holdReason.isEmpty());
+            QCOMPARE(r->state(), core::SystemState::Teleoperation);
             return;
         }
         // The last cycle that moved saw the last beat (before the block) at most stale_input_ms

@@ -546,6 +546,10 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
         in.video.required = true;
         in.video.frameAgeS = video->ageS(now);
     }
+    if (const VideoClock *display = m_display.load()) {
+        in.video.displayRequired = true;
+        in.video.displayAgeS = display->ageS(now);
+    }
     in.motionScale = m_motionScale.load();
     in.teleopBlockedReason = m_teleopBlock.load();
     in.remote.granted = m_remoteGrant.load();

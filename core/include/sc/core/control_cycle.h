@@ -148,6 +148,10 @@ struct RemoteServo {
 struct VideoStatus {
     bool required = false;  ///< a camera runs for the surgeon; false: nothing is supervised (unit rigs, headless runs)
     double frameAgeS = 0.0; ///< since the newest frame arrived [s]; +inf when none or the camera is lost
+    /// The console display that shows the picture (HZ-028): a display thread that stopped shows a
+    /// frozen frame, without its STALE banner, however live the camera is.
+    bool displayRequired = false; ///< a display shows the picture; false: none (headless runs, unit rigs)
+    double displayAgeS = 0.0;     ///< since the display thread last ran [s]
 };
 
 /// Request::Home masks: the robot's axes and the instrument's wrist.
@@ -360,7 +364,7 @@ private:
     double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
     ReasonText m_stateRefusal;
     bool m_remoteWasGranted = false;
-    bool m_videoHolding = false; ///< teleoperation held for the video (its start and end are logged)
+    const char *m_videoHold = ""; ///< the notice of the picture's hold in force, "" none (its start, change and end are logged)
 };
 
 /// Whether \a op may be sent when the supervisor is in \a state after the cycle that issued it:

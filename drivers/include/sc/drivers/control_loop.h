@@ -134,6 +134,11 @@ public:
     /// while its newest frame is older than teleop.video_hold_ms or there is none (HZ-020).
     /// Null: video is not supervised (rigs and runs without a camera). Must outlive the loop.
     void setVideo(const VideoClock *video) { m_video.store(video); }
+    /// Thread-safe: the console display's redraws (the GUI thread's heartbeat); set,
+    /// teleoperation holds (and is not engaged) while the display has not run for longer than
+    /// teleop.video_hold_ms: the surgeon would steer by a frozen screen (HZ-028). Null: no display
+    /// (headless runs, rigs). Must outlive the loop.
+    void setDisplay(const VideoClock *display) { m_display.store(display); }
     /// The camera's health, shown with the links (the loop does not use it).
     void setCameraHealth(const LinkView &camera);
 
@@ -202,6 +207,7 @@ private:
 
     std::atomic<InputSource *> m_input{nullptr};
     std::atomic<const VideoClock *> m_video{nullptr};
+    std::atomic<const VideoClock *> m_display{nullptr};
     QMetaObject::Connection m_inputConnection;
     // A new input sample during teleoperation runs a cycle at once (between the scheduled ones):
     // Shared::wake() / waitUntil().
