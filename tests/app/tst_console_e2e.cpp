@@ -3,39 +3,40 @@
 // → E-stop → reset. Each screen is saved under build/test-artifacts/.
 #include "console_system.h"
 #include "console_window.h"
+#include "fake_spnavd.h"
 
 #include "sc/drivers/control_loop.h"
+#include "sc/drivers/dds_bridge.h"
 #include "sc/drivers/event_log.h"
 #include "sc/drivers/keyboard_jog_input.h"
-#include "sc/drivers/spacemouse_input.h"
-#include "sc/ui/controls_panel.h"
-#include "sc/ui/main_window.h"
-#include "sc/ui/status_panel.h"
-#include "sc/ui/technician/calibration_page.h"
-#include "sc/ui/technician/pin_pages.h"
-#include "sc/ui/technician_panel.h"
-#include "sc/ui/technician/homing_page.h"
-#include "sc/ui/technician/self_test_page.h"
-#include "sc/ui/camera_view.h"
-#include "fake_spnavd.h"
+#include "sc/drivers/pico_simulator.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
-#include "sc/drivers/pico_simulator.h"
-
-#include <QDoubleSpinBox>
-#include <QElapsedTimer>
-#include <QLabel>
-#include <cmath>
+#include "sc/drivers/spacemouse_input.h"
+#include "sc/ui/camera_view.h"
+#include "sc/ui/controls_panel.h"
+#include "sc/ui/main_window.h"
+#include "sc/ui/page_navigator.h"
+#include "sc/ui/status_panel.h"
+#include "sc/ui/technician/calibration_page.h"
+#include "sc/ui/technician/homing_page.h"
+#include "sc/ui/technician/pin_pages.h"
+#include "sc/ui/technician/self_test_page.h"
+#include "sc/ui/technician_panel.h"
 
 #include <QApplication>
+#include <QDoubleSpinBox>
+#include <QElapsedTimer>
 #include <QFile>
+#include <QLabel>
 #include <QLineEdit>
 #include <QPushButton>
 #include <QScopeGuard>
-#include "sc/ui/page_navigator.h"
 #include <QTemporaryDir>
-#include "sc/drivers/dds_bridge.h"
 #include <QTest>
+
+#include <cmath>
+#include <thread>
 
 using namespace sc;
 
@@ -389,6 +390,14 @@ private slots:
         QVERIFY(follows());
         QCOMPARE(state(), core::SystemState::Teleoperation);
         system.keyboard()->releaseAll();
+
+        // The console's display itself hangs (HZ-028): the camera is live, but the GUI thread
+        // that draws it does not run for 1.5 s. The console supervises its display: the loop
+        // holds and logs it, and says when the display is back.
+        std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+        QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("console display frozen (the screen not redrawn")), 2000);
+        QTRY_VERIFY_WITH_TIMEOUT(logged(QStringLiteral("console display responding again: teleoperation resumes")), 2000);
+        QCOMPARE(state(), core::SystemState::Teleoperation);
         system.loop()->request(core::Request::DisengageTeleop, QStringLiteral("test"));
         QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 5000);
         system.shutdown();
