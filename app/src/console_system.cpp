@@ -213,7 +213,7 @@ void ConsoleSystem::watchLinks()
     });
 }
 
-void ConsoleSystem::createLoop()
+void ConsoleSystem::createLoop(const std::optional<core::FaultInfo> &carry)
 {
     if (m_dds)
         m_dds->stop(); // it reads the loop that is about to go
@@ -226,6 +226,8 @@ void ConsoleSystem::createLoop()
     m_input->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
     m_guiHeartbeat->start(heartbeatPeriodFor(m_config.teleop.staleInputMs));
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
+    if (carry)
+        m_loop->carryFault(*carry);
     m_loop->setInput(m_input.get());
     // The surgeon steers by this picture: teleoperation holds when it is stale or lost (HZ-020),
     // also when the camera never started (a console without a picture must not teleoperate).
@@ -300,6 +302,12 @@ bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
             *error = QStringLiteral("disable the drives first");
         return false;
     }
+    // A fault stays latched across the new loop (its cause may be what the new configuration
+    // fixes, a wrong Pico endpoint or token: so applying is allowed in Fault, resetting is not
+    // skipped; HZ-041).
+    std::optional<core::FaultInfo> carry;
+    if (state == core::SystemState::Fault)
+        carry = m_loop->latest().fault;
     const drivers::Endpoint plcEndpoint = m_config.plc.endpoint;
     const drivers::Endpoint picoEndpoint = m_config.pico.endpoint;
     m_config = config;
@@ -318,7 +326,7 @@ bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
                QStringLiteral("configuration applied (revision %1, tool %2)")
                    .arg(m_config.revision)
                    .arg(m_config.robot.activeTool == core::ToolKind::Endoscope ? QStringLiteral("endoscope") : QStringLiteral("instrument")));
-    createLoop();
+    createLoop(carry);
     return true;
 }
 

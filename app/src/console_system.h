@@ -8,6 +8,7 @@
 #include "merged_input.h"
 #include "thread_heartbeat.h"
 
+#include "sc/core/supervisor.h"
 #include "sc/drivers/config.h"
 
 #include <QDateTime>
@@ -15,6 +16,7 @@
 
 #include <chrono>
 #include <memory>
+#include <optional>
 
 namespace sc::drivers {
 class PlcSimulator;
@@ -100,7 +102,8 @@ signals:
     void loopRecreated();
 
 private:
-    void createLoop();
+    /// A new loop for the current configuration; \a carry: it starts latched in that fault.
+    void createLoop(const std::optional<core::FaultInfo> &carry = std::nullopt);
     void watchLinks();
     void updateTeleopBlock();
 

@@ -143,6 +143,7 @@ SupervisorInputs ControlCycle::observe(const CycleInputs &in)
     // a Pico that comes back unhomed keeps the console out of Ready until the wrist is homed.
     const bool wrist = m_params.wristRequired;
     s.drivesEnabled = r.enabled && (!wrist || in.wrist.enabled);
+    s.anyDriveOn = (s.plcLinkUp && r.enabled) || (wrist && s.picoLinkUp && in.wrist.enabled);
     s.allHomed = r.homed && (!wrist || in.wrist.homed);
     s.homing = r.homing || (wrist && in.wrist.homing);
     s.busy = r.busy;
@@ -451,11 +452,27 @@ void ControlCycle::noteVideoHold(const char *notice, double t, CycleOutputs &out
     event(out, e);
 }
 
+void ControlCycle::carryFault(const FaultInfo &fault)
+{
+    m_supervisor.carryFault(fault, 0.0);
+    m_snap.state = m_supervisor.state();
+    m_snap.fault = m_supervisor.fault();
+    m_faultCarried = true;
+}
+
 void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
 {
     out.clear();
     CycleSnapshot &w = m_snap;
     ++w.cycles;
+    if (m_faultCarried) {
+        m_faultCarried = false;
+        CycleEvent e;
+        e.kind = CycleEventKind::Notice;
+        e.t = in.t;
+        e.text = "the fault is still latched under the new configuration: reset it once its cause is gone";
+        event(out, e);
+    }
     w.t = in.t;
     w.robot = in.robot;
     w.wrist = in.wrist;

@@ -102,6 +102,12 @@ bool isPowered(SystemState s)
         || s == SystemState::Teleoperation || s == SystemState::Moving;
 }
 
+/// Some drive is (still) on: all of them (drivesEnabled), or the PLC's or the instrument's alone.
+bool driveOn(const SupervisorInputs &in)
+{
+    return in.drivesEnabled || in.anyDriveOn;
+}
+
 Decision refused(const char *reason)
 {
     Decision d;
@@ -144,6 +150,17 @@ Decision Supervisor::enterFault(FaultReason reason, std::uint16_t code, double n
     m_enablePending = false;
     m_resetPending = false;
     return enter(SystemState::Fault, now, describe(reason), command);
+}
+
+void Supervisor::carryFault(const FaultInfo &fault, double now)
+{
+    m_state = SystemState::Fault;
+    m_fault = fault;
+    m_fault.since = now;
+    m_enteredAt = now;
+    m_confirmed = false;
+    m_enablePending = false;
+    m_resetPending = false;
 }
 
 Decision Supervisor::request(Request r, const SupervisorInputs &in, double now)
@@ -190,6 +207,15 @@ Decision Supervisor::request(Request r, const SupervisorInputs &in, double now)
         return enter(SystemState::Connected, now, "enable sent", Command::Enable);
 
     case Request::Disable:
+        // "Drives off" works wherever the drives may be on: in a powered state, in a fault the
+        // console found (the PLC keeps them on and holding), and in Connected while the PLC
+        // still reports them on. Refused only where nothing is on to switch off.
+        if (m_state == SystemState::Fault)
+            return enter(SystemState::Fault, now, "drives off requested", Command::Disable);
+        if (m_state == SystemState::Connected && (driveOn(in) || m_enablePending)) {
+            m_enablePending = false;
+            return enter(SystemState::Connected, now, "drives off requested", Command::Disable);
+        }
         if (!isPowered(m_state))
             return refused("drives are not enabled");
         m_enablePending = false;
@@ -260,6 +286,11 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
             && !(in.picoRequired && in.picoTelemetryLost)) {
             m_resetPending = false;
             m_fault = FaultInfo{};
+            // RESET never re-powers, and the console's state says the drives are off after a
+            // fault: a fault the console found left them on (holding), so they go off now and
+            // Enable is needed again, as after the PLC's own faults.
+            if (driveOn(in))
+                return enter(SystemState::Connected, now, "fault cleared: drives off, enable them again", Command::Disable);
             return enter(SystemState::Connected, now, "fault cleared", Command::None);
         }
         if (m_resetPending && now - m_resetRequestedAt > kConfirmTimeoutS) {
@@ -311,6 +342,16 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
         }
         if (m_enablePending && now - m_enableRequestedAt > kConfirmTimeoutS)
             return enterFault(FaultReason::EnableTimeout, 0, now, Command::Disable);
+        // Connected means drives off. Drives that stay on without an Enable of this console (a
+        // disable or a reset not yet carried out, a console restarted while they were on, another
+        // master) are switched off, once per confirmation time while they stay on.
+        if (!m_enablePending && driveOn(in) && inState > kConfirmTimeoutS
+            && (m_strayPowerOffAt < 0.0 || now - m_strayPowerOffAt > kConfirmTimeoutS)) {
+            m_strayPowerOffAt = now;
+            return enter(SystemState::Connected, now, "the drives are on without an Enable: drives off", Command::Disable);
+        }
+        if (!driveOn(in))
+            m_strayPowerOffAt = -1.0;
         break;
     case SystemState::Enabled:
     case SystemState::Ready:

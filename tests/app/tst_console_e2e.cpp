@@ -120,6 +120,45 @@ private slots:
         QVERIFY(written.contains("PLC link"));
     }
 
+    void aFaultSurvivesANewConfiguration()
+    {
+        // HZ-041: applying a configuration in Fault is allowed (it may be what fixes the cause,
+        // a wrong Pico endpoint or token) and makes a new control loop; the fault stays latched in
+        // it, until a reset whose cause is gone. Here: the instrument's link drops with the drives
+        // on, the Pico comes back by itself, a configuration is applied.
+        drivers::Config config = smallConfig(QStringLiteral("rec-carry"));
+        config.robot.activeTool = core::ToolKind::Instrument;
+        app::ConsoleOptions options;
+        options.simulate = true;
+        app::ConsoleSystem system(config, options);
+        QString error;
+        QVERIFY2(system.start(&error), qPrintable(error));
+        auto state = [&] { return system.loop()->latest().state; };
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
+        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_VERIFY_WITH_TIMEOUT(state() == core::SystemState::Enabled || state() == core::SystemState::Ready, 5000);
+        system.picoSimulator()->dropConnection();
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Fault, 3000);
+        QCOMPARE(system.loop()->latest().fault.reason, core::FaultReason::PicoLinkLost);
+        QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().pico.health, drivers::LinkHealth::Up, 10000);
+
+        drivers::Config next = system.config();
+        next.teleop.motionScale = 0.15;
+        QVERIFY2(system.applyConfig(next, &error), qPrintable(error));
+        QTest::qWait(1500); // the new loop, links up, no cause left: still latched
+        QCOMPARE(state(), core::SystemState::Fault);
+        QCOMPARE(system.loop()->latest().fault.reason, core::FaultReason::PicoLinkLost);
+        bool said = false;
+        for (const drivers::Event &e : system.eventLog()->recent())
+            said = said || e.message.contains(QStringLiteral("the fault is still latched under the new configuration"));
+        QVERIFY2(said, "the carried fault is not in the event log");
+        system.loop()->request(core::Request::ResetFault, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 3000);
+        // CONNECTED is drives off: the PLC's went off with the reset (the instrument's with its link).
+        QTRY_VERIFY_WITH_TIMEOUT(!(system.plcSimulator()->inputImage()[drivers::icd::ir::Status] & drivers::icd::status::Enabled), 3000);
+        system.shutdown();
+    }
+
     void lostEventLogWritesAreShown()
     {
         // The audit trail on a full disk (/dev/full: every write fails with ENOSPC) is not lost

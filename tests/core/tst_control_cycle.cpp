@@ -1951,7 +1951,7 @@ private slots:
     {
         QTest::addColumn<QString>("case_");
         QTest::newRow("fault reset, cause gone") << "reset";
-        QTest::newRow("enable, drives still on after a fault reset") << "enable";
+        QTest::newRow("enable after a fault reset switched the drives off") << "enable";
         QTest::newRow("E-stop reset, the PLC never latched it") << "estop";
     }
     void commandConfirmedBeforeItIsSent()
@@ -1981,7 +1981,11 @@ private slots:
                 QVERIFY(rig.runUntil(SystemState::Connected, 5));
                 rig.step();
                 QCOMPARE(rig.state(), SystemState::Connected);
-                QVERIFY(rig.plant.s.enabled); // RESET does not power the drives off
+                // RESET does not power the drives off; the console's reset of its own fault does,
+                // so that CONNECTED is true (HZ-041).
+                for (int i = 0; i < 5 && rig.plant.s.enabled; ++i)
+                    rig.step();
+                QVERIFY(!rig.plant.s.enabled);
                 requests.push_back(rig.request(Request::Enable, "technician"));
             } else {
                 requests.push_back(rig.request(Request::ResetFault, "technician"));

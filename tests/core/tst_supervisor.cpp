@@ -120,6 +120,7 @@ private slots:
             {Request::Disable, SystemState::Ready, SystemState::Connected, Command::Disable},
             {Request::Disable, SystemState::Teleoperation, SystemState::Connected, Command::Disable},
             {Request::Disable, SystemState::Moving, SystemState::Connected, Command::Disable},
+            {Request::Disable, SystemState::Fault, SystemState::Fault, Command::Disable}, // drives off, still latched
             {Request::Home, SystemState::Enabled, SystemState::Homing, Command::Home},
             {Request::EngageTeleop, SystemState::Ready, SystemState::Teleoperation, Command::StartStreaming},
             {Request::DisengageTeleop, SystemState::Teleoperation, SystemState::Ready, Command::StopStreaming},
@@ -284,10 +285,126 @@ private slots:
         s.update(in, t += 0.01);
         QCOMPARE(s.state(), SystemState::Connected);
         QCOMPARE(s.fault().reason, FaultReason::None);
-        // RESET never re-powers: the drives need an explicit Enable again.
+        // RESET never re-powers: the drives need an explicit Enable again (drives that come on
+        // without one are switched off: drivesOnWithoutAnEnableAreSwitchedOff).
         in.drivesEnabled = true;
         s.update(in, t += 0.01);
         QCOMPARE(s.state(), SystemState::Connected);
+    }
+
+    // HZ-041: the console's state and the drives agree after a fault. Connected means drives off:
+    // a fault the console found leaves them on (holding), so its reset switches them off; drives
+    // on in Connected without an Enable are switched off; "Drives off" is never refused while
+    // they may be on; and a fault stays latched across a new supervisor (a new configuration).
+    void drivesAgreeWithTheStateAfterAFault_data()
+    {
+        QTest::addColumn<bool>("consoleFault"); // true: following error (the PLC keeps the drives on)
+        QTest::addColumn<bool>("drivesOnAtReset");
+        QTest::addColumn<Command>("onClear");
+        QTest::newRow("console fault, drives on: switched off") << true << true << Command::Disable;
+        QTest::newRow("PLC fault, drives off: nothing to send") << false << false << Command::None;
+        QTest::newRow("console fault, drives already off") << true << false << Command::None;
+    }
+    void drivesAgreeWithTheStateAfterAFault()
+    {
+        QFETCH(bool, consoleFault);
+        QFETCH(bool, drivesOnAtReset);
+        QFETCH(Command, onClear);
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Ready, t);
+        SupervisorInputs in = inputsFor(SystemState::Ready);
+        if (consoleFault) {
+            in.followingErrorExceeded = true;
+            in.followingErrorAxes = 1;
+        } else {
+            in.plcFault = true;
+            in.plcFaultCode = 2;
+        }
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Fault);
+        in.followingErrorExceeded = false;
+        in.plcFault = false;
+        in.drivesEnabled = drivesOnAtReset;
+        QCOMPARE(s.request(Request::ResetFault, in, t += 0.01).command, Command::Reset);
+        const Decision cleared = s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Connected);
+        QCOMPARE(cleared.command, onClear);
+        if (onClear == Command::Disable)
+            QVERIFY(std::string(cleared.reason).find("drives off") != std::string::npos);
+        // The PLC carries the Disable out: nothing more is sent, and Enable is needed again.
+        in.drivesEnabled = false;
+        for (int i = 0; i < 300; ++i)
+            QCOMPARE(s.update(in, t += 0.01).command, Command::None);
+        QCOMPARE(s.state(), SystemState::Connected);
+    }
+
+    void drivesOnWithoutAnEnableAreSwitchedOff_data()
+    {
+        QTest::addColumn<bool>("allOn");
+        QTest::newRow("all drives on") << true;
+        QTest::newRow("the PLC's on, the instrument's off (a restarted Pico)") << false;
+    }
+    void drivesOnWithoutAnEnableAreSwitchedOff()
+    {
+        // Connected (no Enable pending) and a drive reports on: a Disable after the confirmation
+        // time, then once per confirmation time while they stay on; none once off.
+        QFETCH(bool, allOn);
+        double t = 0;
+        Supervisor s = driveTo(SystemState::Connected, t);
+        SupervisorInputs in = inputsFor(SystemState::Connected);
+        in.drivesEnabled = allOn;
+        in.anyDriveOn = true;
+        std::vector<double> sent;
+        const double t0 = t;
+        for (int i = 0; i < 350; ++i) { // 3.5 s at 10 ms
+            const Decision d = s.update(in, t += 0.01);
+            if (d.command == Command::Disable)
+                sent.push_back(t - t0);
+            QCOMPARE(s.state(), SystemState::Connected);
+        }
+        QCOMPARE(sent.size(), std::size_t(3));
+        QVERIFY2(sent[0] > Supervisor::kConfirmTimeoutS - 0.02 && sent[0] < Supervisor::kConfirmTimeoutS + 0.05, qPrintable(QString::number(sent[0])));
+        QVERIFY(sent[1] - sent[0] > Supervisor::kConfirmTimeoutS);
+        QVERIFY(sent[1] - sent[0] < Supervisor::kConfirmTimeoutS + 0.05);
+        in.drivesEnabled = false;
+        in.anyDriveOn = false;
+        for (int i = 0; i < 300; ++i)
+            QCOMPARE(s.update(in, t += 0.01).command, Command::None);
+        // An Enable of this console is not undone: its drives on are the Enable's confirmation.
+        QCOMPARE(s.request(Request::Enable, in, t += 0.01).command, Command::Enable);
+        in.drivesEnabled = true;
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Enabled);
+        // "Drives off" in Connected while they are still on is accepted, not "not enabled".
+        Supervisor c = driveTo(SystemState::Connected, t);
+        SupervisorInputs on = inputsFor(SystemState::Connected);
+        QVERIFY(!c.request(Request::Disable, on, t += 0.01).accepted); // off: nothing to switch off
+        on.drivesEnabled = true;
+        const Decision d = c.request(Request::Disable, on, t += 0.01);
+        QVERIFY(d.accepted);
+        QCOMPARE(d.command, Command::Disable);
+    }
+
+    void aCarriedFaultStaysLatched()
+    {
+        // A new supervisor (a new configuration applied in Fault) starts in the fault it carries:
+        // links up and no cause left do not clear it; a reset does, as for any fault.
+        Supervisor s;
+        FaultInfo f;
+        f.reason = FaultReason::PicoLinkLost;
+        s.carryFault(f, 0.0);
+        QCOMPARE(s.state(), SystemState::Fault);
+        QCOMPARE(s.fault().reason, FaultReason::PicoLinkLost);
+        SupervisorInputs in = nominal();
+        double t = 0.0;
+        for (int i = 0; i < 200; ++i)
+            s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Fault);
+        QVERIFY(!s.request(Request::Enable, in, t += 0.01).accepted);
+        QCOMPARE(s.request(Request::ResetFault, in, t += 0.01).command, Command::Reset);
+        s.update(in, t += 0.01);
+        QCOMPARE(s.state(), SystemState::Connected);
+        QCOMPARE(s.fault().reason, FaultReason::None);
     }
 
     void estopIsLatched()

@@ -456,6 +456,36 @@ private slots:
         }(), 2000);
     }
 
+    // HZ-041: a fault the console itself found (here NaN input) leaves the PLC's drives on,
+    // holding; the PLC knows no fault. Its reset switches them off, so that CONNECTED on the
+    // screen is what the drives are, and Enable is needed again.
+    void aConsoleFaultsResetSwitchesTheDrivesOff()
+    {
+        auto r = makeRig(false);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        auto plcEnabled = [&] { return (r->plcSim->inputImage()[drivers::icd::ir::Status] & drivers::icd::status::Enabled) != 0; };
+        r->input.set({0.0, std::numeric_limits<double>::quiet_NaN(), 0, 0, 0, 0}, kClutch);
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 2000);
+        QCOMPARE(r->loop->latest().fault.reason, core::FaultReason::NonFiniteValue);
+        r->input.set({0, 0, 0, 0, 0, 0}, 0);
+        QTest::qWait(300);
+        QVERIFY2(plcEnabled(), "the PLC was expected to keep its drives on through a console fault");
+        // Drives off is not refused in the fault either; here the reset does it.
+        r->loop->request(core::Request::ResetFault, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Connected, 3000);
+        QElapsedTimer off;
+        off.start();
+        QTRY_VERIFY_WITH_TIMEOUT(!plcEnabled(), 2000);
+        qInfo("the PLC's drives off %lld ms after CONNECTED was seen", off.elapsed());
+        QTest::qWait(1500); // and they stay off, with the state
+        QVERIFY(!plcEnabled());
+        QCOMPARE(r->state(), core::SystemState::Connected);
+        r->loop->request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Ready, 3000);
+        QVERIFY(plcEnabled());
+    }
+
     // A Pico that loses power mid-teleoperation comes back unhomed: the console faults (link
     // lost), and after the reset and enable it stays Enabled — asking for wrist homing — until
     // the wrist is homed; only then Ready.

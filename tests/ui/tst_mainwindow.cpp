@@ -1,10 +1,16 @@
 // The main window starts offscreen and shows its three areas and the E-stop.
 #include "sc/ui/main_window.h"
 
+#include "sc/drivers/plc_icd.h"
+#include "sc/ui/controls_panel.h"
+
 #include <QApplication>
 #include <QPushButton>
 #include <QSignalSpy>
 #include <QTest>
+
+Q_DECLARE_METATYPE(sc::core::SystemState)
+Q_DECLARE_METATYPE(sc::core::Request)
 
 class TestMainWindow : public QObject {
     Q_OBJECT
@@ -26,6 +32,49 @@ private slots:
         QVERIFY(w.controlsPanel()->geometry().top() > w.cameraArea()->geometry().bottom());
         QVERIFY(w.estopButton()->isVisible());
         QVERIFY(w.grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/mainwindow.png")));
+    }
+
+    // HZ-041: the Drives button says and does what the drives need: "Drives off" wherever they
+    // are on — a powered state, a fault the console found (the PLC keeps them on, holding), a
+    // CONNECTED that still sees them on — and "Drives on" only where they are off.
+    void drivesButtonFollowsTheDrives_data()
+    {
+        using S = sc::core::SystemState;
+        using R = sc::core::Request;
+        QTest::addColumn<S>("state");
+        QTest::addColumn<bool>("plcDrivesOn");
+        QTest::addColumn<bool>("enabled");
+        QTest::addColumn<R>("request"); // what a click asks for, when enabled
+        QTest::newRow("Connected, drives off") << S::Connected << false << true << R::Enable;
+        QTest::newRow("Connected, drives still on") << S::Connected << true << true << R::Disable;
+        QTest::newRow("Ready") << S::Ready << true << true << R::Disable;
+        QTest::newRow("Teleoperation") << S::Teleoperation << true << true << R::Disable;
+        QTest::newRow("Fault, drives on (a console fault)") << S::Fault << true << true << R::Disable;
+        QTest::newRow("Fault, drives off (the PLC's fault)") << S::Fault << false << false << R::Enable;
+        QTest::newRow("E-stop") << S::EStop << false << false << R::Enable;
+        QTest::newRow("Disconnected") << S::Disconnected << false << false << R::Enable;
+    }
+    void drivesButtonFollowsTheDrives()
+    {
+        QFETCH(sc::core::SystemState, state);
+        QFETCH(bool, plcDrivesOn);
+        QFETCH(bool, enabled);
+        QFETCH(sc::core::Request, request);
+        sc::ui::ControlsPanel panel;
+        panel.show();
+        QVERIFY(QTest::qWaitForWindowExposed(&panel));
+        sc::drivers::ControlSnapshot s;
+        s.state = state;
+        s.plcStatus = plcDrivesOn ? sc::drivers::icd::status::Enabled : 0;
+        panel.updateSnapshot(s);
+        QCOMPARE(panel.enableButton()->isEnabled(), enabled);
+        if (!enabled)
+            return;
+        QCOMPARE(panel.enableButton()->text().startsWith(QStringLiteral("Drives off")), request == sc::core::Request::Disable);
+        QSignalSpy spy(&panel, &sc::ui::ControlsPanel::requestRaised);
+        QTest::mouseClick(panel.enableButton(), Qt::LeftButton);
+        QCOMPARE(spy.count(), 1);
+        QCOMPARE(spy.at(0).at(0).value<sc::core::Request>(), request);
     }
 
     void estopFromButtonAndKeyboard()

@@ -1,5 +1,7 @@
 #include "sc/ui/controls_panel.h"
 
+#include "sc/drivers/plc_icd.h"
+
 #include <QComboBox>
 #include <QHBoxLayout>
 #include <QLabel>
@@ -58,8 +60,7 @@ ControlsPanel::ControlsPanel(QWidget *parent) : QWidget(parent)
     setMotionScale(0.2);
 
     connect(m_enable, &QPushButton::clicked, this, [this] {
-        const bool powered = m_state != core::SystemState::Connected && m_state != core::SystemState::Disconnected;
-        emit requestRaised(powered ? core::Request::Disable : core::Request::Enable);
+        emit requestRaised(m_drivesOn ? core::Request::Disable : core::Request::Enable);
     });
     connect(m_teleop, &QPushButton::clicked, this, [this] {
         emit requestRaised(m_state == core::SystemState::Teleoperation ? core::Request::DisengageTeleop : core::Request::EngageTeleop);
@@ -88,8 +89,12 @@ void ControlsPanel::updateSnapshot(const drivers::ControlSnapshot &s)
     using S = core::SystemState;
     const bool powered = s.state == S::Enabled || s.state == S::Homing || s.state == S::Ready
                       || s.state == S::Teleoperation || s.state == S::Moving;
-    m_enable->setText(powered ? tr("Drives off\nF2") : tr("Drives on\nF2"));
-    m_enable->setEnabled(powered || s.state == S::Connected);
+    // "Drives off" wherever they are on: in a fault the console found the PLC keeps them on
+    // (holding), and CONNECTED may still see them on for a moment (HZ-041).
+    const bool plcDrivesOn = (s.plcStatus & drivers::icd::status::Enabled) != 0;
+    m_drivesOn = powered || ((s.state == S::Connected || s.state == S::Fault) && plcDrivesOn);
+    m_enable->setText(m_drivesOn ? tr("Drives off\nF2") : tr("Drives on\nF2"));
+    m_enable->setEnabled(m_drivesOn || s.state == S::Connected);
     m_teleop->setText(s.state == S::Teleoperation ? tr("Teleop off\nF3") : tr("Teleop on\nF3"));
     m_teleop->setEnabled(s.state == S::Ready || s.state == S::Teleoperation);
     m_reset->setText(s.state == S::EStop ? tr("Reset E-stop\nF8") : tr("Reset fault\nF8"));

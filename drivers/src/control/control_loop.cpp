@@ -215,6 +215,14 @@ void ControlLoop::start()
     m_reporter = std::thread([this] { report(); });
 }
 
+void ControlLoop::carryFault(const core::FaultInfo &fault)
+{
+    if (m_running.load())
+        return;
+    m_shared->cycle->carryFault(fault);
+    m_shared->snap = m_shared->cycle->snapshot();
+}
+
 void ControlLoop::stop()
 {
     if (!m_running.exchange(false))

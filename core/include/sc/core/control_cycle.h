@@ -339,6 +339,9 @@ public:
 
     /// One cycle: decides and writes its commands and events into \a out (cleared first).
     void step(const CycleInputs &in, CycleOutputs &out);
+    /// Starts latched in \a fault (Supervisor::carryFault); the first step says so in the event
+    /// log. Call before the first step.
+    void carryFault(const FaultInfo &fault);
 
     const CycleSnapshot &snapshot() const { return m_snap; }
     const Supervisor &supervisor() const { return m_supervisor; }
@@ -364,6 +367,7 @@ private:
     double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
     ReasonText m_stateRefusal;
     bool m_remoteWasGranted = false;
+    bool m_faultCarried = false;  ///< carryFault() was called and the first step has not said it yet
     const char *m_videoHold = ""; ///< the notice of the picture's hold in force, "" none (its start, change and end are logged)
 };
 

@@ -50,7 +50,8 @@ struct SupervisorInputs {
     bool plcLinkUp = false;
     bool picoRequired = false;   ///< the instrument profile needs the Pico
     bool picoLinkUp = false;
-    bool drivesEnabled = false;  ///< PLC STATUS.ENABLED
+    bool drivesEnabled = false;  ///< PLC STATUS.ENABLED (and, with an instrument, the Pico's: all drives on)
+    bool anyDriveOn = false;     ///< some drive reports on (the PLC's or the instrument's): not "off" yet
     bool allHomed = false;       ///< PLC STATUS.HOMED
     bool homing = false;         ///< PLC STATUS.HOMING
     bool busy = false;           ///< PLC STATUS.BUSY
@@ -114,6 +115,10 @@ public:
     Decision request(Request request, const SupervisorInputs &in, double now);
     /// One cycle of observation: faults, confirmations and link changes.
     Decision update(const SupervisorInputs &in, double now);
+    /// Starts latched in \a fault, as the supervisor before this one was (a new configuration
+    /// applied in Fault makes a new loop): a latch is cleared by a reset whose cause is gone, never
+    /// by a restart. Call before the first update().
+    void carryFault(const FaultInfo &fault, double now);
 
 private:
     Decision enter(SystemState to, double now, const char *cause, Command command);
@@ -127,6 +132,7 @@ private:
     double m_enableRequestedAt = 0.0;
     bool m_resetPending = false;
     double m_resetRequestedAt = 0.0;
+    double m_strayPowerOffAt = -1.0; ///< Connected, drives on without an Enable: when Disable was last sent
 };
 
 } // namespace sc::core

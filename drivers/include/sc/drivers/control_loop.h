@@ -126,6 +126,9 @@ public:
 
     void start();
     void stop();
+    /// Before start(): the loop begins latched in \a fault (the loop this one replaces was in
+    /// Fault; a new configuration never clears a fault, HZ-041). Ignored once running.
+    void carryFault(const core::FaultInfo &fault);
     bool isRunning() const { return m_running.load(); }
 
     /// Thread-safe: the input the loop reads each cycle (may be changed while running; null: none).
