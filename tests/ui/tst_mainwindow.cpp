@@ -34,9 +34,11 @@ private slots:
         QVERIFY(w.grab().save(QStringLiteral(SURGEON_TEST_ARTIFACTS "/mainwindow.png")));
     }
 
-    // HZ-041: the Drives button says and does what the drives need: "Drives off" wherever they
-    // are on — a powered state, a fault the console found (the PLC keeps them on, holding), a
-    // CONNECTED that still sees them on — and "Drives on" only where they are off.
+    // HZ-041: the Drives button says and does what the drives need: "Drives off" in a powered
+    // state and in a fault the console found (the PLC keeps them on, holding). In CONNECTED it
+    // stays "Drives on" even while the PLC still reports them on for a moment after a Drives off
+    // (a second click must not take the first back; the supervisor switches off drives that stay
+    // on there by itself).
     void drivesButtonFollowsTheDrives_data()
     {
         using S = sc::core::SystemState;
@@ -46,7 +48,7 @@ private slots:
         QTest::addColumn<bool>("enabled");
         QTest::addColumn<R>("request"); // what a click asks for, when enabled
         QTest::newRow("Connected, drives off") << S::Connected << false << true << R::Enable;
-        QTest::newRow("Connected, drives still on") << S::Connected << true << true << R::Disable;
+        QTest::newRow("Connected, the PLC not yet off") << S::Connected << true << true << R::Enable;
         QTest::newRow("Ready") << S::Ready << true << true << R::Disable;
         QTest::newRow("Teleoperation") << S::Teleoperation << true << true << R::Disable;
         QTest::newRow("Fault, drives on (a console fault)") << S::Fault << true << true << R::Disable;

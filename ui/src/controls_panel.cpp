@@ -89,10 +89,12 @@ void ControlsPanel::updateSnapshot(const drivers::ControlSnapshot &s)
     using S = core::SystemState;
     const bool powered = s.state == S::Enabled || s.state == S::Homing || s.state == S::Ready
                       || s.state == S::Teleoperation || s.state == S::Moving;
-    // "Drives off" wherever they are on: in a fault the console found the PLC keeps them on
-    // (holding), and CONNECTED may still see them on for a moment (HZ-041).
+    // "Drives off" in a powered state, and in a fault the console found, where the PLC keeps them
+    // on and holding (HZ-041). Not in CONNECTED: there the PLC still reports them on for a moment
+    // after Drives off (a click then would be taken back), and the supervisor switches off by
+    // itself drives that stay on there.
     const bool plcDrivesOn = (s.plcStatus & drivers::icd::status::Enabled) != 0;
-    m_drivesOn = powered || ((s.state == S::Connected || s.state == S::Fault) && plcDrivesOn);
+    m_drivesOn = powered || (s.state == S::Fault && plcDrivesOn);
     m_enable->setText(m_drivesOn ? tr("Drives off\nF2") : tr("Drives on\nF2"));
     m_enable->setEnabled(m_drivesOn || s.state == S::Connected);
     m_teleop->setText(s.state == S::Teleoperation ? tr("Teleop off\nF3") : tr("Teleop on\nF3"));

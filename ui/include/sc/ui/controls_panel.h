@@ -56,7 +56,7 @@ private:
     QLabel *m_scaleLabel = nullptr;
     QComboBox *m_tool = nullptr;
     core::SystemState m_state = core::SystemState::Disconnected;
-    bool m_drivesOn = false; ///< the Drives button switches them off (a powered state, or the PLC still reports them on)
+    bool m_drivesOn = false; ///< the Drives button switches them off (a powered state, or a fault with the PLC's drives on)
     bool m_recording = false;
     bool m_paused = false;
 };
