@@ -43,6 +43,7 @@ Options:
       limit-neg:AXIS           negative limit switch of AXIS forced active -> FAULT 3
       limit-pos:AXIS           positive limit switch forced active -> FAULT 3
       encoder-loss:AXIS        encoder of AXIS lost -> FAULT 9
+      home-stuck:AXIS          home sensor of AXIS reads active everywhere: a HOME never ends
       ferror:AXIS:OFF[:AMP:HZ] encoder disturbance: OFF + AMP*sin(2*pi*HZ*t) units -> FAULT 2
       freeze                   the server stops answering (keeps the connections)
       stale                    answers, but the input image stops changing
@@ -112,7 +113,8 @@ TimedFault parseFault(const QString &specIn)
         f.axis = static_cast<int>(toInt(parts[1], 1, 3, QStringLiteral("axis"))) - 1;
     };
     if (f.kind == QLatin1String("drive") || f.kind == QLatin1String("limit-neg")
-        || f.kind == QLatin1String("limit-pos") || f.kind == QLatin1String("encoder-loss")) {
+        || f.kind == QLatin1String("limit-pos") || f.kind == QLatin1String("encoder-loss")
+        || f.kind == QLatin1String("home-stuck")) {
         axisArg();
         if (parts.size() != 2)
             usageError(QStringLiteral("--fault %1: too many arguments").arg(specIn));
@@ -150,6 +152,8 @@ void applyFault(sc::drivers::PlcSimulator &sim, const TimedFault &f, bool on)
         sim.setFault(PlcSimFault::LimitPositive, f.axis, on);
     else if (f.kind == QLatin1String("encoder-loss"))
         sim.setFault(PlcSimFault::EncoderLoss, f.axis, on);
+    else if (f.kind == QLatin1String("home-stuck"))
+        sim.setFault(PlcSimFault::HomeSensorStuck, f.axis, on);
     else if (f.kind == QLatin1String("ferror"))
         on ? sim.setEncoderDisturbance(f.axis, f.a, f.b, f.c) : sim.setEncoderDisturbance(f.axis, 0, 0, 0);
     else if (f.kind == QLatin1String("freeze"))

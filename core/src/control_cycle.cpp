@@ -106,7 +106,7 @@ PictureWords wordsFor(Picture p)
 } // namespace
 
 ControlCycle::ControlCycle(const Kinematics &kinematics, const CycleParams &params)
-    : m_kin(kinematics), m_params(params), m_teleop(kinematics, params.teleop)
+    : m_kin(kinematics), m_params(params), m_supervisor(params.supervisor), m_teleop(kinematics, params.teleop)
 {
     m_snap.motionScale = params.teleop.motionScale;
 }
@@ -149,6 +149,7 @@ SupervisorInputs ControlCycle::observe(const CycleInputs &in)
         s.followingErrorExceeded = s.followingErrorAxes != 0;
     }
     s.nonFinite = !r.actual.allFinite() || !r.setpoint.allFinite() || in.input.nonFinite || !std::isfinite(in.dt);
+    s.busyAxes = static_cast<std::uint8_t>((r.axisBusy & kHomeRobot) | (wrist && in.wrist.homing ? kHomeWrist : 0));
     s.estopSourceActive = button(in.input.buttons, m_params.estopButton);
     // Whatever the link says: a clutch bit still set on a device that dropped would come back held.
     s.clutchHeld = button(in.input.buttons, m_params.clutchButton);
@@ -417,6 +418,26 @@ void ControlCycle::remoteStep(const CycleInputs &in, CycleOutputs &out)
     out.robot.push(op);
 }
 
+double ControlCycle::plannedDuration(const PlannedMove &move, const Eigen::Vector3d &from) const
+{
+    // The PLC's MOVE for the console's limits (the ones written to it at connect), from where its
+    // generator stands: the same motion law, so the same duration (ICD-PLC "Motion law").
+    // Allocation-free; 0 when it cannot be planned (then the PLC refuses the MOVE anyway).
+    std::array<double, 3> start{}, target{};
+    std::array<AxisLimits, 3> limits{};
+    const auto &joints = m_kin.params().joints;
+    for (std::size_t j = 0; j < 3; ++j) {
+        const auto i = static_cast<Eigen::Index>(j);
+        start[j] = from[i];
+        target[j] = move.target[i];
+        limits[j] = AxisLimits{joints[j].maxVelocity, joints[j].maxAcceleration, joints[j].maxJerk};
+    }
+    MultiAxisMove plan;
+    if (MultiAxisMove::plan(start, target, limits, move.mask, move.profile, move.synchronised, plan) != PlanStatus::Ok)
+        return 0.0;
+    return plan.duration;
+}
+
 void ControlCycle::noteVideoHold(const char *notice, double t, CycleOutputs &out)
 {
     // Once when the hold starts and once when it ends: the event log says why the robot stood.
@@ -495,6 +516,11 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
             // Only where the supervisor would engage: elsewhere its own reason is the one to fix.
             d.accepted = false;
             d.reason = wordsFor(picture).refusal;
+        } else if (r.request == Request::StartMove) {
+            // The supervisor limits the move's time by its plan (HZ-019).
+            SupervisorInputs moveIn = sin;
+            moveIn.plannedMoveS = plannedDuration(r.move, in.robot.setpoint);
+            d = m_supervisor.request(r.request, moveIn, in.t);
         } else {
             d = m_supervisor.request(r.request, sin, in.t);
         }

@@ -1,5 +1,7 @@
 #include "sc/core/supervisor.h"
 
+#include <cmath>
+
 namespace sc::core {
 
 const char *describe(SystemState s)
@@ -69,6 +71,8 @@ const char *describe(FaultReason r)
     case FaultReason::EmergencyStop: return "emergency stop";
     case FaultReason::CommandRefused: return "a command was refused";
     case FaultReason::PicoTelemetryLost: return "instrument telemetry lost";
+    case FaultReason::HomingTimeout: return "homing took longer than its time limit";
+    case FaultReason::MoveTimeout: return "move took much longer than planned";
     }
     return "?";
 }
@@ -90,6 +94,8 @@ const char *clearHint(FaultReason r)
     case FaultReason::EmergencyStop: return "release every E-stop, then Reset E-stop";
     case FaultReason::CommandRefused: return "remove the cause the refusal names, then Reset fault";
     case FaultReason::PicoTelemetryLost: return "check the instrument cable and controller, then Reset fault";
+    case FaultReason::HomingTimeout: return "check the home sensor of the axis still homing, then Reset fault and home again";
+    case FaultReason::MoveTimeout: return "check the axis still moving for an obstruction and the PLC's speed limits, then Reset fault";
     }
     return "";
 }
@@ -223,6 +229,9 @@ Decision Supervisor::request(Request r, const SupervisorInputs &in, double now)
             return refused("a move needs the Ready state");
         if (in.busy)
             return refused("an axis is still moving");
+        m_moveLimitS = in.plannedMoveS > 0.0 && std::isfinite(in.plannedMoveS)
+                         ? in.plannedMoveS * kMoveTimeFactor + kMoveTimeMarginS
+                         : 0.0;
         return enter(SystemState::Moving, now, "move started", Command::Move);
     }
     return refused("unknown request");
@@ -332,6 +341,13 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
         }
         if (!m_confirmed && inState > kConfirmTimeoutS)
             return enterFault(FaultReason::HomingFailed, 0, now, Command::Hold);
+        // HZ-019: a homing that started and never ends (a home sensor that never switches, an
+        // axis that does not reach it) stops at the limit, naming the axes still homing.
+        if (m_confirmed && inState > m_params.homingTimeoutS) {
+            const Decision d = enterFault(FaultReason::HomingTimeout, 0, now, Command::Hold, in.busyAxes);
+            m_fault.limitS = m_params.homingTimeoutS;
+            return d;
+        }
         break;
     case SystemState::Moving:
         if (in.busy)
@@ -345,6 +361,11 @@ Decision Supervisor::update(const SupervisorInputs &in, double now)
             if (in.inPosition)
                 return enter(SystemState::Ready, now, "move complete", Command::None);
             return enterFault(FaultReason::MoveFailed, 0, now, Command::Hold);
+        }
+        if (m_moveLimitS > 0.0 && inState > m_moveLimitS) {
+            const Decision d = enterFault(FaultReason::MoveTimeout, 0, now, Command::Hold, static_cast<std::uint8_t>(in.busyAxes & 0x7));
+            m_fault.limitS = m_moveLimitS;
+            return d;
         }
         break;
     case SystemState::Teleoperation:

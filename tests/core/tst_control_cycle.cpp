@@ -1837,6 +1837,72 @@ private slots:
         QTest::newRow("enable, drives still on after a fault reset") << "enable";
         QTest::newRow("E-stop reset, the PLC never latched it") << "estop";
     }
+    // HZ-019 at the cycle: the MOVE request's time limit is the PLC's profile for the console's
+    // limits from where the generator stands (planned × 1.1 + 1 s); a MOVE that never ends faults
+    // in the first cycle past it, with STOP and the wrist's STOP; a HOME that never ends faults at
+    // the configured homing limit the same way.
+    void motionTimeLimits_data()
+    {
+        QTest::addColumn<bool>("homing");
+        QTest::newRow("planned move") << false;
+        QTest::newRow("homing") << true;
+    }
+
+    void motionTimeLimits()
+    {
+        QFETCH(bool, homing);
+        CycleParams p;
+        p.wristRequired = true;
+        p.supervisor.homingTimeoutS = 0.5;
+        Rig rig(p);
+        QVERIFY(rig.bringTo(homing ? SystemState::Enabled : SystemState::Ready));
+        rig.plant.moveCycles = 1'000'000; // never ends
+        rig.plant.homeCycles = 1'000'000;
+        double limit = p.supervisor.homingTimeoutS;
+        const double t0 = rig.t + kDt; // the request's cycle
+        if (homing) {
+            rig.perturb = [](CycleInputs &in) { in.robot.axisBusy = in.robot.homing ? 0x2 : 0; };
+            rig.step({rig.request(Request::Home, "technician")});
+            QCOMPARE(rig.state(), SystemState::Homing);
+        } else {
+            const Eigen::Vector3d target = rig.plant.home + Eigen::Vector3d(0.3, 0.05, 0.02);
+            // The reference: the ICD's motion law (core::MultiAxisMove) for the joint limits.
+            std::array<double, 3> from{}, to{};
+            std::array<AxisLimits, 3> limits{};
+            for (int j = 0; j < 3; ++j) {
+                from[j] = rig.plant.s.setpoint[j];
+                to[j] = target[j];
+                const JointLimits &L = rig.kin.params().joints[static_cast<std::size_t>(j)];
+                limits[static_cast<std::size_t>(j)] = {L.maxVelocity, L.maxAcceleration, L.maxJerk};
+            }
+            MultiAxisMove plan;
+            QCOMPARE(MultiAxisMove::plan(from, to, limits, 0x7, ProfileKind::Trapezoidal, true, plan), PlanStatus::Ok);
+            QVERIFY2(plan.duration > 1.0, qPrintable(QString::number(plan.duration)));
+            limit = plan.duration * Supervisor::kMoveTimeFactor + Supervisor::kMoveTimeMarginS;
+            rig.step({rig.move(target)});
+            QCOMPARE(rig.state(), SystemState::Moving);
+        }
+        bool stopSent = false, wristStopSent = false;
+        const int maxCycles = static_cast<int>(limit / kDt) + 10;
+        for (int i = 0; i < maxCycles && rig.state() != SystemState::Fault; ++i) {
+            const CycleOutputs &out = rig.step();
+            for (const RobotOp &op : out.robot)
+                stopSent = stopSent || (op.kind == RobotOpKind::SetStop && op.level);
+            for (const WristOp &op : out.wrist)
+                wristStopSent = wristStopSent || op.kind == WristOpKind::Stop;
+        }
+        QCOMPARE(rig.state(), SystemState::Fault);
+        const double faultAfter = rig.t - t0;
+        qInfo("limit %.4f s, Fault %.4f s after the request", limit, faultAfter);
+        QCOMPARE(rig.snap().fault.reason, homing ? FaultReason::HomingTimeout : FaultReason::MoveTimeout);
+        QVERIFY(qFuzzyCompare(rig.snap().fault.limitS, limit));
+        QVERIFY2(faultAfter > limit - 1e-9 && faultAfter <= limit + kDt + 1e-9, qPrintable(QString::number(faultAfter)));
+        if (homing)
+            QCOMPARE(int(rig.snap().fault.axes), 0x2);
+        QVERIFY(stopSent);
+        QVERIFY(wristStopSent);
+    }
+
     void commandConfirmedBeforeItIsSent()
     {
         QFETCH(QString, case_);

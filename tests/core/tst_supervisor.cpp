@@ -4,6 +4,8 @@
 
 #include <QTest>
 
+#include <cmath>
+
 using namespace sc::core;
 
 Q_DECLARE_METATYPE(SystemState)
@@ -23,9 +25,9 @@ SupervisorInputs nominal()
 
 /// Drives a fresh supervisor into \a target through the same requests and observations as the
 /// real loop; t advances 10 ms per step.
-Supervisor driveTo(SystemState target, double &t)
+Supervisor driveTo(SystemState target, double &t, const SupervisorParams &params = {})
 {
-    Supervisor s;
+    Supervisor s(params);
     SupervisorInputs in = nominal();
     auto step = [&](const SupervisorInputs &i) { t += 0.01; s.update(i, t); };
     if (target == SystemState::Disconnected)
@@ -333,6 +335,125 @@ private slots:
         in.homing = false; // finished (one axis homed) but not all homed
         s.update(in, t += 0.01);
         QCOMPARE(s.state(), SystemState::Enabled);
+    }
+
+    // HZ-019: a homing the PLC confirmed that is still running at the time limit faults, with a
+    // hold (STOP) and the axes still homing; one that ends in time does not. Fixed dt = 10 ms
+    // from the request; the fault comes in the first cycle past the limit.
+    void homingTimeLimit_data()
+    {
+        QTest::addColumn<double>("limitS");
+        QTest::addColumn<double>("homingEndsS"); ///< when HOMING goes off (< 0: never)
+        QTest::addColumn<double>("observeS");    ///< how long after the request the cycles run
+        QTest::addColumn<int>("busyAxes");       ///< AXIS_BUSY while homing (b3 the wrist)
+        QTest::addColumn<bool>("allHomedAtEnd");
+        QTest::addColumn<SystemState>("expected");
+        QTest::addColumn<int>("faultAxes");
+        QTest::newRow("still homing one cycle before the limit") << 20.0 << -1.0 << 19.99 << 0x2 << true << SystemState::Homing << 0;
+        QTest::newRow("still homing one cycle after the limit") << 20.0 << -1.0 << 20.01 << 0x2 << true << SystemState::Fault << 0x2;
+        QTest::newRow("completes just before the limit") << 20.0 << 19.98 << 25.0 << 0x7 << true << SystemState::Ready << 0;
+        QTest::newRow("per axis: q3 homed in time, not all homed") << 5.0 << 4.5 << 6.0 << 0x4 << false << SystemState::Enabled << 0;
+        QTest::newRow("per axis: q1 and the wrist still homing") << 5.0 << -1.0 << 5.01 << (0x1 | 0x8) << true << SystemState::Fault << (0x1 | 0x8);
+        QTest::newRow("default limit (240 s): at 239.99 s") << 0.0 << -1.0 << 239.99 << 0x7 << true << SystemState::Homing << 0;
+        QTest::newRow("default limit (240 s): at 240.01 s") << 0.0 << -1.0 << 240.01 << 0x7 << true << SystemState::Fault << 0x7;
+    }
+
+    void homingTimeLimit()
+    {
+        QFETCH(double, limitS);
+        QFETCH(double, homingEndsS);
+        QFETCH(double, observeS);
+        QFETCH(int, busyAxes);
+        QFETCH(bool, allHomedAtEnd);
+        QFETCH(SystemState, expected);
+        QFETCH(int, faultAxes);
+        SupervisorParams p;
+        if (limitS > 0.0)
+            p.homingTimeoutS = limitS;
+        QCOMPARE(SupervisorParams{}.homingTimeoutS, 240.0);
+        double t0 = 0;
+        Supervisor s = driveTo(SystemState::Enabled, t0, p);
+        SupervisorInputs in = inputsFor(SystemState::Enabled);
+        QVERIFY(s.request(Request::Home, in, t0).accepted);
+        QCOMPARE(s.state(), SystemState::Homing);
+        constexpr double kDtS = 0.01;
+        const long cycles = std::lround(observeS / kDtS);
+        Decision faultDecision;
+        double faultAt = -1.0;
+        for (long k = 1; k <= cycles; ++k) {
+            const double since = static_cast<double>(k) * kDtS;
+            const bool homing = homingEndsS < 0.0 || since < homingEndsS;
+            in.homing = homing;
+            in.busy = homing;
+            in.busyAxes = homing ? static_cast<std::uint8_t>(busyAxes) : 0;
+            in.allHomed = !homing && allHomedAtEnd;
+            const Decision d = s.update(in, t0 + since);
+            if (d.transition && d.transition->to == SystemState::Fault && faultAt < 0.0) {
+                faultDecision = d;
+                faultAt = since;
+            }
+        }
+        QCOMPARE(s.state(), expected);
+        if (expected == SystemState::Fault) {
+            QCOMPARE(s.fault().reason, FaultReason::HomingTimeout);
+            QCOMPARE(int(s.fault().axes), faultAxes);
+            QCOMPARE(s.fault().limitS, p.homingTimeoutS);
+            QCOMPARE(faultDecision.command, Command::Hold); // STOP: the PLC cancels the HOME
+            QVERIFY2(faultAt > p.homingTimeoutS && faultAt <= p.homingTimeoutS + kDtS + 1e-9, qPrintable(QString::number(faultAt)));
+        } else {
+            QCOMPARE(s.fault().reason, FaultReason::None);
+        }
+    }
+
+    // A planned move still busy past planned × 1.1 + 1 s faults MoveTimeout with a hold; a move
+    // that ends in time, or one whose plan is unknown (0), does not.
+    void moveTimeLimit_data()
+    {
+        QTest::addColumn<double>("plannedS");
+        QTest::addColumn<double>("busyUntilS"); ///< < 0: never ends
+        QTest::addColumn<double>("observeS");
+        QTest::addColumn<SystemState>("expected");
+        // 2 s planned: limit 2 × 1.1 + 1 = 3.2 s
+        QTest::newRow("busy one cycle before the limit") << 2.0 << -1.0 << 3.19 << SystemState::Moving;
+        QTest::newRow("busy one cycle after the limit") << 2.0 << -1.0 << 3.21 << SystemState::Fault;
+        QTest::newRow("ends late but within the limit") << 2.0 << 3.1 << 4.0 << SystemState::Ready;
+        QTest::newRow("long move: 60 s planned, busy at 66.99 s") << 60.0 << -1.0 << 66.99 << SystemState::Moving;
+        QTest::newRow("long move: 60 s planned, busy at 67.01 s") << 60.0 << -1.0 << 67.01 << SystemState::Fault;
+        QTest::newRow("plan unknown: no limit") << 0.0 << -1.0 << 100.0 << SystemState::Moving;
+    }
+
+    void moveTimeLimit()
+    {
+        QFETCH(double, plannedS);
+        QFETCH(double, busyUntilS);
+        QFETCH(double, observeS);
+        QFETCH(SystemState, expected);
+        double t0 = 0;
+        Supervisor s = driveTo(SystemState::Ready, t0);
+        SupervisorInputs in = inputsFor(SystemState::Ready);
+        in.plannedMoveS = plannedS;
+        QVERIFY(s.request(Request::StartMove, in, t0).accepted);
+        in.plannedMoveS = 0.0; // only the request carries it
+        constexpr double kDtS = 0.01;
+        const long cycles = std::lround(observeS / kDtS);
+        Decision faultDecision;
+        for (long k = 1; k <= cycles; ++k) {
+            const double since = static_cast<double>(k) * kDtS;
+            const bool busy = busyUntilS < 0.0 || since < busyUntilS;
+            in.busy = busy;
+            in.busyAxes = busy ? 0x2 : 0;
+            in.inPosition = !busy;
+            const Decision d = s.update(in, t0 + since);
+            if (d.transition && d.transition->to == SystemState::Fault)
+                faultDecision = d;
+        }
+        QCOMPARE(s.state(), expected);
+        if (expected == SystemState::Fault) {
+            QCOMPARE(s.fault().reason, FaultReason::MoveTimeout);
+            QCOMPARE(int(s.fault().axes), 0x2);
+            QCOMPARE(s.fault().limitS, plannedS * Supervisor::kMoveTimeFactor + Supervisor::kMoveTimeMarginS);
+            QCOMPARE(faultDecision.command, Command::Hold);
+        }
     }
 
     void moveAndStreamingOutcomes()

@@ -499,6 +499,57 @@ private slots:
         QVERIFY2(ms < drivers::PicoClient::kSupervisionTimeout.count() + 250.0 + 200.0, qPrintable(QString::number(ms)));
     }
 
+    // HZ-019 end to end: a home sensor that never switches (plc-sim HomeSensorStuck on q2) keeps
+    // the PLC homing; past safety.homing_timeout_s the console faults naming q2, sends STOP (the
+    // PLC cancels the HOME and the axes stand), and the event log says why.
+    void homingWithAStuckSensorTimesOut()
+    {
+        testing::LoopRigOptions o;
+        o.configure = [](drivers::Config &c) { c.safety.homingTimeoutS = 2; };
+        QString error;
+        auto r = Rig::start(o, &error);
+        QVERIFY2(r, qPrintable(error));
+        using S = core::SystemState;
+        QVERIFY(r->waitState(S::Connected, 10000));
+        r->loop->request(core::Request::Enable);
+        QVERIFY(r->waitState(S::Enabled, 5000));
+        r->plcSim->setFault(drivers::PlcSimFault::HomeSensorStuck, 1, true);
+        QElapsedTimer t;
+        t.start();
+        r->loop->requestHome(0x3, QStringLiteral("test")); // q1 homes in < 0.5 s, q2 never
+        QVERIFY(r->waitState(S::Homing, 2000));
+        QVERIFY(r->waitState(S::Fault, 5000));
+        const qint64 ms = t.elapsed();
+        const drivers::ControlSnapshot s = r->loop->latest();
+        qInfo("HOME with a stuck q2 sensor → Fault after %lld ms (limit 2000 ms): %s", ms, qPrintable(s.faultText));
+        QCOMPARE(s.fault.reason, core::FaultReason::HomingTimeout);
+        QCOMPARE(int(s.fault.axes), 0x2);
+        QVERIFY2(s.faultText.startsWith(QStringLiteral("homing took longer than 2 s (still homing: q2)")), qPrintable(s.faultText));
+        QVERIFY2(s.faultText.contains(QStringLiteral("check the home sensor of q2")), qPrintable(s.faultText));
+        QVERIFY2(ms >= 2000 && ms < 2000 + 1000, qPrintable(QString::number(ms)));
+        // STOP on the wire; the PLC no longer homes and the axes stand still.
+        QTRY_VERIFY_WITH_TIMEOUT(r->plcSim->holdingRegisters()[drivers::icd::hr::Cmd] & drivers::icd::cmd::Stop, 1000);
+        QTRY_VERIFY_WITH_TIMEOUT(!(r->plcSim->inputImage()[drivers::icd::ir::Status]
+                                   & (drivers::icd::status::Busy | drivers::icd::status::Homing)), 1000);
+        const auto image = r->plcSim->inputImage();
+        QCOMPARE(image[drivers::icd::ir::AxisHomed] & 0x3, 0x1); // q1 homed, q2 not
+        const auto stood = r->plcSim->physicalPosition();
+        QTest::qWait(300);
+        const auto now = r->plcSim->physicalPosition();
+        for (std::size_t i = 0; i < 3; ++i)
+            QVERIFY2(std::abs(now[i] - stood[i]) < 2.0, qPrintable(QStringLiteral("q%1 moved %2").arg(i + 1).arg(now[i] - stood[i])));
+        bool logged = false;
+        QTRY_VERIFY_WITH_TIMEOUT([&] {
+            for (const drivers::Event &e : r->log.recent())
+                logged = logged || (e.kind == drivers::EventKind::Fault && e.message.contains(QStringLiteral("homing took longer than 2 s")));
+            return logged;
+        }(), 2000);
+        // The cause gone, the reset and a new homing work.
+        r->plcSim->setFault(drivers::PlcSimFault::HomeSensorStuck, 1, false);
+        r->loop->request(core::Request::ResetFault);
+        QVERIFY(r->waitState(S::Connected, 3000));
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

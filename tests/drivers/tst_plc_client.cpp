@@ -1102,6 +1102,21 @@ void TstPlcClient::injectedFaults()
     QCOMPARE(PlcError::fault(9).describe(), QStringLiteral("PLC fault 9: encoder loss"));
     rig.sim->setFault(PlcSimFault::EncoderLoss, 2, false);
     QVERIFY(rig.run(rig.client->reset()).ok());
+    // A home sensor that never switches (HomeSensorStuck, HZ-019): HOME backs q1 off without end —
+    // HOMING and BUSY stay on with the sensor lit and no fault of the PLC's own; once the sensor
+    // works again the homing ends normally.
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.fault; }));
+    QVERIFY(rig.run(rig.client->enable()).ok());
+    rig.sim->setFault(PlcSimFault::HomeSensorStuck, 0, true);
+    QVERIFY(rig.run(rig.client->home(1)).ok());
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return s.homing && (s.homeSensor & 1); }));
+    QTest::qWait(1000); // a working q1 sensor is found within about 0.5 s
+    {
+        const PlcSnapshot s = rig.client->latest();
+        QVERIFY(s.homing && s.busy && (s.axisBusy & 1) && (s.homeSensor & 1) && !(s.axisHomed & 1) && !s.fault);
+    }
+    rig.sim->setFault(PlcSimFault::HomeSensorStuck, 0, false);
+    QVERIFY(rig.waitFor([](const PlcSnapshot &s) { return !s.homing && (s.axisHomed & 1) && !s.fault; }, 10000ms));
     // Watchdog etc. come out in words too.
     QVERIFY(PlcError::refused(4).describe().contains(QLatin1String("SOFT_MIN")));
     QVERIFY(PlcError::modbusException(6).describe().contains(QLatin1String("BUSY")));

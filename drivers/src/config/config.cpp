@@ -439,7 +439,8 @@ Config parse(const QJsonObject &root)
             c.safety.requireSelfTest = SafetySettings::SelfTestRule::Block;
         else
             refuse(safety.keyPath(QStringLiteral("require_self_test")), describe(rule), QStringLiteral("must be \"off\", \"warn\" or \"block\""));
-        safety.rejectUnknown({QStringLiteral("require_self_test")});
+        readScalars(safety, "safety", c);
+        rejectUnknown(safety, "safety", {QStringLiteral("require_self_test")});
     }
     if (root.contains(QStringLiteral("ui"))) { // optional, like safety
         const Reader ui = top.object(QStringLiteral("ui"));
@@ -691,7 +692,7 @@ QByteArray ConfigStore::toJson(const Config &c)
     QJsonObject technician{{QStringLiteral("pin_hash"), c.technician.pinHash}};
     for (auto [section, object] : {std::pair{"plc", &plc}, std::pair{"pico", &pico}, std::pair{"camera", &camera},
                                    std::pair{"recording", &recording}, std::pair{"input", &input}, std::pair{"teleop", &teleop},
-                                   std::pair{"validation", &validation}, std::pair{"ui", &ui}, std::pair{"dds", &dds},
+                                   std::pair{"validation", &validation}, std::pair{"safety", &safety}, std::pair{"ui", &ui}, std::pair{"dds", &dds},
                                    std::pair{"technician", &technician}})
         writeScalars(*object, section, c);
     const QJsonObject root{

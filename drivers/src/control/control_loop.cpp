@@ -43,6 +43,7 @@ core::CycleParams cycleParams(const Config &c)
     p.refusalLimit = c.teleop.refusalLimit;
     p.videoHoldAgeS = c.teleop.videoHoldMs / 1000.0;
     p.robotHoldAgeS = std::max(0.030, 3.0 / std::max(1, c.plc.cycleHz)); // 3 read periods
+    p.supervisor.homingTimeoutS = c.safety.homingTimeoutS;
     return p;
 }
 
@@ -176,6 +177,25 @@ QString describeFault(const core::FaultInfo &f, const core::ReasonText &detail)
             what += QStringLiteral(" on %1").arg(axisList(f.wristAxes, kWrist, 4));
         return QStringLiteral("%1 — motors stopped; DISABLE then ENABLE to clear (Reset fault, then Enable)").arg(what);
     }
+    case core::FaultReason::HomingTimeout: {
+        // Which axis is still homing names which home sensor to check (AXIS_BUSY at the time-out).
+        QStringList where;
+        if (f.axes & core::kHomeRobot)
+            where << axisList(static_cast<std::uint8_t>(f.axes & core::kHomeRobot), kJoints, 3);
+        if (f.axes & core::kHomeWrist)
+            where << QStringLiteral("the instrument's wrist");
+        const QString limit = QString::number(f.limitS, 'g', 4);
+        if (where.isEmpty())
+            return QStringLiteral("homing took longer than %1 s — axes stopped; %2").arg(limit, hint);
+        return QStringLiteral("homing took longer than %1 s (still homing: %2) — axes stopped; check the home sensor of %3, "
+                              "then Reset fault and home again")
+            .arg(limit, where.join(QStringLiteral(", ")), where.join(QStringLiteral(" and ")));
+    }
+    case core::FaultReason::MoveTimeout:
+        return QStringLiteral("move took longer than %1 s (planned × %2 + %3 s)%4 — axes stopped; %5")
+            .arg(QString::number(f.limitS, 'f', 1), QString::number(core::Supervisor::kMoveTimeFactor),
+                 QString::number(core::Supervisor::kMoveTimeMarginS),
+                 f.axes ? QStringLiteral(", still moving: ") + axisList(f.axes, kJoints, 3) : QString(), hint);
     case core::FaultReason::FollowingError:
         return QStringLiteral("following error beyond the configured limit%1 — axes stopped; %2")
             .arg(f.axes ? QStringLiteral(" on ") + axisList(f.axes, kJoints, 3) : QString(), hint);

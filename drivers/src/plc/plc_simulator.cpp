@@ -85,7 +85,7 @@ struct Axis {
     std::array<bool, 2> limit{};     ///< [negative, positive]
     std::array<bool, 2> prevLimit{};
     // injected
-    bool driveFault = false, encoderLost = false;
+    bool driveFault = false, encoderLost = false, sensorStuck = false;
     std::array<bool, 2> limitForced{};
     double distOffset = 0.0, distAmp = 0.0, distHz = 0.0;
 };
@@ -479,7 +479,8 @@ struct PlcSimulator::Impl {
         const PlcSimAxisLayout &L = opt.axes[i];
         // The home cam is the physical reference; the limit switches are checked in the travel
         // frame, the same frame a homing gives the encoder (see Axis::travelFrame).
-        a.sensor = a.phys <= L.homeSensorEdge && a.phys >= static_cast<double>(L.homeSensorEdge) - L.homeSensorWidth;
+        a.sensor = a.sensorStuck
+                || (a.phys <= L.homeSensorEdge && a.phys >= static_cast<double>(L.homeSensorEdge) - L.homeSensorWidth);
         const double travel = a.phys + a.travelFrame;
         a.limit[0] = a.limitForced[0] || travel < static_cast<double>(L.travelMin) - L.limitMargin;
         a.limit[1] = a.limitForced[1] || travel > static_cast<double>(L.travelMax) + L.limitMargin;
@@ -1068,6 +1069,11 @@ void PlcSimulator::setFault(PlcSimFault fault, int axis, bool active)
     case PlcSimFault::LimitNegative: a.limitForced[0] = active; break;
     case PlcSimFault::LimitPositive: a.limitForced[1] = active; break;
     case PlcSimFault::EncoderLoss: a.encoderLost = active; break;
+    case PlcSimFault::HomeSensorStuck:
+        a.sensorStuck = active;
+        d->updateSensors(static_cast<std::size_t>(axis));
+        a.prevSensor = a.sensor; // a stuck sensor has no edge to find
+        break;
     }
     d->log(QStringLiteral("injected fault %1 on q%2: %3").arg(static_cast<int>(fault)).arg(axis + 1).arg(active ? "on" : "off"));
 }

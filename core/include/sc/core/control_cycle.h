@@ -248,6 +248,7 @@ struct CycleParams {
     double wristStateRefusalGraceS = 0.045; ///< ERR STATE on a SET: hold, Fault after this unless STAT explains it
     double remoteStaleS = 0.100;     ///< a remote servo target older than this: hold
     double videoHoldAgeS = 0.500;    ///< a camera frame older than this (the STALE banner's age): hold
+    SupervisorParams supervisor;     ///< the supervisor's time limits (homing)
 };
 
 /// Everything one cycle needs.
@@ -348,6 +349,7 @@ private:
     void event(CycleOutputs &out, const CycleEvent &e);
     void remoteStep(const CycleInputs &in, CycleOutputs &out);
     void noteVideoHold(const char *notice, double t, CycleOutputs &out);
+    double plannedDuration(const PlannedMove &move, const Eigen::Vector3d &from) const;
 
     const Kinematics &m_kin;
     CycleParams m_params;

@@ -40,6 +40,8 @@ const char *describe(Command command);
 enum class FaultReason : std::uint8_t {
     None, PlcLinkLost, PicoLinkLost, PlcFault, PicoFault, FollowingError, NonFiniteValue, HomingFailed,
     MoveFailed, StreamingLost, EnableTimeout, EmergencyStop, CommandRefused, PicoTelemetryLost,
+    HomingTimeout, ///< homing confirmed but still running past SupervisorParams::homingTimeoutS
+    MoveTimeout,   ///< a planned move still running well past its planned duration
 };
 const char *describe(FaultReason reason);
 /// What the operator must do to clear a fault, in plain words.
@@ -70,6 +72,21 @@ struct SupervisorInputs {
     bool nonFinite = false;      ///< NaN/inf seen in any input of this cycle
     bool estopSourceActive = false; ///< an E-stop button still held (the cause is not gone)
     bool clutchHeld = false;     ///< the operator's clutch (dead-man) is held this cycle
+    /// The axes still moving or homing (PLC AXIS_BUSY b0 q1, b1 q2, b2 q3; b3 the instrument's
+    /// wrist homing): named by a homing or move time-out.
+    std::uint8_t busyAxes = 0;
+    /// Request::StartMove: the planned duration of the move asked for [s] (the PLC's profile for
+    /// the console's limits, from where the generator stands); 0: unknown, no time limit beyond
+    /// the start's confirmation.
+    double plannedMoveS = 0.0;
+};
+
+/// The supervisor's time limits, from the configuration.
+struct SupervisorParams {
+    /// A homing the PLC (or the instrument) confirmed and that is still running after this long
+    /// faults HomingTimeout [s]. Default: the ICD's slowest worst case (q1 across its whole
+    /// 360° travel at 10 % of 20°/s = 180 s) with a third of margin (safety.homing_timeout_s).
+    double homingTimeoutS = 240.0;
 };
 
 struct Transition {
@@ -90,9 +107,10 @@ struct FaultInfo {
     FaultReason reason = FaultReason::None;
     std::uint16_t plcFaultCode = 0;
     double since = 0.0; ///< [s]
-    std::uint8_t axes = 0; ///< the axes concerned, when known (b0 q1, b1 q2, b2 q3)
+    std::uint8_t axes = 0; ///< the axes concerned, when known (b0 q1, b1 q2, b2 q3; HomingTimeout: b3 the wrist)
     std::uint8_t wristAxes = 0; ///< instrument axes concerned (b0 roll, b1 pitch, b2 yaw, b3 grip)
     std::uint8_t wristFlags = 0; ///< the instrument's STAT flags at the fault
+    double limitS = 0.0; ///< HomingTimeout, MoveTimeout: the time limit that was exceeded [s]
 };
 
 /// The guarded state machine. Not thread-safe: owned by the control loop thread.
@@ -100,6 +118,16 @@ class Supervisor {
 public:
     /// Seconds allowed for the PLC to confirm a command (ENABLE, HOME start, STREAM, MOVE start).
     static constexpr double kConfirmTimeoutS = 1.0;
+    /// A planned move still busy after planned × kMoveTimeFactor + kMoveTimeMarginS (from the
+    /// MOVE request) faults MoveTimeout. The PLC runs the same motion law in 64-bit floating
+    /// point (ICD-PLC "Motion law"), so a healthy move ends within a PLC cycle of its plan; the
+    /// 10 % cover a PLC whose limits were applied a little lower than the console's (HZ-038),
+    /// the second covers the start (confirmed within kConfirmTimeoutS) and the plant's settling
+    /// into IN_POSITION.
+    static constexpr double kMoveTimeFactor = 1.1;
+    static constexpr double kMoveTimeMarginS = 1.0;
+
+    explicit Supervisor(const SupervisorParams &params = {}) : m_params(params) {}
 
     SystemState state() const { return m_state; }
     const FaultInfo &fault() const { return m_fault; }
@@ -119,6 +147,8 @@ private:
     Decision enter(SystemState to, double now, const char *cause, Command command);
     Decision enterFault(FaultReason reason, std::uint16_t code, double now, Command command, std::uint8_t axes = 0);
 
+    SupervisorParams m_params;
+    double m_moveLimitS = 0.0;   ///< Moving: the time allowed from the request [s]; 0 none
     SystemState m_state = SystemState::Disconnected;
     FaultInfo m_fault;
     double m_enteredAt = 0.0;

@@ -100,6 +100,10 @@ struct SafetySettings {
     /// Teleoperation without a passed self-test in this session: allowed silently (Off), allowed
     /// with a warning on the surgeon screen (Warn, the default), refused (Block).
     SelfTestRule requireSelfTest = SelfTestRule::Warn;
+    /// A homing still running after this long faults (HZ-019) [s]. 240: the ICD's slowest
+    /// worst case is q1 across its whole 360° travel at 10 % of 20°/s, 180 s (q2 471 mm at
+    /// 5 mm/s: 94 s; q3 300 mm at 3 mm/s: 100 s); the back-off off the sensor adds < 5 s.
+    int homingTimeoutS = 240;
 };
 
 struct UiSettings {

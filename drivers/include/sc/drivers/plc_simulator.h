@@ -63,6 +63,10 @@ enum class PlcSimFault {
     LimitNegative,  ///< negative limit switch of `axis` forced active while set (FAULT 3 on the edge)
     LimitPositive,  ///< positive limit switch forced active
     EncoderLoss,    ///< encoder of `axis` lost (frozen) while set (FAULT 9)
+    /// The home sensor of `axis` never switches: it reads active wherever the axis is, while set
+    /// (HZ-019). A HOME then backs the axis off the "sensor" without end — no fault of its own;
+    /// only the positive limit switch, the whole travel away, would stop it.
+    HomeSensorStuck,
 };
 
 /// Defects of a faulty PLC program, for the self-test to catch (not faults of the plant).
