@@ -550,6 +550,45 @@ private slots:
         QVERIFY(r->waitState(S::Connected, 3000));
     }
 
+    // HZ-016: the E-stop with the instrument profile reaches the Pico. With the wrist moving (SET
+    // targets streaming), emergencyStop() → the simulated Pico receives STOP within 50 ms (it
+    // records when), and no SET follows: the wrist's target stands while the hand still moves.
+    void estopReachesThePico()
+    {
+        auto r = makeRig(true);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        std::atomic<bool> feeding{true};
+        std::thread feeder([&] {
+            while (feeding) {
+                r->input.set({0.0, 0.0, 0, 0.8, 0.5, 0}, kClutch);
+                std::this_thread::sleep_for(5ms);
+            }
+        });
+        QTest::qWait(300);
+        const auto moving0 = r->picoSim->state().target;
+        QTest::qWait(100);
+        const drivers::PicoSimulatorState before = r->picoSim->state();
+        QVERIFY2(before.target != moving0, "the wrist is not moving: no SET targets streamed");
+        const auto t0 = std::chrono::steady_clock::now();
+        r->loop->emergencyStop(QStringLiteral("test"));
+        drivers::PicoSimulatorState after = r->picoSim->state();
+        while (after.stops == before.stops && std::chrono::steady_clock::now() - t0 < 1s) {
+            std::this_thread::sleep_for(100us);
+            after = r->picoSim->state();
+        }
+        QVERIFY2(after.stops > before.stops, "no STOP reached the Pico");
+        const double ms = std::chrono::duration<double, std::milli>(after.lastStopAt - t0).count();
+        qInfo("E-stop request → STOP received by the Pico: %.2f ms", ms);
+        QVERIFY2(ms < 50.0, qPrintable(QString::number(ms)));
+        QTRY_COMPARE(r->state(), core::SystemState::EStop);
+        const auto target = r->picoSim->state().target;
+        QTest::qWait(300);
+        QCOMPARE(r->picoSim->state().target, target);
+        feeding = false;
+        feeder.join();
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

@@ -157,7 +157,8 @@ private:
 
     // Counters
     std::uint64_t m_sessions = 0, m_busyRejected = 0, m_commands = 0, m_statSent = 0, m_statDropped = 0,
-                  m_watchdogTrips = 0, m_silentCloses = 0;
+                  m_watchdogTrips = 0, m_silentCloses = 0, m_stops = 0;
+    Clock::time_point m_lastStopAt{};
 };
 
 bool PicoSimulator::Server::listen(QString *error)
@@ -408,6 +409,8 @@ std::optional<pico::Err> PicoSimulator::Server::execute(const pico::Command &cmd
         return std::nullopt;
     case pico::CommandType::Stop:
         stopMotors();
+        ++m_stops;
+        m_lastStopAt = now;
         return std::nullopt;
     case pico::CommandType::Ping:
         return std::nullopt;
@@ -620,6 +623,8 @@ void PicoSimulator::Server::publish()
     st.sessions = m_sessions;
     st.busyRejected = m_busyRejected;
     st.commands = m_commands;
+    st.stops = m_stops;
+    st.lastStopAt = m_lastStopAt;
     st.statSent = m_statSent;
     st.statDropped = m_statDropped;
     st.watchdogTrips = m_watchdogTrips;

@@ -10,6 +10,7 @@
 #include <QString>
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 
@@ -57,6 +58,10 @@ struct PicoSimulatorState {
     std::uint64_t sessions = 0;      ///< sessions accepted (TCP)
     std::uint64_t busyRejected = 0;  ///< connections refused with ERR 0 BUSY
     std::uint64_t commands = 0;      ///< command lines received (any answer)
+    std::uint64_t stops = 0;         ///< STOP commands received (any session)
+    /// When the last STOP command was received (steady clock; epoch when never): where the
+    /// E-stop's latency to the instrument is measured.
+    std::chrono::steady_clock::time_point lastStopAt{};
     std::uint64_t statSent = 0;
     std::uint64_t statDropped = 0;   ///< STAT skipped because the console read slowly
     std::uint64_t watchdogTrips = 0;
