@@ -129,6 +129,9 @@ private slots:
         QTest::newRow("dds interface xml") << editedJson("dds.interface", QStringLiteral("\"/><x")) << "dds.interface" << "interface address or name";
         QTest::newRow("dds accept_commands not a bool") << editedJson("dds.accept_commands", 1) << "dds.accept_commands" << "expected true or false";
         QTest::newRow("dds unknown key") << editedJson("dds.password", QStringLiteral("x")) << "dds.password" << "unknown key";
+        QTest::newRow("homing time limit zero") << editedJson("safety.homing_timeout_s", 0) << "safety.homing_timeout_s" << "out of range";
+        QTest::newRow("homing time limit too long") << editedJson("safety.homing_timeout_s", 1801) << "safety.homing_timeout_s" << "out of range";
+        QTest::newRow("homing time limit not an integer") << editedJson("safety.homing_timeout_s", 60.5) << "safety.homing_timeout_s" << "expected an integer";
         QTest::newRow("motion scale") << editedJson("teleop.motion_scale", 2.0) << "teleop.motion_scale" << "out of range";
         QTest::newRow("duplicate button") << editedJson("input.grip_button", 0) << "input.grip_button" << "already assigned";
         QTest::newRow("MJPG into mp4") << editedJson("recording.container", QStringLiteral("mp4")) << "recording.container" << "not crash-safe";
@@ -441,6 +444,14 @@ private slots:
         full.ui.fullscreen = true;
         QVERIFY(std::get<Config>(ConfigStore::fromJson(ConfigStore::toJson(full))).ui.fullscreen);
         QVERIFY(!again.ui.fullscreen);
+        // safety.homing_timeout_s (HZ-019): 240 s when absent (the shipped defaults have no safety
+        // section), written and read back, and a section that sets only it keeps the other's default.
+        QCOMPARE(c.safety.homingTimeoutS, 240);
+        full.safety.homingTimeoutS = 90;
+        QCOMPARE(std::get<Config>(ConfigStore::fromJson(ConfigStore::toJson(full))).safety.homingTimeoutS, 90);
+        const Config onlyHoming = std::get<Config>(ConfigStore::fromJson(editedJson("safety.homing_timeout_s", 60)));
+        QCOMPARE(onlyHoming.safety.homingTimeoutS, 60);
+        QVERIFY(onlyHoming.safety.requireSelfTest == sc::drivers::SafetySettings::SelfTestRule::Warn);
     }
 
     void endpointParsing_data()

@@ -121,6 +121,8 @@ public:
         return static_cast<int>(d);
     }
 
+    bool contains(const QString &key) const { return m_object.contains(key); }
+
     /// An integer that files written before it existed may lack: \a fallback when absent.
     int integerOr(const QString &key, int min, int max, int fallback) const
     {
@@ -430,7 +432,9 @@ Config parse(const QJsonObject &root)
 
     if (root.contains(QStringLiteral("safety"))) { // optional: files written before it existed lack it
         const Reader safety = top.object(QStringLiteral("safety"));
-        const QString rule = safety.string(QStringLiteral("require_self_test"));
+        // Each key of the section may be absent too (a file that sets only homing_timeout_s).
+        const QString rule = safety.contains(QStringLiteral("require_self_test")) ? safety.string(QStringLiteral("require_self_test"))
+                                                                                  : QStringLiteral("warn");
         if (rule == QLatin1String("off"))
             c.safety.requireSelfTest = SafetySettings::SelfTestRule::Off;
         else if (rule == QLatin1String("warn"))

@@ -293,7 +293,7 @@ std::span<const StructuredKeySpec> structuredKeys()
          QStringLiteral("written by the console only")},
         {keys({"safety.require_self_test"}),
          QStringLiteral("teleoperation without a passed self-test in this session: `off`, `warn`, `block` (docs/self-test.md)"),
-         QStringLiteral("default `warn`; the section may be absent"), true},
+         QStringLiteral("default `warn`; may be absent, as may the section"), true},
         {keys({"dds.namespace"}),
          QStringLiteral("ROS 2 namespace: topics `/<namespace>/<topic>`, on the wire `rt/<namespace>/<topic>`"),
          QStringLiteral("letters, digits, `_`, a letter first, up to 4 tokens separated by `/`; default `surgeon_console`"), true},
