@@ -559,6 +559,96 @@ private slots:
         QVERIFY2(ms < drivers::PicoClient::kSupervisionTimeout.count() + 250.0 + 200.0, qPrintable(QString::number(ms)));
     }
 
+    // HZ-019 end to end: a home sensor that never switches (plc-sim HomeSensorStuck on q2) keeps
+    // the PLC homing; past safety.homing_timeout_s the console faults naming q2, sends STOP (the
+    // PLC cancels the HOME and the axes stand), and the event log says why.
+    void homingWithAStuckSensorTimesOut()
+    {
+        testing::LoopRigOptions o;
+        o.configure = [](drivers::Config &c) { c.safety.homingTimeoutS = 2; };
+        QString error;
+        auto r = Rig::start(o, &error);
+        QVERIFY2(r, qPrintable(error));
+        using S = core::SystemState;
+        QVERIFY(r->waitState(S::Connected, 10000));
+        r->loop->request(core::Request::Enable);
+        QVERIFY(r->waitState(S::Enabled, 5000));
+        r->plcSim->setFault(drivers::PlcSimFault::HomeSensorStuck, 1, true);
+        QElapsedTimer t;
+        t.start();
+        r->loop->requestHome(0x3, QStringLiteral("test")); // q1 homes in < 0.5 s, q2 never
+        QVERIFY(r->waitState(S::Homing, 2000));
+        QVERIFY(r->waitState(S::Fault, 5000));
+        const qint64 ms = t.elapsed();
+        const drivers::ControlSnapshot s = r->loop->latest();
+        qInfo("HOME with a stuck q2 sensor → Fault after %lld ms (limit 2000 ms): %s", ms, qPrintable(s.faultText));
+        QCOMPARE(s.fault.reason, core::FaultReason::HomingTimeout);
+        QCOMPARE(int(s.fault.axes), 0x2);
+        QVERIFY2(s.faultText.startsWith(QStringLiteral("homing took longer than 2 s (still homing: q2)")), qPrintable(s.faultText));
+        QVERIFY2(s.faultText.contains(QStringLiteral("check the home sensor of q2")), qPrintable(s.faultText));
+        QVERIFY2(ms >= 2000 && ms < 2000 + 1000, qPrintable(QString::number(ms)));
+        // STOP on the wire; the PLC no longer homes and the axes stand still.
+        QTRY_VERIFY_WITH_TIMEOUT(r->plcSim->holdingRegisters()[drivers::icd::hr::Cmd] & drivers::icd::cmd::Stop, 1000);
+        QTRY_VERIFY_WITH_TIMEOUT(!(r->plcSim->inputImage()[drivers::icd::ir::Status]
+                                   & (drivers::icd::status::Busy | drivers::icd::status::Homing)), 1000);
+        const auto image = r->plcSim->inputImage();
+        QCOMPARE(image[drivers::icd::ir::AxisHomed] & 0x3, 0x1); // q1 homed, q2 not
+        const auto stood = r->plcSim->physicalPosition();
+        QTest::qWait(300);
+        const auto now = r->plcSim->physicalPosition();
+        for (std::size_t i = 0; i < 3; ++i)
+            QVERIFY2(std::abs(now[i] - stood[i]) < 2.0, qPrintable(QStringLiteral("q%1 moved %2").arg(i + 1).arg(now[i] - stood[i])));
+        bool logged = false;
+        QTRY_VERIFY_WITH_TIMEOUT([&] {
+            for (const drivers::Event &e : r->log.recent())
+                logged = logged || (e.kind == drivers::EventKind::Fault && e.message.contains(QStringLiteral("homing took longer than 2 s")));
+            return logged;
+        }(), 2000);
+        // The cause gone, the reset and a new homing work.
+        r->plcSim->setFault(drivers::PlcSimFault::HomeSensorStuck, 1, false);
+        r->loop->request(core::Request::ResetFault);
+        QVERIFY(r->waitState(S::Connected, 3000));
+    }
+
+    // HZ-016: the E-stop with the instrument profile reaches the Pico. With the wrist moving (SET
+    // targets streaming), emergencyStop() → the simulated Pico receives STOP within 50 ms (it
+    // records when), and no SET follows: the wrist's target stands while the hand still moves.
+    void estopReachesThePico()
+    {
+        auto r = makeRig(true);
+        QVERIFY(r);
+        QVERIFY(toTeleop(*r, false));
+        std::atomic<bool> feeding{true};
+        std::thread feeder([&] {
+            while (feeding) {
+                r->input.set({0.0, 0.0, 0, 0.8, 0.5, 0}, kClutch);
+                std::this_thread::sleep_for(5ms);
+            }
+        });
+        QTest::qWait(300);
+        const auto moving0 = r->picoSim->state().target;
+        QTest::qWait(100);
+        const drivers::PicoSimulatorState before = r->picoSim->state();
+        QVERIFY2(before.target != moving0, "the wrist is not moving: no SET targets streamed");
+        const auto t0 = std::chrono::steady_clock::now();
+        r->loop->emergencyStop(QStringLiteral("test"));
+        drivers::PicoSimulatorState after = r->picoSim->state();
+        while (after.stops == before.stops && std::chrono::steady_clock::now() - t0 < 1s) {
+            std::this_thread::sleep_for(100us);
+            after = r->picoSim->state();
+        }
+        QVERIFY2(after.stops > before.stops, "no STOP reached the Pico");
+        const double ms = std::chrono::duration<double, std::milli>(after.lastStopAt - t0).count();
+        qInfo("E-stop request → STOP received by the Pico: %.2f ms", ms);
+        QVERIFY2(ms < 50.0, qPrintable(QString::number(ms)));
+        QTRY_COMPARE(r->state(), core::SystemState::EStop);
+        const auto target = r->picoSim->state().target;
+        QTest::qWait(300);
+        QCOMPARE(r->picoSim->state().target, target);
+        feeding = false;
+        feeder.join();
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

@@ -121,6 +121,8 @@ public:
         return static_cast<int>(d);
     }
 
+    bool contains(const QString &key) const { return m_object.contains(key); }
+
     /// An integer that files written before it existed may lack: \a fallback when absent.
     int integerOr(const QString &key, int min, int max, int fallback) const
     {
@@ -430,7 +432,9 @@ Config parse(const QJsonObject &root)
 
     if (root.contains(QStringLiteral("safety"))) { // optional: files written before it existed lack it
         const Reader safety = top.object(QStringLiteral("safety"));
-        const QString rule = safety.string(QStringLiteral("require_self_test"));
+        // Each key of the section may be absent too (a file that sets only homing_timeout_s).
+        const QString rule = safety.contains(QStringLiteral("require_self_test")) ? safety.string(QStringLiteral("require_self_test"))
+                                                                                  : QStringLiteral("warn");
         if (rule == QLatin1String("off"))
             c.safety.requireSelfTest = SafetySettings::SelfTestRule::Off;
         else if (rule == QLatin1String("warn"))
@@ -439,7 +443,8 @@ Config parse(const QJsonObject &root)
             c.safety.requireSelfTest = SafetySettings::SelfTestRule::Block;
         else
             refuse(safety.keyPath(QStringLiteral("require_self_test")), describe(rule), QStringLiteral("must be \"off\", \"warn\" or \"block\""));
-        safety.rejectUnknown({QStringLiteral("require_self_test")});
+        readScalars(safety, "safety", c);
+        rejectUnknown(safety, "safety", {QStringLiteral("require_self_test")});
     }
     if (root.contains(QStringLiteral("ui"))) { // optional, like safety
         const Reader ui = top.object(QStringLiteral("ui"));
@@ -691,7 +696,7 @@ QByteArray ConfigStore::toJson(const Config &c)
     QJsonObject technician{{QStringLiteral("pin_hash"), c.technician.pinHash}};
     for (auto [section, object] : {std::pair{"plc", &plc}, std::pair{"pico", &pico}, std::pair{"camera", &camera},
                                    std::pair{"recording", &recording}, std::pair{"input", &input}, std::pair{"teleop", &teleop},
-                                   std::pair{"validation", &validation}, std::pair{"ui", &ui}, std::pair{"dds", &dds},
+                                   std::pair{"validation", &validation}, std::pair{"safety", &safety}, std::pair{"ui", &ui}, std::pair{"dds", &dds},
                                    std::pair{"technician", &technician}})
         writeScalars(*object, section, c);
     const QJsonObject root{
