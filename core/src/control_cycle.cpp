@@ -591,10 +591,17 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
     w.remoteGranted = in.remote.granted;
     if (in.remote.granted) {
         const SystemState s = m_supervisor.state();
+        if (!m_remoteWasGranted)
+            m_remoteGrantedAt = in.t;
+        // Idle: no servo target since the grant, or the last one older than the idle time. A
+        // grant nobody uses is not left open for a later program to find (HZ-045).
+        const double idleS = in.remote.hasTarget ? in.remote.ageS : in.t - m_remoteGrantedAt;
         const char *revoke = w.clutch ? "remote control revoked: the operator pressed the clutch"
                            : s == SystemState::EStop ? "remote control revoked: emergency stop"
                            : s == SystemState::Fault ? "remote control revoked: fault"
-                                                     : "";
+                           : !(idleS <= m_params.remoteGrantIdleS)
+                               ? "remote control revoked: no remote servo target within dds.grant_idle_s"
+                               : "";
         if (*revoke) {
             w.remoteGranted = false;
             w.remoteRevoked = revoke;

@@ -1485,6 +1485,61 @@ private slots:
             QCOMPARE(count(rig.step(), RobotOpKind::StreamTarget), 0);
     }
 
+    // HZ-045: a grant nobody uses is revoked after dds.grant_idle_s: no servo target since the
+    // grant, or the last one that old. A stream that keeps coming keeps it. Fixed dt, the limit
+    // one cycle either side.
+    void anIdleGrantIsRevoked_data()
+    {
+        QTest::addColumn<QString>("how");
+        QTest::newRow("no target since the grant") << "never";
+        QTest::newRow("the stream stopped") << "stopped";
+        QTest::newRow("the stream keeps coming") << "streaming";
+    }
+    void anIdleGrantIsRevoked()
+    {
+        QFETCH(QString, how);
+        CycleParams p;
+        p.remoteGrantIdleS = 2.0;
+        Rig rig(p);
+        QVERIFY(rig.bringTo(SystemState::Ready));
+        RemoteServo remote;
+        remote.granted = true;
+        remote.hasTarget = how != QLatin1String("never");
+        remote.targetQ = rig.snap().targetQ;
+        rig.perturb = [&](CycleInputs &in) { in.remote = remote; };
+        const double grantedAt = rig.t + rig.dt; // the next cycle sees the grant
+        auto revokedNow = [&] {
+            const CycleOutputs &out = rig.step();
+            for (const CycleEvent &e : out.events)
+                if (e.kind == CycleEventKind::Notice && std::string(e.text).find("no remote servo target") != std::string::npos)
+                    return true;
+            return false;
+        };
+        const double stoppedAfter = 0.5; // the stopped stream's last target, after the grant
+        double lastTargetAt = grantedAt;
+        double revokedAt = -1.0;
+        while (rig.t < grantedAt + 6.0 && revokedAt < 0.0) {
+            const double now = rig.t + rig.dt;
+            if (how == QLatin1String("streaming") || (how == QLatin1String("stopped") && now - grantedAt <= stoppedAfter))
+                lastTargetAt = now;
+            remote.ageS = now - lastTargetAt;
+            if (revokedNow())
+                revokedAt = rig.t;
+            else
+                QVERIFY(rig.snap().remoteGranted);
+        }
+        if (how == QLatin1String("streaming")) {
+            QCOMPARE(revokedAt, -1.0);
+            return;
+        }
+        const double idleFrom = how == QLatin1String("never") ? grantedAt : lastTargetAt;
+        QVERIFY2(revokedAt > idleFrom + 2.0 && revokedAt <= idleFrom + 2.0 + rig.dt + 1e-9,
+                 qPrintable(QStringLiteral("revoked %1 s after it went idle").arg(revokedAt - idleFrom)));
+        QVERIFY(!rig.snap().remoteGranted);
+        QCOMPARE(QString::fromLatin1(rig.snap().remoteRevoked), QStringLiteral("remote control revoked: no remote servo target within dds.grant_idle_s"));
+        QCOMPARE(rig.state(), SystemState::Ready);
+    }
+
     // HZ-002 at the cycle: the clutch bit of the input this cycle (from any source, on any link
     // state) refuses EngageTeleop with "release the clutch first"; nothing is streamed.
     void engageNeedsTheClutchReleased_data()

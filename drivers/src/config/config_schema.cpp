@@ -134,6 +134,9 @@ const std::array kScalarKeys{
     scalar<&Config::dds, &DdsSettings::rateHz>("dds", "rate_hz", K::Integer, 1, 1000, 1, "state publication rate [Hz]"),
     scalar<&Config::dds, &DdsSettings::acceptCommands>("dds", "accept_commands", K::Boolean, 0, 1, 1,
                                                        "subscribe to servo_jp, servo_cp, state_command (still needs the operator's grant)"),
+    scalar<&Config::dds, &DdsSettings::grantIdleS>("dds", "grant_idle_s", K::Integer, 1, 600, 1,
+                                                   "remote control granted and no servo target for this long: the grant is revoked (HZ-045) [s]",
+                                                   true, 30),
 };
 
 } // namespace

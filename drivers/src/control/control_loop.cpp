@@ -44,6 +44,7 @@ core::CycleParams cycleParams(const Config &c)
     p.videoHoldAgeS = c.teleop.videoHoldMs / 1000.0;
     p.robotHoldAgeS = std::max(0.030, 3.0 / std::max(1, c.plc.cycleHz)); // 3 read periods
     p.supervisor.homingTimeoutS = c.safety.homingTimeoutS;
+    p.remoteGrantIdleS = c.dds.grantIdleS;
     return p;
 }
 

@@ -251,6 +251,7 @@ struct CycleParams {
     double robotHoldAgeS = 0.030;    ///< PLC image older than this (3 read periods): hold
     double wristStateRefusalGraceS = 0.045; ///< ERR STATE on a SET: hold, Fault after this unless STAT explains it
     double remoteStaleS = 0.100;     ///< a remote servo target older than this: hold
+    double remoteGrantIdleS = 30.0;  ///< granted, and no servo target since the grant or for this long: revoked (HZ-045)
     double videoHoldAgeS = 0.500;    ///< a camera frame older than this (the STALE banner's age): hold
     SupervisorParams supervisor;     ///< the supervisor's time limits (homing)
 };
@@ -369,6 +370,7 @@ private:
     double m_stateRefusalSince = -1.0; ///< a SET answered ERR STATE, not yet explained by STAT [s]
     ReasonText m_stateRefusal;
     bool m_remoteWasGranted = false;
+    double m_remoteGrantedAt = 0.0; ///< [s] the cycle that first saw the grant
     bool m_faultCarried = false;  ///< carryFault() was called and the first step has not said it yet
     const char *m_videoHold = ""; ///< the notice of the picture's hold in force, "" none (its start, change and end are logged)
 };

@@ -119,6 +119,7 @@ struct DdsSettings {
     int rateHz = 100;              ///< state publication rate, 1..1000 [Hz]
     bool acceptCommands = false;   ///< subscribe to servo_jp/servo_cp/state_command (still needs the operator's grant)
     QString interface = QStringLiteral("127.0.0.1"); ///< address or name of the one network interface DDS uses
+    int grantIdleS = 30;           ///< remote control granted and no servo target for this long: revoked (HZ-045), 1..600 [s]
 };
 
 struct Config {
