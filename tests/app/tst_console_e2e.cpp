@@ -35,7 +35,9 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <thread>
 
 using namespace sc;
@@ -57,6 +59,72 @@ private:
         config.camera.height = 360;
         config.recording.directory = m_dir.filePath(recordings);
         return config;
+    }
+
+    /// A console on the simulated robot: the system and, for the screens, its window (destroyed
+    /// first: it holds the system).
+    struct SimConsole {
+        std::unique_ptr<app::ConsoleSystem> system;
+        std::unique_ptr<app::ConsoleWindow> console;
+    };
+    /// Starts \a sim on \a config, with the window shown at 1280×720 when \a window; "" or why not.
+    static QString start(SimConsole &sim, const drivers::Config &config, bool window = true)
+    {
+        app::ConsoleOptions options;
+        options.simulate = true;
+        sim.system = std::make_unique<app::ConsoleSystem>(config, options);
+        QString error;
+        if (!sim.system->start(&error))
+            return error.isEmpty() ? QStringLiteral("the console did not start") : error;
+        if (!window)
+            return {};
+        sim.console = std::make_unique<app::ConsoleWindow>(*sim.system);
+        sim.console->window()->resize(1280, 720);
+        sim.console->window()->show();
+        return QTest::qWaitForWindowExposed(sim.console->window()) ? QString() : QStringLiteral("the window was never exposed");
+    }
+    /// Waits up to \a ms for one of \a states; "" or the state it is in instead.
+    static QString reach(app::ConsoleSystem &system, std::initializer_list<core::SystemState> states, int ms)
+    {
+        auto in = [&] { return std::find(states.begin(), states.end(), system.loop()->latest().state) != states.end(); };
+        if (QTest::qWaitFor(in, ms))
+            return {};
+        return QStringLiteral("still %1 after %2 ms").arg(QLatin1String(core::describe(system.loop()->latest().state))).arg(ms);
+    }
+    /// CONNECTED, the drives on, every axis homed: READY; "" or where it stopped.
+    static QString toReady(app::ConsoleSystem &system)
+    {
+        using S = core::SystemState;
+        if (QString why = reach(system, {S::Connected}, 10000); !why.isEmpty())
+            return QStringLiteral("links: ") + why;
+        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
+        if (QString why = reach(system, {S::Enabled, S::Ready}, 5000); !why.isEmpty())
+            return QStringLiteral("enable: ") + why;
+        if (system.loop()->latest().state == S::Enabled) {
+            system.loop()->requestHome(0, QStringLiteral("test"));
+            if (QString why = reach(system, {S::Ready}, 30000); !why.isEmpty())
+                return QStringLiteral("homing: ") + why;
+        }
+        return {};
+    }
+    /// From READY: a planned move to the validation's point A (the home pose has the tool almost
+    /// vertical, as no surgical setup has it), then teleoperation; "" or where it stopped.
+    static QString toTeleoperationAtA(app::ConsoleSystem &system)
+    {
+        using S = core::SystemState;
+        drivers::MoveRequest move;
+        move.target = system.loop()->kinematics().inverse(system.config().validation.from, core::LimitSet::Soft).q;
+        QString why;
+        if (!system.loop()->requestMove(move, &why))
+            return QStringLiteral("move to A refused: ") + why;
+        if (why = reach(system, {S::Moving}, 5000); !why.isEmpty())
+            return QStringLiteral("move to A: ") + why;
+        if (why = reach(system, {S::Ready}, 60000); !why.isEmpty())
+            return QStringLiteral("move to A: ") + why;
+        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
+        if (why = reach(system, {S::Teleoperation}, 5000); !why.isEmpty())
+            return QStringLiteral("engage: ") + why + QStringLiteral(" (") + system.loop()->latest().lastRefusal + QStringLiteral(")");
+        return {};
     }
 
     /// Opens the technician screen and unlocks it with the default PIN (Argon2id on a worker thread, ~1 s).
@@ -128,11 +196,10 @@ private slots:
         // on, the Pico comes back by itself, a configuration is applied.
         drivers::Config config = smallConfig(QStringLiteral("rec-carry"));
         config.robot.activeTool = core::ToolKind::Instrument;
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
+        SimConsole sim;
+        QString error = start(sim, config, false);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
         auto state = [&] { return system.loop()->latest().state; };
         QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
         system.loop()->request(core::Request::Enable, QStringLiteral("test"));
@@ -163,17 +230,11 @@ private slots:
     {
         // The audit trail on a full disk (/dev/full: every write fails with ENOSPC) is not lost
         // silently: the status panel and the status bar say how many events were not written.
-        drivers::Config config = drivers::ConfigStore::defaults();
-        config.camera.source = QStringLiteral("synthetic");
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        SimConsole sim;
+        const QString error = start(sim, smallConfig(QStringLiteral("rec-eventlog")));
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         QVERIFY(console.status()->eventLogProblemText().isEmpty());
         QVERIFY(system.eventLog()->open(QStringLiteral("/dev/full")));
         system.eventLog()->log(drivers::EventKind::Operator, QStringLiteral("test"), QStringLiteral("one event the disk refuses"));
@@ -186,21 +247,16 @@ private slots:
     {
         // With DDS commands accepted (docs/dds.md) the status panel warns and shows the Remote
         // toggle; a click grants remote control to the loop, a second click takes it back.
-        drivers::Config config = drivers::ConfigStore::defaults();
-        config.camera.source = QStringLiteral("synthetic");
+        drivers::Config config = smallConfig(QStringLiteral("rec-remote"));
         config.dds.enabled = true;
         config.dds.acceptCommands = true;
         config.dds.domainId = 201 + static_cast<int>(QCoreApplication::applicationPid() % 30);
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
+        SimConsole sim;
+        const QString error = start(sim, config);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         QVERIFY(system.dds() && system.dds()->isRunning());
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
         QVERIFY2(console.status()->securityText().contains(QStringLiteral("DDS remote commands are accepted")),
                  qPrintable(console.status()->securityText()));
         QPushButton *remote = console.status()->remoteToggle();
@@ -230,24 +286,17 @@ private slots:
         // safety.require_self_test = block, teleoperation refused until a self-test passed.
         drivers::Config config = smallConfig(QStringLiteral("rec-selftest"));
         config.safety.requireSelfTest = drivers::SafetySettings::SelfTestRule::Block;
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        SimConsole sim;
+        QString error = start(sim, config);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         auto state = [&] { return system.loop()->latest().state; };
         QVERIFY(console.status()->selfTestText().contains(QStringLiteral("required before teleoperation")));
 
         // Blocked: homed and READY, EngageTeleop is refused with the reason.
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
-        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Enabled, 5000);
-        system.loop()->requestHome(0, QStringLiteral("test"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 30000);
+        error = toReady(system);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
         system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
         QTRY_VERIFY_WITH_TIMEOUT(system.loop()->latest().lastRefusal.contains(QStringLiteral("passed self-test is required")), 2000);
         QCOMPARE(state(), core::SystemState::Ready);
@@ -292,16 +341,12 @@ private slots:
         const QByteArray previousSocket = qgetenv("SPNAV_SOCKET");
         qputenv("SPNAV_SOCKET", QByteArray::fromStdString(spnavd.path()));
         auto restoreSocket = qScopeGuard([&] { qputenv("SPNAV_SOCKET", previousSocket); });
-        drivers::Config config = smallConfig(QStringLiteral("rec-clutch"));
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        const drivers::Config config = smallConfig(QStringLiteral("rec-clutch"));
+        SimConsole sim;
+        const QString error = start(sim, config);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         QTRY_COMPARE_WITH_TIMEOUT(system.spaceMouse()->state(), drivers::InputLinkState::Connected, 10000);
         QTRY_COMPARE_WITH_TIMEOUT(system.loop()->latest().state, core::SystemState::Connected, 10000);
 
@@ -336,30 +381,16 @@ private slots:
         // follows by itself. Then the camera is lost (NO SIGNAL): the same, as "no video". No
         // screenshot while the jog key is held: a slow grab on a loaded machine can stall the
         // GUI thread, and with it the keyboard's input, into the display-not-responding latch.
-        drivers::Config config = smallConfig(QStringLiteral("rec-video"));
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        SimConsole sim;
+        QString error = start(sim, smallConfig(QStringLiteral("rec-video")));
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         auto state = [&] { return system.loop()->latest().state; };
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Connected, 10000);
-        system.loop()->request(core::Request::Enable, QStringLiteral("test"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Enabled, 5000);
-        system.loop()->requestHome(0, QStringLiteral("test"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 30000);
-        // Away from the almost vertical home pose, to the reference point A (as surgeonSession).
-        drivers::MoveRequest move;
-        move.target = system.loop()->kinematics().inverse(config.validation.from, core::LimitSet::Soft).q;
-        QVERIFY(system.loop()->requestMove(move));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Moving, 5000);
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Ready, 60000);
-        system.loop()->request(core::Request::EngageTeleop, QStringLiteral("surgeon"));
-        QTRY_COMPARE_WITH_TIMEOUT(state(), core::SystemState::Teleoperation, 5000);
+        error = toReady(system);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        error = toTeleoperationAtA(system);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
 
         auto target = [&] { return system.loop()->latest().targetQ; };
         auto holdReason = [&] { return system.loop()->latest().holdReason; };
@@ -444,16 +475,12 @@ private slots:
 
     void surgeonSession()
     {
-        drivers::Config config = smallConfig(QStringLiteral("rec"));
-        app::ConsoleOptions options;
-        options.simulate = true;
-        app::ConsoleSystem system(config, options);
-        QString error;
-        QVERIFY2(system.start(&error), qPrintable(error));
-        app::ConsoleWindow console(system);
-        console.window()->resize(1280, 720);
-        console.window()->show();
-        QVERIFY(QTest::qWaitForWindowExposed(console.window()));
+        const drivers::Config config = smallConfig(QStringLiteral("rec"));
+        SimConsole sim;
+        QString error = start(sim, config);
+        QVERIFY2(error.isEmpty(), qPrintable(error));
+        app::ConsoleSystem &system = *sim.system;
+        app::ConsoleWindow &console = *sim.console;
         auto state = [&] { return console.status()->stateText(); };
 
         QTRY_COMPARE_WITH_TIMEOUT(state(), QStringLiteral("CONNECTED"), 10000);

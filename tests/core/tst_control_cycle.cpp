@@ -366,6 +366,11 @@ struct Rig {
     SystemState state() const { return cycle.snapshot().state; }
     const CycleSnapshot &snap() const { return cycle.snapshot(); }
 
+    /// Steps \a cycles; true when the commanded target moved. With \a held (the target should
+    /// stand), true at once when a stream target leaves the standing one. Every Notice of these
+    /// cycles is appended to \a notices.
+    bool moves(int cycles, bool held, QStringList *notices = nullptr);
+
     CycleRequest request(Request r, const char *origin = "surgeon")
     {
         CycleRequest q;
@@ -466,6 +471,23 @@ struct Rig {
         return false;
     }
 };
+
+bool Rig::moves(int cycles, bool held, QStringList *notices)
+{
+    const Eigen::Vector3d from = snap().targetQ;
+    for (int i = 0; i < cycles; ++i) {
+        const CycleOutputs &o = step();
+        if (held)
+            for (const RobotOp &op : o.robot)
+                if (op.kind == RobotOpKind::StreamTarget && op.target != from)
+                    return true;
+        if (notices)
+            for (const CycleEvent &e : o.events)
+                if (e.kind == CycleEventKind::Notice)
+                    *notices << QString::fromLatin1(e.text);
+    }
+    return (snap().targetQ - from).norm() > 1e-7;
+}
 
 CommandOutcome refusal(RobotOpKind k, const char *reason, std::uint32_t requestId = 0)
 {
@@ -1699,30 +1721,16 @@ private slots:
         rig.input.axes = {0.0, 0.8, 0.0, 0.0, 0.0, 0.0};
         rig.input.rawNeutral = false;
         rig.input.buttons = 1u;
-        // Steps \a cycles; true when the target moved. Every stream target is the standing one
-        // while held; the video notices are counted.
-        int videoNotices = 0;
-        auto run = [&](int cycles, bool held) -> bool {
-            const Eigen::Vector3d from = rig.snap().targetQ;
-            for (int i = 0; i < cycles; ++i) {
-                const CycleOutputs &out = rig.step();
-                if (held)
-                    for (const RobotOp &op : out.robot)
-                        if (op.kind == RobotOpKind::StreamTarget && op.target != from)
-                            return true;
-                for (const CycleEvent &e : out.events)
-                    if (e.kind == CycleEventKind::Notice && std::string(e.text).find("video") != std::string::npos)
-                        ++videoNotices;
-            }
-            return (rig.snap().targetQ - from).norm() > 1e-7;
-        };
+        QStringList notices;
+        auto run = [&](int cycles, bool held) { return rig.moves(cycles, held, &notices); };
+        auto videoNotices = [&] { return notices.filter(QStringLiteral("video")).size(); };
         QVERIFY(run(10, false));
 
         video.frameAgeS = ageS;
         QCOMPARE(run(50, holds), !holds);
         QCOMPARE(QString::fromLatin1(rig.snap().holdReason), holdReason);
         QCOMPARE(rig.state(), SystemState::Teleoperation); // a hold, not a fault
-        QCOMPARE(videoNotices, holds ? 1 : 0);             // one line when it starts, not one per cycle
+        QCOMPARE(videoNotices(), holds ? 1 : 0);           // one line when it starts, not one per cycle
         if (holds)
             QVERIFY(!anyMotion(rig.out));
 
@@ -1730,7 +1738,7 @@ private slots:
         video.frameAgeS = 0.020;
         QVERIFY(run(20, false));
         QCOMPARE(QString::fromLatin1(rig.snap().holdReason), QString());
-        QCOMPARE(videoNotices, holds ? 2 : 0);
+        QCOMPARE(videoNotices(), holds ? 2 : 0);
     }
 
     // HZ-028: the console display shows the picture. A display thread that has not run for longer
@@ -1771,20 +1779,7 @@ private slots:
         rig.input.buttons = 1u;
         QVERIFY(!rig.input.ageFromLiveSource); // the 3D mouse: fresh samples from its own thread
         QStringList notices;
-        auto run = [&](int cycles, bool held) -> bool {
-            const Eigen::Vector3d from = rig.snap().targetQ;
-            for (int i = 0; i < cycles; ++i) {
-                const CycleOutputs &out = rig.step();
-                if (held)
-                    for (const RobotOp &op : out.robot)
-                        if (op.kind == RobotOpKind::StreamTarget && op.target != from)
-                            return true;
-                for (const CycleEvent &e : out.events)
-                    if (e.kind == CycleEventKind::Notice)
-                        notices << QString::fromLatin1(e.text);
-            }
-            return (rig.snap().targetQ - from).norm() > 1e-7;
-        };
+        auto run = [&](int cycles, bool held) { return rig.moves(cycles, held, &notices); };
         QVERIFY(run(10, false));
 
         video.displayAgeS = displayAgeS;
@@ -1831,12 +1826,7 @@ private slots:
         rig.perturb = [&video](CycleInputs &in) { in.video = video; };
         QVERIFY(rig.bringTo(SystemState::Teleoperation));
         QStringList notices;
-        auto run = [&](int cycles) {
-            for (int i = 0; i < cycles; ++i)
-                for (const CycleEvent &e : rig.step().events)
-                    if (e.kind == CycleEventKind::Notice)
-                        notices << QString::fromLatin1(e.text);
-        };
+        auto run = [&](int cycles) { rig.moves(cycles, false, &notices); };
         video.frameAgeS = 1.0;
         run(10);
         video.displayAgeS = 1.0;

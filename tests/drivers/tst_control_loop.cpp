@@ -188,23 +188,10 @@ private slots:
         r->loop->setDisplay(&heartbeat.clock()); // the console's display is this thread (HZ-028)
         QVERIFY(toTeleop(*r, false));
 
-        std::atomic<bool> feeding{!keyboard};
-        std::thread feeder([&] { // a 3D mouse keeps sending while deflected
-            while (feeding) {
-                r->input.set({0.0, 0.55, 0, 0, 0, 0}, kClutch);
-                std::this_thread::sleep_for(5ms);
-            }
-        });
-        struct Join {
-            std::atomic<bool> &run;
-            std::thread &thread;
-            ~Join()
-            {
-                run = false;
-                thread.join();
-            }
-        } joinFeeder{feeding, feeder}; // also when a check fails and returns early
-        if (keyboard) {
+        if (!keyboard) { // a 3D mouse keeps sending while deflected
+            r->input.setHeld(true);
+            r->input.set({0.0, 0.55, 0, 0, 0, 0}, kClutch);
+        } else {
             keys.setActionHeld(drivers::JogAction::Clutch, true);
             keys.setActionHeld(drivers::JogAction::YPlus, true);
         }
@@ -340,17 +327,8 @@ private slots:
         QVERIFY(r);
         QVERIFY(toTeleop(*r, false));
         // Keep commanding motion the whole time: after the fault nothing may follow it.
-        std::atomic<bool> feeding{true};
-        std::atomic<bool> nan{false};
-        std::thread feeder([&] {
-            while (feeding) {
-                std::array<double, 6> a{0.6, 0.3, 0, 0.5, 0, 0};
-                if (nan)
-                    a[1] = std::numeric_limits<double>::quiet_NaN();
-                r->input.set(a, kClutch);
-                std::this_thread::sleep_for(5ms);
-            }
-        });
+        r->input.setHeld(true);
+        r->input.set({0.6, 0.3, 0, 0.5, 0, 0}, kClutch);
         QTest::qWait(300);
         QElapsedTimer t;
         t.start();
@@ -367,7 +345,7 @@ private slots:
         else if (fault == QLatin1String("picodrop"))
             r->picoSim->dropConnection();
         else if (fault == QLatin1String("nan"))
-            nan = true;
+            r->input.set({0.6, std::numeric_limits<double>::quiet_NaN(), 0, 0.5, 0, 0}, kClutch);
         QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 2000);
         const qint64 detectedMs = t.elapsed();
         qInfo("%s → Fault after %lld ms: %s", qPrintable(fault), detectedMs, qPrintable(r->loop->latest().faultText));
@@ -387,8 +365,6 @@ private slots:
         QCOMPARE(wireTargets(*r->plcSim), held);
         QVERIFY(!r->loop->latest().faultText.isEmpty());
         QVERIFY(!r->loop->latest().clearHint.isEmpty());
-        feeding = false;
-        feeder.join();
     }
 
     // ICD-PICO: STAT at 50 Hz. Older than 3 periods (60 ms): teleoperation holds, no wrist SET
@@ -399,13 +375,8 @@ private slots:
         auto r = makeRig(true);
         QVERIFY(r);
         QVERIFY(toTeleop(*r, false));
-        std::atomic<bool> feeding{true};
-        std::thread feeder([&] {
-            while (feeding) {
-                r->input.set({0.0, 0.6, 0, 0.5, 0, 0}, kClutch);
-                std::this_thread::sleep_for(5ms);
-            }
-        });
+        r->input.setHeld(true); // a 3D mouse that keeps sending
+        r->input.set({0.0, 0.6, 0, 0.5, 0, 0}, kClutch);
         QTest::qWait(300);
         QVERIFY2(r->loop->latest().holdReason.isEmpty(), qPrintable(r->loop->latest().holdReason));
         QElapsedTimer t;
@@ -417,8 +388,6 @@ private slots:
         const auto targetsAtHold = wireTargets(*r->plcSim);
         QTRY_COMPARE_WITH_TIMEOUT(r->state(), core::SystemState::Fault, 1000);
         const qint64 faultMs = t.elapsed();
-        feeding = false;
-        feeder.join();
         const drivers::ControlSnapshot s = r->loop->latest();
         qInfo("telemetry stalled: hold after %lld ms, Fault after %lld ms: %s", holdMs, faultMs, qPrintable(s.faultText));
         QCOMPARE(s.fault.reason, core::FaultReason::PicoTelemetryLost);
@@ -618,13 +587,8 @@ private slots:
         auto r = makeRig(true);
         QVERIFY(r);
         QVERIFY(toTeleop(*r, false));
-        std::atomic<bool> feeding{true};
-        std::thread feeder([&] {
-            while (feeding) {
-                r->input.set({0.0, 0.0, 0, 0.8, 0.5, 0}, kClutch);
-                std::this_thread::sleep_for(5ms);
-            }
-        });
+        r->input.setHeld(true); // a 3D mouse that keeps sending: the wrist keeps moving
+        r->input.set({0.0, 0.0, 0, 0.8, 0.5, 0}, kClutch);
         QTest::qWait(300);
         const auto moving0 = r->picoSim->state().target;
         QTest::qWait(100);
@@ -645,8 +609,6 @@ private slots:
         const auto target = r->picoSim->state().target;
         QTest::qWait(300);
         QCOMPARE(r->picoSim->state().target, target);
-        feeding = false;
-        feeder.join();
     }
 
     void estopGoesOutAtOnce()

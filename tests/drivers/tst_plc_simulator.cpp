@@ -424,7 +424,10 @@ void TstPlcSimulator::watchdogTiming()
     QVERIFY(seenAt && faultAt);
     const double elapsed = faultAt - seenAt;
     qInfo("watchdog: FAULT 1 at %.0f ms after the last heartbeat (WATCHDOG_MS %d, poll gap ≤ %.1f ms)", elapsed, wd, maxGapMs);
-    QVERIFY(elapsed >= wd);
+    // The echo shows in the image of the PLC cycle after the one that took the heartbeat (the
+    // watchdog counts from that one), and PLC_TIME_MS is truncated to the ms: the fault may read
+    // one cycle early here (99 ms once on a loaded CI machine), never more.
+    QVERIFY2(elapsed >= wd - 1, qPrintable(QString::number(elapsed)));
     QVERIFY2(elapsed <= wd + 1 + 1 + maxGapMs, qPrintable(QString::number(elapsed))); // + one cycle + ms truncation
     // Power removed after deceleration; ENABLE must be armed again.
     QVERIFY(waitImage(raw, [](const auto &r) { return !(r[icd::ir::Status] & icd::status::Enabled); }));
