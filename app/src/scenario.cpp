@@ -120,13 +120,9 @@ std::optional<ScenarioQuantity> quantityFromName(const QString &name)
     return std::nullopt;
 }
 
-/// Actions are requests to the control loop: the runner waits for the decision on them, and
-/// only they may be followed by `expect refused`.
+/// An action (ActionStep): the runner waits for the loop's decision on it.
 template <typename Step>
-inline constexpr bool kIsAction = std::is_same_v<Step, EnableStep> || std::is_same_v<Step, DisableStep>
-                                  || std::is_same_v<Step, HomeStep> || std::is_same_v<Step, MoveToStep>
-                                  || std::is_same_v<Step, EngageStep> || std::is_same_v<Step, DisengageStep>
-                                  || std::is_same_v<Step, EStopStep> || std::is_same_v<Step, ResetStep>;
+inline constexpr bool kIsAction = std::is_base_of_v<ActionStep, Step>;
 
 bool isAction(const StepKind &kind)
 {
@@ -277,9 +273,9 @@ std::optional<StepKind> parseSwitch(LineParser &p)
 std::optional<StepKind> parseHome(LineParser &p)
 {
     if (p.size() == 1 || (p.size() == 2 && p.at(1) == QLatin1String("all")))
-        return HomeStep{core::kHomeAll};
+        return HomeStep{{}, core::kHomeAll};
     static const QStringList axes{QStringLiteral("q1"), QStringLiteral("q2"), QStringLiteral("q3"), QStringLiteral("wrist")};
-    HomeStep step{0};
+    HomeStep step{{}, 0};
     for (int i = 1; i < p.size(); ++i) {
         const auto j = static_cast<int>(axes.indexOf(p.at(i)));
         if (j < 0)
@@ -296,7 +292,7 @@ std::optional<StepKind> parseMoveTo(LineParser &p)
     const auto point = p.pointMm(1);
     if (!point)
         return std::nullopt;
-    return MoveToStep{*point};
+    return MoveToStep{{}, *point};
 }
 
 std::optional<StepKind> parseTool(LineParser &p)

@@ -40,22 +40,25 @@ enum class ScenarioQuantity {
 
 /// \name Scenario steps
 /// One struct per command of docs/scenarios.md, holding only what that command needs. Adding a
-/// command: a struct here (and in StepKind), a row of the command table and a Runner handler in
+/// command: a struct here (deriving from ActionStep if it is a request to the loop; and in
+/// StepKind), a row of the command table and a Runner handler in
 /// scenario.cpp.
 ///@{
-// actions (requests to the control loop: their acceptance is checked)
-struct EnableStep {};
-struct DisableStep {};
-struct HomeStep {
+/// Actions are requests to the control loop: the runner waits for the decision on them, and only
+/// they may be followed by `expect refused`. A step is one by deriving from this tag.
+struct ActionStep {};
+struct EnableStep : ActionStep {};
+struct DisableStep : ActionStep {};
+struct HomeStep : ActionStep {
     std::uint8_t mask = core::kHomeAll; ///< b0 q1, b1 q2, b2 q3, b3 the wrist
 };
-struct MoveToStep {
+struct MoveToStep : ActionStep {
     Eigen::Vector3d point = Eigen::Vector3d::Zero(); ///< tip target, base frame [m]
 };
-struct EngageStep {};
-struct DisengageStep {};
-struct EStopStep {};
-struct ResetStep {}; ///< the E-stop in E-Stop, the fault otherwise
+struct EngageStep : ActionStep {};
+struct DisengageStep : ActionStep {};
+struct EStopStep : ActionStep {};
+struct ResetStep : ActionStep {}; ///< the E-stop in E-Stop, the fault otherwise
 // operator input
 struct ScaleStep {
     double scale = 1.0; ///< motion scale, 0.05..1
