@@ -17,6 +17,7 @@
 
 #include <limits>
 #include <QDir>
+#include <QScopeGuard>
 #include <QStandardPaths>
 
 namespace sc::app {
@@ -267,12 +268,23 @@ bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
 std::uint32_t ConsoleSystem::applyPlcParameters(const drivers::Config &config, QString *error)
 {
     using S = core::SystemState;
-    const S state = m_loop ? m_loop->latest().state : S::Disconnected;
     QString why;
+    // No motion may start between the check and the write: the loop refuses every start while
+    // the parameters are checked and queued (the PLC client writes them before any later MOVE or
+    // HOME), and the state checked is the one of a cycle decided under that block.
+    std::optional<S> state;
+    if (m_loop)
+        state = m_loop->blockMotion("PLC parameters are being written: try again in a moment", std::chrono::milliseconds(500));
+    auto unblock = qScopeGuard([this] {
+        if (m_loop)
+            m_loop->unblockMotion();
+    });
     if (m_motionBusy)
         why = QStringLiteral("a validation or self-test run owns the motion: wait until it ends");
-    else if (state == S::Homing || state == S::Moving || state == S::Teleoperation)
-        why = QStringLiteral("the robot is in %1: stop the motion first").arg(QString::fromLatin1(core::describe(state)));
+    else if (!state)
+        why = QStringLiteral("the control loop did not answer within 500 ms: nothing written");
+    else if (*state == S::Homing || *state == S::Moving || *state == S::Teleoperation)
+        why = QStringLiteral("the robot is in %1: stop the motion first").arg(QString::fromLatin1(core::describe(*state)));
     if (!why.isEmpty()) {
         m_log->log(drivers::EventKind::Config, QStringLiteral("technician"), QStringLiteral("Apply to PLC refused: %1").arg(why));
         if (error)

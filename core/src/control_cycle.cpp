@@ -544,6 +544,10 @@ void ControlCycle::step(const CycleInputs &in, CycleOutputs &out)
             // soft limits reaches the PLC, whoever queued it.
             d.accepted = false;
             d.reason = "move target outside the soft limits or not finite";
+        } else if (in.motionBlockedReason
+                   && (r.request == Request::Home || r.request == Request::StartMove || r.request == Request::EngageTeleop)) {
+            d.accepted = false;
+            d.reason = in.motionBlockedReason;
         } else if (r.request == Request::EngageTeleop && in.teleopBlockedReason) {
             d.accepted = false;
             d.reason = in.teleopBlockedReason;

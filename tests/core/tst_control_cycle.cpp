@@ -1507,6 +1507,54 @@ private slots:
             QCOMPARE(count(rig.step(), RobotOpKind::StreamTarget), 0);
     }
 
+    // HZ-038: while motion is blocked (PLC parameters being written) nothing may start to move:
+    // Home, a planned move and EngageTeleop are refused with the block's reason; stopping,
+    // disabling and the E-stop are not.
+    void motionBlockRefusesEveryStart_data()
+    {
+        QTest::addColumn<SystemState>("from");
+        QTest::addColumn<Request>("request");
+        QTest::addColumn<bool>("refused");
+        QTest::newRow("home") << SystemState::Ready << Request::Home << true;
+        QTest::newRow("planned move") << SystemState::Ready << Request::StartMove << true;
+        QTest::newRow("engage teleoperation") << SystemState::Ready << Request::EngageTeleop << true;
+        QTest::newRow("drives off") << SystemState::Ready << Request::Disable << false;
+        QTest::newRow("disengage") << SystemState::Teleoperation << Request::DisengageTeleop << false;
+        QTest::newRow("E-stop") << SystemState::Ready << Request::EStop << false;
+        QTest::newRow("enable") << SystemState::Connected << Request::Enable << false;
+    }
+    void motionBlockRefusesEveryStart()
+    {
+        QFETCH(SystemState, from);
+        QFETCH(Request, request);
+        QFETCH(bool, refused);
+        static const char *const kReason = "PLC parameters are being written: try again in a moment";
+        Rig rig;
+        QVERIFY(rig.bringTo(from));
+        bool blocked = true;
+        rig.perturb = [&](CycleInputs &in) { in.motionBlockedReason = blocked ? kReason : nullptr; };
+        CycleRequest r = rig.request(request);
+        if (request == Request::StartMove)
+            r = rig.move(rig.plant.s.actual + Eigen::Vector3d(0.01, 0.0, 0.0));
+        const CycleOutputs &out = rig.step({r});
+        const CycleEvent *d = findEvent(out, CycleEventKind::RequestDecided);
+        QVERIFY(d);
+        QCOMPARE(d->accepted, !refused);
+        if (!refused)
+            return;
+        QCOMPARE(QString::fromLatin1(d->text), QString::fromLatin1(kReason));
+        QCOMPARE(rig.state(), from);
+        QVERIFY(!anyMotion(out));
+        // Lifted: the same request is accepted.
+        blocked = false;
+        CycleRequest again = rig.request(request);
+        if (request == Request::StartMove)
+            again = rig.move(rig.plant.s.actual + Eigen::Vector3d(0.01, 0.0, 0.0));
+        const CycleEvent *d2 = findEvent(rig.step({again}), CycleEventKind::RequestDecided);
+        QVERIFY(d2);
+        QVERIFY2(d2->accepted, d2->text);
+    }
+
     // HZ-045: a grant nobody uses is revoked after dds.grant_idle_s: no servo target since the
     // grant, or the last one that old. A stream that keeps coming keeps it. Fixed dt, the limit
     // one cycle either side.

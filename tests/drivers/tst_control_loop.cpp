@@ -611,6 +611,38 @@ private slots:
         QCOMPARE(r->picoSim->state().target, target);
     }
 
+    // HZ-038: blockMotion() answers with the state of a cycle decided under the block; from then
+    // on a move, a homing or teleoperation is refused with the block's reason until it is lifted;
+    // a stopped loop gives no state (the caller writes nothing).
+    void blockMotionGivesTheStateAndHoldsEveryStart()
+    {
+        auto r = makeRig(false);
+        QVERIFY(r);
+        QVERIFY(r->enableAndHome());
+        static const char *const kReason = "PLC parameters are being written: try again in a moment";
+        QElapsedTimer t;
+        t.start();
+        const std::optional<core::SystemState> state = r->loop->blockMotion(kReason, 500ms);
+        qInfo("blockMotion answered in %.2f ms", t.nsecsElapsed() / 1e6);
+        QVERIFY(state);
+        QCOMPARE(*state, core::SystemState::Ready);
+        drivers::MoveRequest m;
+        m.target = r->loop->latest().measuredQ + Eigen::Vector3d(0.02, 0.0, 0.0);
+        QVERIFY(r->loop->requestMove(m));
+        r->loop->requestHome(0, QStringLiteral("test"));
+        r->loop->request(core::Request::EngageTeleop, QStringLiteral("test"));
+        QTest::qWait(200);
+        QCOMPARE(r->state(), core::SystemState::Ready);
+        QCOMPARE(r->loop->latest().lastRefusal, QString::fromLatin1(kReason));
+        QVERIFY(!r->plcSim->inputImage()[drivers::icd::ir::AxisBusy]);
+        r->loop->unblockMotion();
+        QVERIFY(r->loop->requestMove(m));
+        QVERIFY(r->waitState(core::SystemState::Moving, 2000));
+        QVERIFY(r->waitState(core::SystemState::Ready, 30000));
+        r->loop->stop();
+        QVERIFY(!r->loop->blockMotion(kReason, 100ms));
+    }
+
     void estopGoesOutAtOnce()
     {
         auto r = makeRig(false);

@@ -244,6 +244,29 @@ void ControlLoop::carryFault(const core::FaultInfo &fault)
     m_shared->snap = m_shared->cycle->snapshot();
 }
 
+std::optional<core::SystemState> ControlLoop::blockMotion(const char *reason, std::chrono::milliseconds timeout)
+{
+    m_motionBlockCycles.store(0);
+    m_motionBlock.store(reason);
+    const auto deadline = Clock::now() + timeout;
+    // A cycle counts only if it read the block before deciding (a cycle running when it was set
+    // may have read its inputs before): every decision of it was under the block, and every
+    // earlier cycle's commands were carried out before it.
+    while (m_motionBlockCycles.load(std::memory_order_acquire) < 1) {
+        if (!m_running.load() || Clock::now() > deadline) {
+            unblockMotion();
+            return std::nullopt;
+        }
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    return m_motionBlockState.load();
+}
+
+void ControlLoop::unblockMotion()
+{
+    m_motionBlock.store(nullptr);
+}
+
 void ControlLoop::stop()
 {
     if (!m_running.exchange(false))
@@ -581,6 +604,7 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     }
     in.motionScale = m_motionScale.load();
     in.teleopBlockedReason = m_teleopBlock.load();
+    in.motionBlockedReason = m_motionBlock.load();
     in.remote.granted = m_remoteGrant.load();
     if (in.remote.granted) {
         // Sequence lock: a consistent copy, or the previous one (never waits on the writer).
@@ -665,6 +689,11 @@ void ControlLoop::cycle(Clock::time_point now, double dt)
     }
     const core::CycleSnapshot &snap = sh.cycle->snapshot();
     m_teleopActive = snap.state == core::SystemState::Teleoperation;
+    if (in.motionBlockedReason && in.motionBlockedReason == m_motionBlock.load()) {
+        // Decided and carried out under the block: its state is the one a blocker may rely on.
+        m_motionBlockState.store(snap.state);
+        m_motionBlockCycles.fetch_add(1, std::memory_order_release);
+    }
     if (*snap.remoteRevoked)
         m_remoteGrant.store(false); // the cycle's Notice event says why
 

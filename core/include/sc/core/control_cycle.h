@@ -267,6 +267,9 @@ struct CycleInputs {
     /// Set: EngageTeleop is refused with this reason (e.g. no passed self-test and the site
     /// requires one). A static string; null: teleoperation may be engaged.
     const char *teleopBlockedReason = nullptr;
+    /// Set: nothing may start to move — Home, StartMove and EngageTeleop are refused with this
+    /// reason (a static string; e.g. PLC parameters being written, HZ-038). Null: no block.
+    const char *motionBlockedReason = nullptr;
     RemoteServo remote;
     VideoStatus video;
     std::span<const CycleRequest> requests;

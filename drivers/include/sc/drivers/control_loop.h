@@ -26,6 +26,7 @@
 #include <memory>
 #include <mutex>
 #include <semaphore>
+#include <optional>
 #include <thread>
 
 namespace sc::drivers {
@@ -159,6 +160,14 @@ public:
     /// Thread-safe: while set, EngageTeleop is refused with \a reason (a string literal, it is
     /// kept as a pointer); null lifts the block. Used for safety.require_self_test = block.
     void setTeleopBlock(const char *reason) { m_teleopBlock.store(reason); }
+    /// Thread-safe: from the first cycle that sees it, nothing may start to move (Home, moves,
+    /// EngageTeleop refused with \a reason, a string literal). Waits up to \a timeout for a
+    /// whole cycle decided and carried out under the block and returns the state that cycle
+    /// ended in: no motion starts after it until unblockMotion(). Empty: the loop did not run a
+    /// cycle in time (the block is lifted again). For changes that must not race a motion
+    /// starting, such as writing the PLC's parameters (HZ-038).
+    std::optional<core::SystemState> blockMotion(const char *reason, std::chrono::milliseconds timeout);
+    void unblockMotion();
 
     /// The latest state, with the links' details, built on the caller's thread.
     ControlSnapshot latest() const;
@@ -221,6 +230,9 @@ private:
     std::binary_semaphore m_reporterWake{0};
     std::atomic<double> m_motionScale{0.2};
     std::atomic<const char *> m_teleopBlock{nullptr};
+    std::atomic<const char *> m_motionBlock{nullptr};
+    std::atomic<std::uint64_t> m_motionBlockCycles{0}; ///< cycles decided under m_motionBlock since it was set
+    std::atomic<core::SystemState> m_motionBlockState{core::SystemState::Disconnected}; ///< the state they ended in
     std::atomic<std::uint32_t> m_nextRequestId{1};
     std::atomic<bool> m_remoteGrant{false};
     std::atomic<std::uint64_t> m_remoteGrantEpoch{0}; ///< counts grants: a target from before the grant is not used
