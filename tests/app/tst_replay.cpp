@@ -19,10 +19,13 @@
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
+#include <QLabel>
 #include <QProcess>
+#include <QSignalSpy>
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
+#include <QTimer>
 
 #include <opencv2/core.hpp>
 
@@ -304,12 +307,33 @@ private slots:
         const QString out = m_dir.filePath(QStringLiteral("out"));
         QDir().mkpath(out);
 
-        // The clip: re-muxed MJPEG, read back with ffprobe, frame for frame the range.
+        // The clip: re-muxed MJPEG, read back with ffprobe, frame for frame the range. It is
+        // written in the background: the window's event loop runs meanwhile (a 10 ms timer keeps
+        // ticking), a second export is refused until it ends, and the button comes back.
         QString error;
-        bool reencoded = true;
         const QString clip = QDir(out).filePath(QStringLiteral("clip.mkv"));
-        QVERIFY2(w->exportClip(clip, &error, &reencoded), qPrintable(error));
-        QVERIFY(!reencoded);
+        QSignalSpy exported(w.get(), &ui::ReviewWindow::clipExported);
+        int ticks = 0;
+        QTimer ticker;
+        connect(&ticker, &QTimer::timeout, [&] { ticks += w->exporting() ? 1 : 0; });
+        ticker.start(10);
+        QVERIFY(w->startClipExport(clip));
+        QVERIFY(w->exporting());
+        QVERIFY(!w->startClipExport(QDir(out).filePath(QStringLiteral("second.mkv"))));
+        QVERIFY(exported.wait(60000));
+        ticker.stop();
+        QVERIFY2(exported.at(0).at(0).toBool(), qPrintable(exported.at(0).at(1).toString()));
+        QVERIFY2(exported.at(0).at(1).toString().contains(QStringLiteral("re-muxed, not re-encoded")), qPrintable(exported.at(0).at(1).toString()));
+        QVERIFY(!w->exporting());
+        qInfo("the window's 10 ms timer ticked %d times during the export", ticks);
+        QVERIFY2(ticks >= 3, qPrintable(QString::number(ticks)));
+        QVERIFY(!QFile::exists(QDir(out).filePath(QStringLiteral("second.mkv"))));
+        // Where nothing can be written: said, in the signal and under the video, nothing left.
+        QVERIFY(w->startClipExport(QStringLiteral("/proc/clip.mkv")));
+        QVERIFY(exported.wait(30000));
+        QVERIFY(!exported.at(1).at(0).toBool());
+        QVERIFY2(exported.at(1).at(1).toString().contains(QStringLiteral("cannot write")), qPrintable(exported.at(1).at(1).toString()));
+        QVERIFY(w->findChild<QLabel *>(QStringLiteral("reviewProblems"))->text().startsWith(QStringLiteral("Clip not written")));
         const QString ffprobe = QStandardPaths::findExecutable(QStringLiteral("ffprobe"));
         QVERIFY(!ffprobe.isEmpty());
         QProcess p;

@@ -353,16 +353,10 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
     textButton(tr("Export clip…"), [this] {
         const QString path = QFileDialog::getSaveFileName(this, tr("Export clip"), m_reader->directory() + QStringLiteral("/clip.mkv"),
                                                           tr("Matroska video (*.mkv)"));
-        if (path.isEmpty())
-            return;
-        QString error;
-        bool reencoded = false;
-        if (!exportClip(path, &error, &reencoded))
-            QMessageBox::warning(this, tr("Export clip"), error);
-        else
-            m_problems->setText(reencoded ? tr("Clip written (re-encoded to MJPG: the codec cannot be cut without decoding): %1").arg(path)
-                                          : tr("Clip written (re-muxed, not re-encoded): %1").arg(path));
+        if (!path.isEmpty())
+            startClipExport(path);
     });
+    m_exportClipButton = qobject_cast<QPushButton *>(exports->itemAt(exports->count() - 1)->widget());
     textButton(tr("Export CSV…"), [this] {
         const QString path = QFileDialog::getSaveFileName(this, tr("Export telemetry"), m_reader->directory() + QStringLiteral("/telemetry.csv"),
                                                           tr("CSV (*.csv)"));
@@ -407,6 +401,8 @@ ReviewWindow::~ReviewWindow()
     m_cancel.store(true);
     if (m_scanThread.joinable())
         m_scanThread.join();
+    if (m_exportThread.joinable())
+        m_exportThread.join(); // a clip half written would be left in its temporary directory
 }
 
 QWidget *ReviewWindow::makePlot(const QString &title, QChartView *&view, std::array<QLineSeries *, 3> &series, QLineSeries *&cursor,
@@ -652,13 +648,37 @@ void ReviewWindow::setRange(std::int64_t from, std::int64_t to)
     updateStatus();
 }
 
-bool ReviewWindow::exportClip(const QString &videoPath, QString *error, bool *reencoded)
+bool ReviewWindow::startClipExport(const QString &videoPath)
 {
-    QApplication::setOverrideCursor(Qt::WaitCursor);
-    const bool ok = m_reader->exportClip(videoPath, m_rangeFrom, m_rangeTo, error, reencoded);
-    QApplication::restoreOverrideCursor();
-    showFrame(m_position); // the reader's video position moved
-    return ok;
+    if (m_exporting)
+        return false;
+    if (m_exportThread.joinable())
+        m_exportThread.join(); // the last one, finished
+    m_exporting = true;
+    m_exportClipButton->setEnabled(false);
+    const std::int64_t from = m_rangeFrom, to = m_rangeTo;
+    m_problems->setText(tr("Exporting frames %1–%2 to %3 …").arg(from).arg(to).arg(videoPath));
+    // A reader of its own: the window's reader keeps decoding what is shown (one reader's video
+    // position is not to be shared between threads).
+    m_exportThread = std::thread([this, source = m_reader->openedPath(), videoPath, from, to] {
+        drivers::RecordingReader reader;
+        QString error;
+        bool reencoded = false;
+        const bool ok = reader.open(source, &error) && reader.exportClip(videoPath, from, to, &error, &reencoded);
+        const QString message = !ok ? error
+                              : reencoded ? tr("Clip written (re-encoded to MJPG: the codec cannot be cut without decoding): %1").arg(videoPath)
+                                          : tr("Clip written (re-muxed, not re-encoded): %1").arg(videoPath);
+        QMetaObject::invokeMethod(
+            this,
+            [this, ok, message] {
+                m_exporting = false;
+                m_exportClipButton->setEnabled(true);
+                m_problems->setText(ok ? message : tr("Clip not written: %1").arg(message));
+                emit clipExported(ok, message);
+            },
+            Qt::QueuedConnection);
+    });
+    return true;
 }
 
 bool ReviewWindow::exportCsv(const QString &path, QString *error)

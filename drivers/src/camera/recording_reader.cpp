@@ -357,6 +357,7 @@ bool RecordingReader::open(const QString &path, QString *error)
     m_frameNs.clear();
     m_frames = 0;
     m_integrity = Integrity::Ok;
+    m_openedPath = path;
     QStringList videos;
     const QFileInfo info(path);
     if (info.isDir()) {

@@ -147,6 +147,8 @@ public:
     double fps() const { return m_parts.empty() ? 0.0 : m_parts.front().fps; }
     QString sessionName() const { return m_session; } ///< "rec-yyyyMMdd-HHmmss"
     QString directory() const { return m_dir; }
+    /// The path open() was given (a second reader of the same recording opens it again).
+    QString openedPath() const { return m_openedPath; }
     Integrity integrity() const { return m_integrity; }
     /// Every problem found so far, in plain words (open(), scan(), loadEvents()).
     QStringList problems() const { return m_problems; }
@@ -200,7 +202,7 @@ private:
     bool addPart(const QString &video, QString *error);
     void checkIntegrity();
 
-    QString m_dir, m_session;
+    QString m_dir, m_session, m_openedPath;
     std::vector<RecordingPart> m_parts;
     std::int64_t m_frames = 0;
     Integrity m_integrity = Integrity::Ok;

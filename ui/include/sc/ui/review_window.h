@@ -20,6 +20,7 @@
 class QComboBox;
 class QLabel;
 class QLineSeries;
+class QPushButton;
 class QChartView;
 class QToolButton;
 class QValueAxis;
@@ -115,7 +116,11 @@ public:
     void setRange(std::int64_t from, std::int64_t to); ///< export range, inclusive
     std::pair<std::int64_t, std::int64_t> range() const { return {m_rangeFrom, m_rangeTo}; }
 
-    bool exportClip(const QString &videoPath, QString *error = nullptr, bool *reencoded = nullptr);
+    /// Exports the range as a clip in the background, with a reader of its own, so the window
+    /// keeps playing and seeking meanwhile; clipExported() says how it went. False (nothing
+    /// started) while an export runs. Closing the window waits for it.
+    bool startClipExport(const QString &videoPath);
+    bool exporting() const { return m_exporting; }
     bool exportCsv(const QString &path, QString *error = nullptr);
     /// The current frame at its own size with the overlay, as PNG.
     bool saveSnapshot(const QString &path, QString *error = nullptr);
@@ -123,6 +128,8 @@ public:
 signals:
     void positionChanged(std::int64_t frame);
     void scanFinished();
+    /// A clip export ended: \a message is the clip's path and how it was written, or why not.
+    void clipExported(bool ok, const QString &message);
 
 protected:
     void keyPressEvent(class QKeyEvent *event) override;
@@ -143,6 +150,9 @@ private:
     bool m_scanned = false;
     std::atomic<bool> m_cancel{false};
     std::thread m_scanThread;
+    std::thread m_exportThread;
+    bool m_exporting = false;
+    QPushButton *m_exportClipButton = nullptr;
 
     std::int64_t m_position = -1;
     std::int64_t m_rangeFrom = 0, m_rangeTo = 0;
