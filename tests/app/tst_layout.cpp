@@ -17,6 +17,7 @@
 #include "sc/ui/controls_panel.h"
 #include "sc/ui/main_window.h"
 #include "sc/ui/page_navigator.h"
+#include "sc/ui/status_panel.h"
 #include "sc/ui/review_window.h"
 #include "sc/ui/technician/calibration_page.h"
 #include "sc/ui/technician/pin_pages.h"
@@ -233,6 +234,14 @@ private slots:
         QTRY_COMPARE_WITH_TIMEOUT(m_system->loop()->latest().state, core::SystemState::Enabled, 5000);
         m_system->plcSimulator()->setFault(drivers::PlcSimFault::DriveFault, 1, true);
         QTRY_COMPARE_WITH_TIMEOUT(m_system->loop()->latest().state, core::SystemState::Fault, 5000);
+        // What clears it is said once: the fault text ends with it, no second "To clear" line.
+        const QString hint = m_system->loop()->latest().clearHint;
+        QVERIFY(!hint.isEmpty());
+        QTest::qWait(300); // the panel's next refresh
+        int said = 0;
+        for (const QLabel *l : m_console->status()->findChildren<QLabel *>())
+            said += l->isVisible() && l->text().contains(hint.toHtmlEscaped()) ? 1 : 0;
+        QCOMPARE(said, 1);
         check(QStringLiteral("surgeon-fault"));
         m_system->plcSimulator()->setFault(drivers::PlcSimFault::DriveFault, 1, false);
         QTRY_VERIFY_WITH_TIMEOUT((m_system->loop()->request(core::Request::ResetFault, QStringLiteral("test")),

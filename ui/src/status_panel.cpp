@@ -237,8 +237,10 @@ void StatusPanel::updateSnapshot(const drivers::ControlSnapshot &s)
                                                          : tr("REMOTE (DDS) granted — click to take back"))
                                       : tr("Remote: off — click to hand control to DDS"));
     m_remote->setStyleSheet(s.remoteGranted ? QStringLiteral("background: #ff6f00; color: #0b1014; font-weight: bold;") : QString());
-    m_hint->setText(s.clearHint.isEmpty() ? QString() : tr("To clear: %1").arg(s.clearHint.toHtmlEscaped()));
-    m_hint->setVisible(!s.clearHint.isEmpty());
+    // What clears the fault, once: most fault texts end with it already.
+    const bool hint = !s.clearHint.isEmpty() && !s.faultText.contains(s.clearHint);
+    m_hint->setText(hint ? tr("To clear: %1").arg(s.clearHint.toHtmlEscaped()) : QString());
+    m_hint->setVisible(hint);
     m_fault->setVisible(!m_fault->text().isEmpty());
 
     const drivers::LinkView *views[] = {&s.plc, &s.pico, &s.inputLink, &s.camera};
