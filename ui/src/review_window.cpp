@@ -347,16 +347,16 @@ ReviewWindow::ReviewWindow(std::unique_ptr<drivers::RecordingReader> reader, QSt
         auto *b = new QPushButton(text, this);
         connect(b, &QPushButton::clicked, this, fn);
         exports->addWidget(b);
+        return b;
     };
     textButton(tr("Range start"), [this] { setRange(m_position, std::max(m_position, m_rangeTo)); });
     textButton(tr("Range end"), [this] { setRange(std::min(m_rangeFrom, m_position), m_position); });
-    textButton(tr("Export clip…"), [this] {
+    m_exportClipButton = textButton(tr("Export clip…"), [this] {
         const QString path = QFileDialog::getSaveFileName(this, tr("Export clip"), m_reader->directory() + QStringLiteral("/clip.mkv"),
                                                           tr("Matroska video (*.mkv)"));
         if (!path.isEmpty())
             startClipExport(path);
     });
-    m_exportClipButton = qobject_cast<QPushButton *>(exports->itemAt(exports->count() - 1)->widget());
     textButton(tr("Export CSV…"), [this] {
         const QString path = QFileDialog::getSaveFileName(this, tr("Export telemetry"), m_reader->directory() + QStringLiteral("/telemetry.csv"),
                                                           tr("CSV (*.csv)"));
