@@ -39,8 +39,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <initializer_list>
 #include <numbers>
 #include <thread>
+#include <utility>
 
 namespace sc::app {
 
@@ -56,6 +58,9 @@ constexpr const char *kMotion = "Motion";
 constexpr std::size_t kRttReads = 200;  ///< status reads per set (plc.rtt)
 constexpr std::size_t kRttSets = 3;     ///< sets measured at most when one is over the limit
 constexpr double kRttLimitMs = 5.0;     ///< p99 round trip limit
+constexpr double kPicoRttLimitMs = 20.0;      ///< pico.rtt: max round trip of a set
+constexpr double kEStopLimitMs = 50.0;        ///< estop.latency: worst of a set of 5
+constexpr double kPicoWatchdogLimitMs = 310.0; ///< pico.watchdog: 250 ms + 60 ms
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
@@ -90,6 +95,27 @@ qint64 freeBytes(QString path)
     if (path.isEmpty() || ::statvfs(path.toLocal8Bit().constData(), &st) != 0)
         return -1;
     return static_cast<qint64>(st.f_bavail) * static_cast<qint64>(st.f_frsize);
+}
+
+S stateOf(const drivers::ControlLoop &loop) { return loop.latest().state; }
+
+bool waitState(const drivers::ControlLoop &loop, std::initializer_list<S> states, std::chrono::milliseconds timeout)
+{
+    return pollUntil([&] { const S s = stateOf(loop); return std::find(states.begin(), states.end(), s) != states.end(); }, timeout);
+}
+
+/// Brings the loop back to Connected with the drives off (after an E-stop or a fault).
+bool recover(drivers::ControlLoop &loop)
+{
+    const QString origin = QStringLiteral("self-test");
+    const S s = stateOf(loop);
+    if (s == S::EStop)
+        loop.request(core::Request::ResetEStop, origin);
+    else if (s == S::Fault)
+        loop.request(core::Request::ResetFault, origin);
+    else if (s != S::Connected && s != S::Disconnected)
+        loop.request(core::Request::Disable, origin);
+    return waitState(loop, {S::Connected}, 3s);
 }
 
 QString jointName(int j) { return QStringLiteral("q%1").arg(j + 1); }
@@ -323,32 +349,93 @@ int SelfTest::run(const std::atomic<bool> *cancel)
     return rc;
 }
 
+bool SelfTest::timedCheck(const QString &id, const std::function<TimedSet()> &measure, const QString &passSuffix)
+{
+    std::vector<TimedSet> sets;
+    do {
+        sets.push_back(measure());
+    } while (!sets.back().within && !sets.back().final && sets.size() < static_cast<std::size_t>(kTimedSets));
+    const TimedSet &last = sets.back();
+    QJsonObject values = last.values;
+    QJsonArray all;
+    for (const TimedSet &s : sets) {
+        QJsonObject v = s.values;
+        v.insert(QStringLiteral("figure"), s.figure);
+        v.insert(QStringLiteral("within_limit"), s.within);
+        all.append(v);
+    }
+    values.insert(QStringLiteral("sets"), all);
+    QString figure = last.figure;
+    if (sets.size() > 1) {
+        QStringList earlier;
+        for (std::size_t i = 0; i + 1 < sets.size(); ++i)
+            earlier << QStringLiteral("set %1: %2").arg(i + 1).arg(sets[i].summary.isEmpty() ? sets[i].figure : sets[i].summary);
+        figure += QStringLiteral(" (set %1 of %2; %3)").arg(sets.size()).arg(kTimedSets).arg(earlier.join(QStringLiteral("; ")));
+    }
+    if (last.within) {
+        pass(id, figure + passSuffix, values);
+        return true;
+    }
+    const QString why = last.final || sets.size() == 1 ? last.failure : QStringLiteral("%1 in %2 sets").arg(last.failure).arg(sets.size());
+    fail(id, figure, why, values);
+    return false;
+}
+
 int SelfTest::runChecks(const std::atomic<bool> *cancel)
 {
-    drivers::ControlLoop *loop = m_system.loop();
-    drivers::PlcClient *plc = m_system.plc();
-    drivers::PicoClient *pico = m_system.pico();
-    const drivers::Config &cfg = m_system.config();
-    const bool wrist = cfg.robot.activeTool == core::ToolKind::Instrument;
-    const QString origin = QStringLiteral("self-test");
     auto cancelled = [&] { return cancel && cancel->load(); };
-    auto state = [&] { return loop->latest().state; };
-    auto waitState = [&](std::initializer_list<S> states, std::chrono::milliseconds timeout) {
-        return pollUntil([&] { const S s = state(); return std::find(states.begin(), states.end(), s) != states.end(); }, timeout);
-    };
-    // Brings the loop back to Connected with the drives off (after an E-stop or a fault).
-    auto recover = [&]() -> bool {
-        const S s = state();
-        if (s == S::EStop)
-            loop->request(core::Request::ResetEStop, origin);
-        else if (s == S::Fault)
-            loop->request(core::Request::ResetFault, origin);
-        else if (s != S::Connected && s != S::Disconnected)
-            loop->request(core::Request::Disable, origin);
-        return waitState({S::Connected}, 3s);
-    };
+    if (!checkPlcConnect())
+        return 2;
+    checkPlcVersion();
+    checkPlcTiming();
+    checkPico();
+    checkCamera();
+    checkInput();
+    checkRecordingSpace();
+    if (cancelled())
+        return 2;
 
-    // ---------------------------------------------------------------- links and devices
+    drivers::ControlLoop *loop = m_system.loop();
+    if (!recover(*loop) && stateOf(*loop) != S::Connected) {
+        m_abort = QStringLiteral("the console is not CONNECTED (%1): the safety checks need the drives off")
+                      .arg(QString::fromLatin1(core::describe(stateOf(*loop))));
+        for (const char *id : {"estop.latency", "plc.watchdog", "pico.watchdog", "limits.soft"})
+            skip(QLatin1String(id), m_abort);
+    } else {
+        checkEStop();
+        recover(*loop);
+        checkPlcWatchdog();
+        recover(*loop);
+        checkPicoWatchdog();
+        checkSoftLimits();
+        recover(*loop);
+    }
+    if (cancelled())
+        return 2;
+
+    if (!m_options.allowMotion) {
+        for (const char *id : {"limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
+            skip(QLatin1String(id), QStringLiteral("motion not allowed (--allow-motion, or the operator's confirmation)"));
+    } else if (checkHome()) {
+        plcSoftLimitProbe();
+        for (int j = 0; j < 3 && !cancelled(); ++j)
+            if (!checkAxisMove(j))
+                break;
+        for (const char *id : {"motion.q1", "motion.q2", "motion.q3"})
+            if (check(QLatin1String(id)).verdict == CheckVerdict::Pending || check(QLatin1String(id)).verdict == CheckVerdict::Running)
+                skip(QLatin1String(id), QStringLiteral("an earlier motion check stopped the robot"));
+    }
+
+    bool failed = false;
+    for (const SelfTestCheck &c : checks())
+        failed |= c.verdict == CheckVerdict::Failed;
+    return failed ? 1 : 0;
+}
+
+bool SelfTest::checkPlcConnect()
+{
+    drivers::PlcClient *plc = m_system.plc();
+    const drivers::Config &cfg = m_system.config();
     begin(QStringLiteral("plc.connect"));
     const auto t0 = Clock::now();
     const bool connected = plc->waitForSnapshot([](const drivers::PlcSnapshot &s) {
@@ -358,18 +445,26 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
         fail(QStringLiteral("plc.connect"), drivers::describe(s.link),
              QStringLiteral("no PLC link within 10 s%1").arg(s.linkReason.isEmpty() ? QString() : QStringLiteral(": ") + s.linkReason));
         m_abort = QStringLiteral("no PLC link: nothing else can be checked");
-        return 2;
+        return false;
     }
     pass(QStringLiteral("plc.connect"), QStringLiteral("connected to %1 in %2").arg(cfg.plc.endpoint.toString(), ms(msSince(t0), 0)));
+    return true;
+}
 
+void SelfTest::checkPlcVersion()
+{
     begin(QStringLiteral("plc.version"));
-    const drivers::PlcSnapshot first = plc->latest();
+    const drivers::PlcSnapshot first = m_system.plc()->latest();
     if (first.icdVersion == 1)
         pass(QStringLiteral("plc.version"), QStringLiteral("ICD_VERSION %1").arg(first.icdVersion), {{QStringLiteral("icd_version"), first.icdVersion}});
     else
         fail(QStringLiteral("plc.version"), QStringLiteral("ICD_VERSION %1").arg(first.icdVersion),
              QStringLiteral("the console reads ICD version 1 only"), {{QStringLiteral("icd_version"), first.icdVersion}});
+}
 
+void SelfTest::checkPlcTiming()
+{
+    drivers::PlcClient *plc = m_system.plc();
     begin(QStringLiteral("plc.rtt"));
     begin(QStringLiteral("plc.clock"));
     // The round trips of these reads only: the client's own statistics window (1024 reads)
@@ -409,116 +504,137 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
         rs.p99 = core::percentile(rtts, 0.99);
         return rs;
     };
-    auto setFigure = [](const ReadSet &rs) {
-        return QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed").arg(ms(rs.p50, 2), ms(rs.p99, 2)).arg(rs.reads).arg(rs.errors);
-    };
-    auto setValues = [](const ReadSet &rs) {
-        return QJsonObject{{QStringLiteral("reads"), static_cast<double>(rs.reads)}, {QStringLiteral("p50_ms"), rs.p50},
-                           {QStringLiteral("p99_ms"), rs.p99}, {QStringLiteral("worst_ms"), rs.worst},
-                           {QStringLiteral("reads_over_limit"), static_cast<double>(rs.over)},
-                           {QStringLiteral("errors"), static_cast<double>(rs.errors)}};
-    };
     // A p99 over 200 reads is the second-worst read: one stall of the console's own host (a
     // virtual machine's CPU taken away for 5–11 ms was measured on the CI machines, with a
-    // SCHED_FIFO thread and nothing else running) can put two reads over the limit. A set over
-    // the limit is measured again, up to kRttSets sets; the check passes on the first set under
-    // the limit and the report keeps every set. A failed read fails at once: that is the link.
-    std::vector<ReadSet> sets;
-    while (true) {
-        sets.push_back(readSet());
-        const ReadSet &rs = sets.back();
-        if (!rs.complete || rs.errors != 0 || rs.p99 < kRttLimitMs || sets.size() >= kRttSets)
-            break;
-    }
-    const ReadSet &last = sets.back();
-    QJsonArray setArray;
-    for (const ReadSet &rs : sets)
-        setArray.append(setValues(rs));
-    QJsonObject rttValues = setValues(last);
-    rttValues.insert(QStringLiteral("sets"), setArray);
-    QString rttFigure = setFigure(last);
-    if (sets.size() > 1) {
-        QStringList earlier;
-        for (std::size_t i = 0; i + 1 < sets.size(); ++i)
-            earlier << QStringLiteral("set %1: p99 %2, %3 of %4 reads ≥ %5 ms")
-                           .arg(i + 1).arg(ms(sets[i].p99, 2)).arg(sets[i].over).arg(sets[i].reads).arg(kRttLimitMs, 0, 'f', 0);
-        rttFigure += QStringLiteral(" (set %1 of %2; %3)").arg(sets.size()).arg(kRttSets).arg(earlier.join(QStringLiteral("; ")));
-    }
-    if (!last.complete)
-        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("200 reads did not complete within 20 s"), rttValues);
-    else if (last.errors != 0)
-        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("reads failed"), rttValues);
-    else if (last.p99 >= kRttLimitMs)
-        fail(QStringLiteral("plc.rtt"), rttFigure, QStringLiteral("p99 round trip ≥ 5 ms in %1 sets of 200 reads").arg(sets.size()), rttValues);
-    else
-        pass(QStringLiteral("plc.rtt"), rttFigure, rttValues);
-    const double wallMs = sets.front().wallMs, plcMs = sets.front().plcMs;
-    const QString clockFigure = QStringLiteral("PLC_TIME_MS +%1 ms in %2 ms").arg(plcMs, 0, 'f', 0).arg(wallMs, 0, 'f', 0);
-    const QJsonObject clockValues{{QStringLiteral("plc_ms"), plcMs}, {QStringLiteral("wall_ms"), wallMs}};
-    if (wallMs > 0 && std::abs(plcMs - wallMs) <= 0.2 * wallMs)
-        pass(QStringLiteral("plc.clock"), clockFigure, clockValues);
-    else
-        fail(QStringLiteral("plc.clock"), clockFigure, QStringLiteral("the PLC clock does not follow the wall clock"), clockValues);
+    // SCHED_FIFO thread and nothing else running) can put two reads over the limit. A failed
+    // read fails at once: that is the link.
+    std::vector<ReadSet> readSets;
+    timedCheck(QStringLiteral("plc.rtt"), [&] {
+        readSets.push_back(readSet());
+        const ReadSet &rs = readSets.back();
+        TimedSet t;
+        t.figure = QStringLiteral("p50 %1, p99 %2 over %3 reads, %4 failed").arg(ms(rs.p50, 2), ms(rs.p99, 2)).arg(rs.reads).arg(rs.errors);
+        t.summary = QStringLiteral("p99 %1, %2 of %3 reads ≥ %4 ms").arg(ms(rs.p99, 2)).arg(rs.over).arg(rs.reads).arg(kRttLimitMs, 0, 'f', 0);
+        t.values = QJsonObject{{QStringLiteral("reads"), static_cast<double>(rs.reads)}, {QStringLiteral("p50_ms"), rs.p50},
+                               {QStringLiteral("p99_ms"), rs.p99}, {QStringLiteral("worst_ms"), rs.worst},
+                               {QStringLiteral("reads_over_limit"), static_cast<double>(rs.over)},
+                               {QStringLiteral("errors"), static_cast<double>(rs.errors)}};
+        t.within = rs.complete && rs.errors == 0 && rs.p99 < kRttLimitMs;
+        t.final = !rs.complete || rs.errors != 0;
+        t.failure = !rs.complete    ? QStringLiteral("200 reads did not complete within 20 s")
+                    : rs.errors != 0 ? QStringLiteral("reads failed")
+                                     : QStringLiteral("p99 round trip ≥ 5 ms");
+        return t;
+    });
+    // The PLC clock over the same sets of reads (and more sets of its own when it is off: a stall
+    // of the console during a set lengthens the wall time the PLC's clock is compared with).
+    std::size_t clockSet = 0;
+    timedCheck(QStringLiteral("plc.clock"), [&] {
+        const ReadSet rs = clockSet < readSets.size() ? readSets[clockSet] : readSet();
+        ++clockSet;
+        TimedSet t;
+        t.figure = QStringLiteral("PLC_TIME_MS +%1 ms in %2 ms").arg(rs.plcMs, 0, 'f', 0).arg(rs.wallMs, 0, 'f', 0);
+        t.values = QJsonObject{{QStringLiteral("plc_ms"), rs.plcMs}, {QStringLiteral("wall_ms"), rs.wallMs}};
+        t.within = rs.wallMs > 0 && std::abs(rs.plcMs - rs.wallMs) <= 0.2 * rs.wallMs;
+        t.failure = QStringLiteral("the PLC clock does not follow the wall clock");
+        return t;
+    });
+}
 
-    if (!wrist) {
+void SelfTest::checkPico()
+{
+    drivers::PicoClient *pico = m_system.pico();
+    if (m_system.config().robot.activeTool != core::ToolKind::Instrument) {
         for (const char *id : {"pico.hello", "pico.rtt", "pico.telemetry"})
             skip(QLatin1String(id), QStringLiteral("endoscope profile: no instrument wrist"));
-    } else {
-        begin(QStringLiteral("pico.hello"));
-        const auto h0 = Clock::now();
-        const bool hello = pollUntil([&] { return pico->latest().authenticated; }, 5s);
-        const drivers::PicoSnapshot ps = pico->latest();
-        if (!hello) {
-            fail(QStringLiteral("pico.hello"), QString::fromLatin1(drivers::toString(ps.linkState)),
-                 QStringLiteral("no HELLO within 5 s (%1)").arg(QString::fromLatin1(drivers::toString(ps.linkReason))));
-            skip(QStringLiteral("pico.rtt"), QStringLiteral("no Pico session"));
-            skip(QStringLiteral("pico.telemetry"), QStringLiteral("no Pico session"));
-        } else {
-            pass(QStringLiteral("pico.hello"), QStringLiteral("%1 %2 in %3").arg(ps.firmwareName, ps.firmwareVersion, ms(msSince(h0), 0)));
-            begin(QStringLiteral("pico.rtt"));
-            begin(QStringLiteral("pico.telemetry"));
-            // Over the next second: the client pings at ≥ 20 Hz; STAT arrives at 50 Hz.
-            const std::uint64_t sent0 = ps.stats.commandsOk;
-            std::this_thread::sleep_for(1200ms);
-            const drivers::PicoSnapshot p2 = pico->latest();
-            const double answered = static_cast<double>(p2.stats.commandsOk - sent0);
-            const QJsonObject rtt{{QStringLiteral("max_ms"), p2.stats.rttMaxMs}, {QStringLiteral("mean_ms"), p2.stats.rttMeanMs},
-                                  {QStringLiteral("commands"), answered}};
-            const QString rttText = QStringLiteral("max %1, mean %2 over %3 commands").arg(ms(p2.stats.rttMaxMs, 2), ms(p2.stats.rttMeanMs, 2)).arg(answered);
-            if (answered >= 20 && p2.stats.rttMaxMs < 20.0)
-                pass(QStringLiteral("pico.rtt"), rttText, rtt);
-            else
-                fail(QStringLiteral("pico.rtt"), rttText, answered < 20 ? QStringLiteral("too few answers") : QStringLiteral("round trip ≥ 20 ms"), rtt);
-            const double hz = p2.stats.telemetryHz;
-            const QString hzText = QStringLiteral("%1 Hz").arg(hz, 0, 'f', 1);
-            if (hz >= 45.0 && hz <= 55.0)
-                pass(QStringLiteral("pico.telemetry"), hzText, {{QStringLiteral("hz"), hz}});
-            else
-                fail(QStringLiteral("pico.telemetry"), hzText, QStringLiteral("STAT rate outside 45..55 Hz"), {{QStringLiteral("hz"), hz}});
-        }
+        return;
     }
+    begin(QStringLiteral("pico.hello"));
+    const auto h0 = Clock::now();
+    const bool hello = pollUntil([&] { return pico->latest().authenticated; }, 5s);
+    const drivers::PicoSnapshot ps = pico->latest();
+    if (!hello) {
+        fail(QStringLiteral("pico.hello"), QString::fromLatin1(drivers::toString(ps.linkState)),
+             QStringLiteral("no HELLO within 5 s (%1)").arg(QString::fromLatin1(drivers::toString(ps.linkReason))));
+        skip(QStringLiteral("pico.rtt"), QStringLiteral("no Pico session"));
+        skip(QStringLiteral("pico.telemetry"), QStringLiteral("no Pico session"));
+        return;
+    }
+    pass(QStringLiteral("pico.hello"), QStringLiteral("%1 %2 in %3").arg(ps.firmwareName, ps.firmwareVersion, ms(msSince(h0), 0)));
+    begin(QStringLiteral("pico.rtt"));
+    begin(QStringLiteral("pico.telemetry"));
+    // A set: the commands answered over 1.2 s (the client pings at ≥ 20 Hz), each one's round
+    // trip from the client's ring of recent round trips — the max of this set, not of the session.
+    double telemetryHz = -1.0; // the STAT rate at the end of the last RTT set, for the first telemetry set
+    timedCheck(QStringLiteral("pico.rtt"), [&] {
+        const drivers::PicoLinkStats s0 = pico->latest().stats;
+        std::this_thread::sleep_for(1200ms);
+        const drivers::PicoLinkStats s1 = pico->latest().stats;
+        telemetryHz = s1.telemetryHz;
+        const std::uint64_t answered = s1.rttCount - s0.rttCount;
+        const std::uint64_t inRing = std::min<std::uint64_t>(answered, drivers::PicoLinkStats::kRecentRtts);
+        double worst = answered > inRing ? s1.rttMaxMs : 0.0, sum = 0.0;
+        std::size_t over = 0;
+        for (std::uint64_t n = s1.rttCount - inRing + 1; n <= s1.rttCount; ++n) {
+            const double rtt = s1.rttRecentMs[(n - 1) % drivers::PicoLinkStats::kRecentRtts];
+            worst = std::max(worst, rtt);
+            sum += rtt;
+            over += rtt >= kPicoRttLimitMs ? 1 : 0;
+        }
+        const double mean = inRing > 0 ? sum / static_cast<double>(inRing) : 0.0;
+        TimedSet t;
+        t.figure = QStringLiteral("max %1, mean %2 over %3 commands").arg(ms(worst, 2), ms(mean, 2)).arg(answered);
+        t.summary = QStringLiteral("max %1, %2 of %3 commands ≥ %4 ms").arg(ms(worst, 2)).arg(over).arg(answered).arg(kPicoRttLimitMs, 0, 'f', 0);
+        t.values = QJsonObject{{QStringLiteral("max_ms"), worst}, {QStringLiteral("mean_ms"), mean},
+                               {QStringLiteral("commands"), static_cast<double>(answered)},
+                               {QStringLiteral("commands_over_limit"), static_cast<double>(over)}};
+        t.within = answered >= 20 && worst < kPicoRttLimitMs;
+        t.final = answered == 0;
+        t.failure = answered < 20 ? QStringLiteral("too few answers") : QStringLiteral("round trip ≥ 20 ms");
+        return t;
+    });
+    timedCheck(QStringLiteral("pico.telemetry"), [&] {
+        if (telemetryHz < 0.0) { // a later set: a second of STATs of its own
+            std::this_thread::sleep_for(1050ms);
+            telemetryHz = pico->latest().stats.telemetryHz;
+        }
+        const double hz = std::exchange(telemetryHz, -1.0);
+        TimedSet t;
+        t.figure = QStringLiteral("%1 Hz").arg(hz, 0, 'f', 1);
+        t.values = QJsonObject{{QStringLiteral("hz"), hz}};
+        t.within = hz >= 45.0 && hz <= 55.0;
+        t.failure = QStringLiteral("STAT rate outside 45..55 Hz");
+        return t;
+    });
+}
 
-    // Camera: rate and change over 2 s.
+void SelfTest::checkCamera()
+{
+    const drivers::Config &cfg = m_system.config();
     begin(QStringLiteral("camera.rate"));
     begin(QStringLiteral("camera.changes"));
     drivers::CameraSource *camera = m_system.camera();
-    const drivers::CameraFramePtr f0 = camera->latestFrame();
-    const std::int64_t frames0 = camera->stats().framesCaptured;
-    const auto c0 = Clock::now();
-    std::this_thread::sleep_for(2s);
-    const double camS = msSince(c0) / 1000.0;
-    const std::int64_t frames = camera->stats().framesCaptured - frames0;
-    const drivers::CameraFramePtr f1 = camera->latestFrame();
-    const double fps = static_cast<double>(frames) / camS;
-    const QString fpsText = QStringLiteral("%1 frames/s (%2 frames in %3 s)").arg(fps, 0, 'f', 1).arg(frames).arg(camS, 0, 'f', 2);
-    const QJsonObject fpsValues{{QStringLiteral("fps"), fps}, {QStringLiteral("nominal_fps"), cfg.camera.fps}};
-    if (std::abs(fps - cfg.camera.fps) <= 0.1 * cfg.camera.fps)
-        pass(QStringLiteral("camera.rate"), fpsText, fpsValues);
-    else
-        fail(QStringLiteral("camera.rate"), fpsText,
-             frames == 0 ? QStringLiteral("no frame arrived (%1)").arg(camera->stateReason().isEmpty() ? drivers::CameraSource::stateName(camera->state()) : camera->stateReason())
-                         : QStringLiteral("rate outside ±10 % of %1 frames/s").arg(cfg.camera.fps),
-             fpsValues);
+    drivers::CameraFramePtr f0, f1;
+    timedCheck(QStringLiteral("camera.rate"), [&] {
+        f0 = camera->latestFrame();
+        const std::int64_t frames0 = camera->stats().framesCaptured;
+        const auto c0 = Clock::now();
+        std::this_thread::sleep_for(2s);
+        const double camS = msSince(c0) / 1000.0;
+        const std::int64_t frames = camera->stats().framesCaptured - frames0;
+        f1 = camera->latestFrame();
+        const double fps = static_cast<double>(frames) / camS;
+        TimedSet t;
+        t.figure = QStringLiteral("%1 frames/s (%2 frames in %3 s)").arg(fps, 0, 'f', 1).arg(frames).arg(camS, 0, 'f', 2);
+        t.summary = QStringLiteral("%1 frames/s").arg(fps, 0, 'f', 1);
+        t.values = QJsonObject{{QStringLiteral("fps"), fps}, {QStringLiteral("nominal_fps"), cfg.camera.fps}};
+        t.within = std::abs(fps - cfg.camera.fps) <= 0.1 * cfg.camera.fps;
+        t.failure = frames == 0 ? QStringLiteral("no frame arrived (%1)")
+                                      .arg(camera->stateReason().isEmpty() ? drivers::CameraSource::stateName(camera->state()) : camera->stateReason())
+                                : QStringLiteral("rate outside ±10 % of %1 frames/s").arg(cfg.camera.fps);
+        return t;
+    });
+    // The picture of the last set: a frozen one never changes, whatever the rate.
     const bool changed = f0 && f1 && f0->index != f1->index && f0->image.size == f1->image.size
                          && cv::norm(f0->image, f1->image, cv::NORM_L1) > 0.0;
     if (changed)
@@ -526,7 +642,11 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
     else
         fail(QStringLiteral("camera.changes"), !f1 ? QStringLiteral("no picture") : QStringLiteral("frame %1 = frame %2").arg(f1->index).arg(f0 ? f0->index : -1),
              QStringLiteral("the picture does not change: frozen video must never be shown as live"));
+}
 
+void SelfTest::checkInput()
+{
+    const drivers::Config &cfg = m_system.config();
     // 3D mouse at rest: the device itself, or the scripted input a test plays instead.
     begin(QStringLiteral("input.rest"));
     drivers::InputSource *input = nullptr;
@@ -590,286 +710,327 @@ int SelfTest::runChecks(const std::atomic<bool> *cancel)
     }
     if (check(QStringLiteral("input.clutch")).verdict == CheckVerdict::Pending)
         skip(QStringLiteral("input.clutch"), m_options.interactive ? QStringLiteral("no 3D mouse") : QStringLiteral("needs an operator at the console (GUI)"));
+}
 
+void SelfTest::checkRecordingSpace()
+{
+    const drivers::Config &cfg = m_system.config();
     // Recording: the bit rate measured by recording 2 s of this camera with this codec.
     begin(QStringLiteral("recording.space"));
-    {
-        drivers::RecordingSettings probeSettings = cfg.recording;
-        // A fresh directory each run, removed afterwards: a probe left by an earlier run in the
-        // same OUTDIR must not count (it tripled the measured rate once).
-        QTemporaryDir probeDir(QDir(m_options.outputDir).filePath(QStringLiteral("recording-probe-XXXXXX")));
-        probeSettings.directory = probeDir.path();
-        probeSettings.minFreeBytes = 1;
-        drivers::Recorder probe(probeSettings);
-        probe.attach(camera);
-        qint64 bytes = 0;
-        if (!probeDir.isValid()) {
-            fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"),
-                 QStringLiteral("cannot create a probe directory in %1: %2").arg(m_options.outputDir, probeDir.errorString()));
-        } else if (!probe.start()) {
-            fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"), probe.errorString());
-        } else {
-            std::this_thread::sleep_for(2s);
-            probe.stop();
-            for (QDirIterator it(probeSettings.directory, QDir::Files, QDirIterator::Subdirectories); it.hasNext();)
-                bytes += QFileInfo(it.next()).size();
-            const double rate = static_cast<double>(bytes) / 2.0; // bytes/s
-            const double needed = rate * 60.0 * cfg.recording.caseMinutes + static_cast<double>(cfg.recording.minFreeBytes);
-            const qint64 free = freeBytes(cfg.recording.directory);
-            const QString text = QStringLiteral("%1 MB free; %2 min at %3 MB/s need %4 MB")
-                                     .arg(free / 1.0e6, 0, 'f', 0).arg(cfg.recording.caseMinutes).arg(rate / 1.0e6, 0, 'f', 2).arg(needed / 1.0e6, 0, 'f', 0);
-            const QJsonObject values{{QStringLiteral("free_bytes"), static_cast<double>(free)}, {QStringLiteral("bytes_per_s"), rate},
-                                     {QStringLiteral("needed_bytes"), needed}, {QStringLiteral("minutes"), cfg.recording.caseMinutes}};
-            if (free < 0)
-                fail(QStringLiteral("recording.space"), text, QStringLiteral("free space of %1 unknown (statvfs failed)").arg(cfg.recording.directory), values);
-            else if (bytes == 0)
-                fail(QStringLiteral("recording.space"), text, QStringLiteral("the probe recording wrote nothing"), values);
-            else if (static_cast<double>(free) < needed)
-                fail(QStringLiteral("recording.space"), text, QStringLiteral("not enough free space in %1").arg(cfg.recording.directory), values);
-            else
-                pass(QStringLiteral("recording.space"), text, values);
-        }
+    drivers::RecordingSettings probeSettings = cfg.recording;
+    // A fresh directory each run, removed afterwards: a probe left by an earlier run in the
+    // same OUTDIR must not count (it tripled the measured rate once).
+    QTemporaryDir probeDir(QDir(m_options.outputDir).filePath(QStringLiteral("recording-probe-XXXXXX")));
+    probeSettings.directory = probeDir.path();
+    probeSettings.minFreeBytes = 1;
+    drivers::Recorder probe(probeSettings);
+    probe.attach(m_system.camera());
+    qint64 bytes = 0;
+    if (!probeDir.isValid()) {
+        fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"),
+             QStringLiteral("cannot create a probe directory in %1: %2").arg(m_options.outputDir, probeDir.errorString()));
+        return;
     }
-    if (cancelled())
-        return 2;
+    if (!probe.start()) {
+        fail(QStringLiteral("recording.space"), QStringLiteral("no probe recording"), probe.errorString());
+        return;
+    }
+    std::this_thread::sleep_for(2s);
+    probe.stop();
+    for (QDirIterator it(probeSettings.directory, QDir::Files, QDirIterator::Subdirectories); it.hasNext();)
+        bytes += QFileInfo(it.next()).size();
+    const double rate = static_cast<double>(bytes) / 2.0; // bytes/s
+    const double needed = rate * 60.0 * cfg.recording.caseMinutes + static_cast<double>(cfg.recording.minFreeBytes);
+    const qint64 free = freeBytes(cfg.recording.directory);
+    const QString text = QStringLiteral("%1 MB free; %2 min at %3 MB/s need %4 MB")
+                             .arg(free / 1.0e6, 0, 'f', 0).arg(cfg.recording.caseMinutes).arg(rate / 1.0e6, 0, 'f', 2).arg(needed / 1.0e6, 0, 'f', 0);
+    const QJsonObject values{{QStringLiteral("free_bytes"), static_cast<double>(free)}, {QStringLiteral("bytes_per_s"), rate},
+                             {QStringLiteral("needed_bytes"), needed}, {QStringLiteral("minutes"), cfg.recording.caseMinutes}};
+    if (free < 0)
+        fail(QStringLiteral("recording.space"), text, QStringLiteral("free space of %1 unknown (statvfs failed)").arg(cfg.recording.directory), values);
+    else if (bytes == 0)
+        fail(QStringLiteral("recording.space"), text, QStringLiteral("the probe recording wrote nothing"), values);
+    else if (static_cast<double>(free) < needed)
+        fail(QStringLiteral("recording.space"), text, QStringLiteral("not enough free space in %1").arg(cfg.recording.directory), values);
+    else
+        pass(QStringLiteral("recording.space"), text, values);
+}
 
-    // ---------------------------------------------------------------- safety chain
-    if (!recover() && state() != S::Connected) {
-        m_abort = QStringLiteral("the console is not CONNECTED (%1): the safety checks need the drives off").arg(QString::fromLatin1(core::describe(state())));
-        for (const char *id : {"estop.latency", "plc.watchdog", "pico.watchdog", "limits.soft"})
-            skip(QLatin1String(id), m_abort);
-    } else {
-        begin(QStringLiteral("estop.latency"));
+void SelfTest::checkEStop()
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    drivers::PlcClient *plc = m_system.plc();
+    const QString origin = QStringLiteral("self-test");
+    begin(QStringLiteral("estop.latency"));
+    // A set: five E-stops, each timed from the request to the PLC's ESTOP, each reset. A
+    // problem of the chain (no ESTOP, no latch, no reset, drives on) fails at once.
+    timedCheck(QStringLiteral("estop.latency"), [&] {
         std::vector<double> latencies;
-        QString estopProblem;
-        for (int i = 0; i < 5 && estopProblem.isEmpty(); ++i) {
+        QString problem;
+        for (int i = 0; i < 5 && problem.isEmpty(); ++i) {
             const auto e0 = Clock::now();
             loop->emergencyStop(origin);
             if (!plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.estop; }, 1s)) {
-                estopProblem = QStringLiteral("try %1: the PLC did not report ESTOP within 1 s").arg(i + 1);
+                problem = QStringLiteral("try %1: the PLC did not report ESTOP within 1 s").arg(i + 1);
                 break;
             }
             latencies.push_back(msSince(e0));
-            if (!waitState({S::EStop}, 1s))
-                estopProblem = QStringLiteral("try %1: the console did not latch E-STOP").arg(i + 1);
+            if (!waitState(*loop, {S::EStop}, 1s))
+                problem = QStringLiteral("try %1: the console did not latch E-STOP").arg(i + 1);
             loop->request(core::Request::ResetEStop, origin);
-            if (!waitState({S::Connected}, 3s) || !plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.estop && !s.fault; }, 2s))
-                estopProblem = QStringLiteral("try %1: the reset did not clear the E-stop").arg(i + 1);
+            if (!waitState(*loop, {S::Connected}, 3s) || !plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.estop && !s.fault; }, 2s))
+                problem = QStringLiteral("try %1: the reset did not clear the E-stop").arg(i + 1);
             else if (plc->latest().enabled)
-                estopProblem = QStringLiteral("try %1: the drives are powered after the reset").arg(i + 1);
+                problem = QStringLiteral("try %1: the drives are powered after the reset").arg(i + 1);
         }
         const double worst = latencies.empty() ? 0.0 : *std::max_element(latencies.begin(), latencies.end());
         QJsonArray all;
         for (double l : latencies)
             all.append(l);
-        const QString text = QStringLiteral("worst %1 of %2 tries").arg(ms(worst, 1)).arg(latencies.size());
-        if (!estopProblem.isEmpty())
-            fail(QStringLiteral("estop.latency"), text, estopProblem, {{QStringLiteral("latencies_ms"), all}});
-        else if (worst >= 50.0)
-            fail(QStringLiteral("estop.latency"), text, QStringLiteral("E-stop latency ≥ 50 ms"), {{QStringLiteral("latencies_ms"), all}});
-        else
-            pass(QStringLiteral("estop.latency"), text, {{QStringLiteral("latencies_ms"), all}, {QStringLiteral("worst_ms"), worst}});
-        recover();
+        TimedSet t;
+        t.figure = QStringLiteral("worst %1 of %2 tries").arg(ms(worst, 1)).arg(latencies.size());
+        t.summary = QStringLiteral("worst %1").arg(ms(worst, 1));
+        t.values = QJsonObject{{QStringLiteral("latencies_ms"), all}, {QStringLiteral("worst_ms"), worst}};
+        t.within = problem.isEmpty() && worst < kEStopLimitMs;
+        t.final = !problem.isEmpty();
+        t.failure = !problem.isEmpty() ? problem : QStringLiteral("E-stop latency ≥ 50 ms");
+        if (!t.within && !t.final)
+            recover(*loop);
+        return t;
+    });
+}
 
-        // PLC watchdog: drives on, no motion, heartbeat withheld.
-        begin(QStringLiteral("plc.watchdog"));
+void SelfTest::checkPlcWatchdog()
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    drivers::PlcClient *plc = m_system.plc();
+    const drivers::Config &cfg = m_system.config();
+    const QString origin = QStringLiteral("self-test");
+    // PLC watchdog: drives on, no motion, heartbeat withheld. A set: one trip and its reset.
+    begin(QStringLiteral("plc.watchdog"));
+    const int limitMs = cfg.plc.watchdogMs + 100;
+    timedCheck(QStringLiteral("plc.watchdog"), [&] {
+        TimedSet t;
+        t.final = true;
         loop->request(core::Request::Enable, origin);
-        if (!waitState({S::Enabled, S::Ready}, 5s)) {
-            fail(QStringLiteral("plc.watchdog"), QString::fromLatin1(core::describe(state())), QStringLiteral("the drives did not come on within 5 s"));
-        } else {
-            const auto w0 = Clock::now();
-            plc->holdHeartbeat(true);
-            const int limitMs = cfg.plc.watchdogMs + 100;
-            const bool tripped = plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.watchdog; }, std::chrono::milliseconds(limitMs + 1000));
-            const double latency = msSince(w0);
-            plc->holdHeartbeat(false);
-            const QJsonObject values{{QStringLiteral("latency_ms"), latency}, {QStringLiteral("watchdog_ms"), cfg.plc.watchdogMs}};
-            if (!tripped) {
-                fail(QStringLiteral("plc.watchdog"), QStringLiteral("no WATCHDOG after %1").arg(ms(latency, 0)),
-                     QStringLiteral("the PLC kept the drives on with the heartbeat stopped"), values);
-            } else {
-                // The supervisor sees the fault; RESET with the heartbeat back must not re-power.
-                waitState({S::Fault}, 1s);
-                loop->request(core::Request::ResetFault, origin);
-                const bool cleared = waitState({S::Connected}, 3s) && plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.fault && !s.watchdog; }, 2s);
-                const bool powered = plc->latest().enabled;
-                const QString text = QStringLiteral("WATCHDOG after %1").arg(ms(latency, 0));
-                if (latency > limitMs)
-                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("later than WATCHDOG_MS + 100 ms = %1 ms").arg(limitMs), values);
-                else if (!cleared)
-                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("RESET did not clear the watchdog fault"), values);
-                else if (powered)
-                    fail(QStringLiteral("plc.watchdog"), text, QStringLiteral("RESET re-powered the drives"), values);
-                else
-                    pass(QStringLiteral("plc.watchdog"), text + QStringLiteral("; reset, drives off"), values);
-            }
+        if (!waitState(*loop, {S::Enabled, S::Ready}, 5s)) {
+            t.figure = QString::fromLatin1(core::describe(stateOf(*loop)));
+            t.failure = QStringLiteral("the drives did not come on within 5 s");
+            return t;
         }
-        recover();
-
-        if (!wrist) {
-            skip(QStringLiteral("pico.watchdog"), QStringLiteral("endoscope profile: no instrument wrist"));
-        } else if (!pico->latest().authenticated) {
-            skip(QStringLiteral("pico.watchdog"), QStringLiteral("no Pico session"));
-        } else {
-            begin(QStringLiteral("pico.watchdog"));
-            loop->request(core::Request::Enable, origin);
-            const bool on = waitState({S::Enabled, S::Ready}, 5s) && pollUntil([&] { return pico->latest().flags.enabled; }, 2s);
-            if (!on) {
-                fail(QStringLiteral("pico.watchdog"), QStringLiteral("not enabled"), QStringLiteral("the instrument motors did not come on"));
-            } else {
-                const auto p0 = Clock::now();
-                pico->holdKeepAlive(std::chrono::milliseconds(drivers::PicoClient::kMaxKeepAliveHoldMs));
-                const bool tripped = pollUntil([&] { return pico->latest().flags.watchdog; }, 500ms);
-                const double latency = msSince(p0);
-                pico->holdKeepAlive(0ms);
-                const QJsonObject values{{QStringLiteral("latency_ms"), latency}};
-                if (!tripped)
-                    fail(QStringLiteral("pico.watchdog"), QStringLiteral("no watchdog after %1").arg(ms(latency, 0)),
-                         QStringLiteral("the Pico kept its motors on with the console silent"), values);
-                else if (latency > 310.0)
-                    fail(QStringLiteral("pico.watchdog"), QStringLiteral("watchdog after %1").arg(ms(latency, 0)), QStringLiteral("later than 310 ms"), values);
-                else
-                    pass(QStringLiteral("pico.watchdog"), QStringLiteral("watchdog after %1").arg(ms(latency, 0)), values);
-            }
-            recover();
+        const auto w0 = Clock::now();
+        plc->holdHeartbeat(true);
+        const bool tripped = plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return s.watchdog; }, std::chrono::milliseconds(limitMs + 1000));
+        const double latency = msSince(w0);
+        plc->holdHeartbeat(false);
+        t.values = QJsonObject{{QStringLiteral("latency_ms"), latency}, {QStringLiteral("watchdog_ms"), cfg.plc.watchdogMs}};
+        if (!tripped) {
+            t.figure = QStringLiteral("no WATCHDOG after %1").arg(ms(latency, 0));
+            t.failure = QStringLiteral("the PLC kept the drives on with the heartbeat stopped");
+            return t;
         }
+        // The supervisor sees the fault; RESET with the heartbeat back must not re-power.
+        waitState(*loop, {S::Fault}, 1s);
+        loop->request(core::Request::ResetFault, origin);
+        const bool cleared = waitState(*loop, {S::Connected}, 3s) && plc->waitForSnapshot([](const drivers::PlcSnapshot &s) { return !s.fault && !s.watchdog; }, 2s);
+        const bool powered = plc->latest().enabled;
+        t.figure = QStringLiteral("WATCHDOG after %1").arg(ms(latency, 0));
+        if (!cleared) {
+            t.failure = QStringLiteral("RESET did not clear the watchdog fault");
+        } else if (powered) {
+            t.failure = QStringLiteral("RESET re-powered the drives");
+        } else {
+            t.final = false; // the latency is the console's clock: measured again when over
+            t.within = latency <= limitMs;
+            t.failure = QStringLiteral("later than WATCHDOG_MS + 100 ms = %1 ms").arg(limitMs);
+            if (!t.within)
+                recover(*loop);
+        }
+        return t;
+    }, QStringLiteral("; reset, drives off"));
+}
 
-        // Soft limits: a target just outside each end is refused before anything is sent.
-        begin(QStringLiteral("limits.soft"));
-        {
-            const drivers::ControlSnapshot s = loop->latest();
-            const std::uint32_t wireBefore = s.lastMoveWireId;
-            QStringList accepted;
-            int refused = 0;
-            for (int j = 0; j < 3; ++j) {
-                const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
-                const double step = j == 0 ? 0.2 * std::numbers::pi / 180.0 : 0.001;
-                for (double target : {lim.softMin - step, lim.softMax + step}) {
-                    drivers::MoveRequest m;
-                    m.target = s.measuredQ;
-                    m.target[j] = target;
-                    m.mask = static_cast<std::uint8_t>(1u << j);
-                    QString why;
-                    if (loop->requestMove(m, &why, origin) == 0)
-                        ++refused;
-                    else
-                        accepted << QStringLiteral("%1 = %2%3").arg(jointName(j)).arg(target * displayScale(j), 0, 'f', 2).arg(displayUnit(j));
-                }
-            }
-            std::this_thread::sleep_for(50ms);
-            const bool nothingSent = loop->latest().lastMoveWireId == wireBefore;
-            const QString text = QStringLiteral("%1 of 6 refused").arg(refused);
-            if (!accepted.isEmpty() || !nothingSent)
-                fail(QStringLiteral("limits.soft"), text, QStringLiteral("accepted outside the soft limits: %1").arg(accepted.join(QStringLiteral(", "))),
-                     {{QStringLiteral("refused"), refused}});
+void SelfTest::checkPicoWatchdog()
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    drivers::PicoClient *pico = m_system.pico();
+    const QString origin = QStringLiteral("self-test");
+    if (m_system.config().robot.activeTool != core::ToolKind::Instrument) {
+        skip(QStringLiteral("pico.watchdog"), QStringLiteral("endoscope profile: no instrument wrist"));
+        return;
+    }
+    if (!pico->latest().authenticated) {
+        skip(QStringLiteral("pico.watchdog"), QStringLiteral("no Pico session"));
+        return;
+    }
+    begin(QStringLiteral("pico.watchdog"));
+    // A set: instrument enabled, the client's PINGs withheld, one trip; then drives off.
+    timedCheck(QStringLiteral("pico.watchdog"), [&] {
+        TimedSet t;
+        t.final = true;
+        loop->request(core::Request::Enable, origin);
+        const bool on = waitState(*loop, {S::Enabled, S::Ready}, 5s) && pollUntil([&] { return pico->latest().flags.enabled; }, 2s);
+        if (!on) {
+            t.figure = QStringLiteral("not enabled");
+            t.failure = QStringLiteral("the instrument motors did not come on");
+            recover(*loop);
+            return t;
+        }
+        const auto p0 = Clock::now();
+        pico->holdKeepAlive(std::chrono::milliseconds(drivers::PicoClient::kMaxKeepAliveHoldMs));
+        const bool tripped = pollUntil([&] { return pico->latest().flags.watchdog; }, 500ms);
+        const double latency = msSince(p0);
+        pico->holdKeepAlive(0ms);
+        t.values = QJsonObject{{QStringLiteral("latency_ms"), latency}};
+        if (!tripped) {
+            t.figure = QStringLiteral("no watchdog after %1").arg(ms(latency, 0));
+            t.failure = QStringLiteral("the Pico kept its motors on with the console silent");
+        } else {
+            t.figure = QStringLiteral("watchdog after %1").arg(ms(latency, 0));
+            t.final = false; // the console's clock: measured again when over
+            t.within = latency <= kPicoWatchdogLimitMs;
+            t.failure = QStringLiteral("later than 310 ms");
+        }
+        recover(*loop);
+        return t;
+    });
+}
+
+void SelfTest::checkSoftLimits()
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    const drivers::Config &cfg = m_system.config();
+    const QString origin = QStringLiteral("self-test");
+    // Soft limits: a target just outside each end is refused before anything is sent.
+    begin(QStringLiteral("limits.soft"));
+    const drivers::ControlSnapshot s = loop->latest();
+    const std::uint32_t wireBefore = s.lastMoveWireId;
+    QStringList accepted;
+    int refused = 0;
+    for (int j = 0; j < 3; ++j) {
+        const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
+        const double step = j == 0 ? 0.2 * std::numbers::pi / 180.0 : 0.001;
+        for (double target : {lim.softMin - step, lim.softMax + step}) {
+            drivers::MoveRequest m;
+            m.target = s.measuredQ;
+            m.target[j] = target;
+            m.mask = static_cast<std::uint8_t>(1u << j);
+            QString why;
+            if (loop->requestMove(m, &why, origin) == 0)
+                ++refused;
             else
-                pass(QStringLiteral("limits.soft"), text + QStringLiteral(", nothing sent"), {{QStringLiteral("refused"), refused}});
-            recover();
+                accepted << QStringLiteral("%1 = %2%3").arg(jointName(j)).arg(target * displayScale(j), 0, 'f', 2).arg(displayUnit(j));
         }
     }
-    if (cancelled())
-        return 2;
+    std::this_thread::sleep_for(50ms);
+    const bool nothingSent = loop->latest().lastMoveWireId == wireBefore;
+    const QString text = QStringLiteral("%1 of 6 refused").arg(refused);
+    if (!accepted.isEmpty() || !nothingSent)
+        fail(QStringLiteral("limits.soft"), text, QStringLiteral("accepted outside the soft limits: %1").arg(accepted.join(QStringLiteral(", "))),
+             {{QStringLiteral("refused"), refused}});
+    else
+        pass(QStringLiteral("limits.soft"), text + QStringLiteral(", nothing sent"), {{QStringLiteral("refused"), refused}});
+}
 
-    // ---------------------------------------------------------------- motion
-    if (!m_options.allowMotion) {
-        for (const char *id : {"limits.plc", "motion.home", "motion.q1", "motion.q2", "motion.q3"})
-            skip(QLatin1String(id), QStringLiteral("motion not allowed (--allow-motion, or the operator's confirmation)"));
-    } else {
-        begin(QStringLiteral("motion.home"));
-        loop->request(core::Request::Enable, origin);
-        bool ready = waitState({S::Enabled, S::Ready}, 5s);
-        const auto h0 = Clock::now();
-        if (ready && state() == S::Enabled) {
-            loop->requestHome(0, origin); // every axis, and the wrist of an instrument
-            ready = waitState({S::Homing}, 3s) && waitState({S::Ready}, 180s);
-        }
-        if (!ready || state() != S::Ready) {
-            fail(QStringLiteral("motion.home"), QString::fromLatin1(core::describe(state())), QStringLiteral("the robot did not reach READY"));
-            for (const char *id : {"limits.plc", "motion.q1", "motion.q2", "motion.q3"})
-                skip(QLatin1String(id), QStringLiteral("not homed"));
-        } else {
-            pass(QStringLiteral("motion.home"), QStringLiteral("READY after %1").arg(ms(msSince(h0), 0)));
-            plcSoftLimitProbe();
-            for (int j = 0; j < 3 && !cancelled(); ++j) {
-                const QString id = QStringLiteral("motion.q%1").arg(j + 1);
-                begin(id);
-                waitState({S::Ready}, 5s);
-                const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
-                const double amount = j == 0 ? std::numbers::pi / 180.0 : 0.002;
-                const Eigen::Vector3d start = loop->latest().measuredQ;
-                // ± around where the axis is, inside the soft limits.
-                const double there = start[j] + amount <= lim.softMax ? start[j] + amount : start[j] - amount;
-                double worstFe = 0.0, worstDuration = 0.0, plannedDuration = 0.0;
-                QString problem;
-                for (double target : {there, start[j]}) {
-                    core::AxisProfile profile;
-                    const core::AxisLimits al{lim.maxVelocity, lim.maxAcceleration, lim.maxJerk};
-                    core::AxisProfile::plan(loop->latest().measuredQ[j], target, al, core::ProfileKind::Trapezoidal, profile);
-                    drivers::MoveRequest m;
-                    m.target = loop->latest().measuredQ;
-                    m.target[j] = target;
-                    m.mask = static_cast<std::uint8_t>(1u << j);
-                    m.profile = core::ProfileKind::Trapezoidal;
-                    QString why;
-                    const std::uint32_t rid = loop->requestMove(m, &why, origin);
-                    if (rid == 0) {
-                        problem = QStringLiteral("move refused: %1").arg(why);
-                        break;
-                    }
-                    const auto m0 = Clock::now();
-                    bool moving = false;
-                    while (msSince(m0) < 10000.0) {
-                        const drivers::ControlSnapshot s = loop->latest();
-                        if (s.state == S::Fault || s.state == S::EStop) {
-                            problem = QStringLiteral("stopped by the supervisor: %1").arg(s.faultText);
-                            break;
-                        }
-                        moving |= s.state == S::Moving;
-                        if (!moving && msSince(m0) > 2000.0) {
-                            problem = QStringLiteral("the move did not start (state %1%2)")
-                                          .arg(QString::fromLatin1(core::describe(s.state)),
-                                               s.lastRefusal.isEmpty() ? QString() : QStringLiteral(": ") + s.lastRefusal);
-                            break;
-                        }
-                        worstFe = std::max(worstFe, std::abs(s.setpointQ[j] - s.measuredQ[j]));
-                        if (moving && s.state == S::Ready && s.lastMoveRequestId == rid)
-                            break;
-                        std::this_thread::sleep_for(2ms);
-                    }
-                    if (!problem.isEmpty())
-                        break;
-                    const double measured = msSince(m0) / 1000.0;
-                    worstDuration = std::max(worstDuration, measured - profile.duration());
-                    plannedDuration = std::max(plannedDuration, profile.duration());
-                    if (std::abs(measured - profile.duration()) > 0.02 * profile.duration() + 0.050)
-                        problem = QStringLiteral("took %1 s, planned %2 s").arg(measured, 0, 'f', 3).arg(profile.duration(), 0, 'f', 3);
-                }
-                const double allowance = lim.maxFollowingError / 2.0;
-                const QString text = QStringLiteral("following error %1%2 (limit %3%2), duration +%4 ms over %5 s planned")
-                                         .arg(worstFe * displayScale(j), 0, 'f', 4).arg(displayUnit(j))
-                                         .arg(allowance * displayScale(j), 0, 'f', 4).arg(worstDuration * 1000.0, 0, 'f', 0)
-                                         .arg(plannedDuration, 0, 'f', 3);
-                const QJsonObject values{{QStringLiteral("following_error"), worstFe}, {QStringLiteral("allowance"), allowance},
-                                         {QStringLiteral("duration_excess_s"), worstDuration}, {QStringLiteral("planned_s"), plannedDuration}};
-                if (!problem.isEmpty())
-                    fail(id, text, problem, values);
-                else if (worstFe > allowance)
-                    fail(id, text, QStringLiteral("following error beyond half the allowance"), values);
-                else
-                    pass(id, text, values);
-                if (state() != S::Ready)
-                    break;
+bool SelfTest::checkHome()
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    const QString origin = QStringLiteral("self-test");
+    begin(QStringLiteral("motion.home"));
+    loop->request(core::Request::Enable, origin);
+    bool ready = waitState(*loop, {S::Enabled, S::Ready}, 5s);
+    const auto h0 = Clock::now();
+    if (ready && stateOf(*loop) == S::Enabled) {
+        loop->requestHome(0, origin); // every axis, and the wrist of an instrument
+        ready = waitState(*loop, {S::Homing}, 3s) && waitState(*loop, {S::Ready}, 180s);
+    }
+    if (!ready || stateOf(*loop) != S::Ready) {
+        fail(QStringLiteral("motion.home"), QString::fromLatin1(core::describe(stateOf(*loop))), QStringLiteral("the robot did not reach READY"));
+        for (const char *id : {"limits.plc", "motion.q1", "motion.q2", "motion.q3"})
+            skip(QLatin1String(id), QStringLiteral("not homed"));
+        return false;
+    }
+    pass(QStringLiteral("motion.home"), QStringLiteral("READY after %1").arg(ms(msSince(h0), 0)));
+    return true;
+}
+
+bool SelfTest::checkAxisMove(int j)
+{
+    drivers::ControlLoop *loop = m_system.loop();
+    const drivers::Config &cfg = m_system.config();
+    const QString origin = QStringLiteral("self-test");
+    const QString id = QStringLiteral("motion.q%1").arg(j + 1);
+    begin(id);
+    const core::JointLimits &lim = cfg.robot.joints[static_cast<std::size_t>(j)];
+    const double allowance = lim.maxFollowingError / 2.0;
+    // A set: the axis out and back. The duration is timed by the console's clock (measured again
+    // when over); the following error is the PLC's own figure and a stopped or refused move is
+    // the robot's: those fail at once.
+    timedCheck(id, [&] {
+        waitState(*loop, {S::Ready}, 5s);
+        const double amount = j == 0 ? std::numbers::pi / 180.0 : 0.002;
+        const Eigen::Vector3d start = loop->latest().measuredQ;
+        // ± around where the axis is, inside the soft limits.
+        const double there = start[j] + amount <= lim.softMax ? start[j] + amount : start[j] - amount;
+        double worstFe = 0.0, worstDuration = 0.0, plannedDuration = 0.0;
+        QString problem, late;
+        for (double target : {there, start[j]}) {
+            core::AxisProfile profile;
+            const core::AxisLimits al{lim.maxVelocity, lim.maxAcceleration, lim.maxJerk};
+            core::AxisProfile::plan(loop->latest().measuredQ[j], target, al, core::ProfileKind::Trapezoidal, profile);
+            drivers::MoveRequest m;
+            m.target = loop->latest().measuredQ;
+            m.target[j] = target;
+            m.mask = static_cast<std::uint8_t>(1u << j);
+            m.profile = core::ProfileKind::Trapezoidal;
+            QString why;
+            const std::uint32_t rid = loop->requestMove(m, &why, origin);
+            if (rid == 0) {
+                problem = QStringLiteral("move refused: %1").arg(why);
+                break;
             }
-            for (const char *id : {"motion.q1", "motion.q2", "motion.q3"})
-                if (check(QLatin1String(id)).verdict == CheckVerdict::Pending || check(QLatin1String(id)).verdict == CheckVerdict::Running)
-                    skip(QLatin1String(id), QStringLiteral("an earlier motion check stopped the robot"));
+            const auto m0 = Clock::now();
+            bool moving = false;
+            while (msSince(m0) < 10000.0) {
+                const drivers::ControlSnapshot s = loop->latest();
+                if (s.state == S::Fault || s.state == S::EStop) {
+                    problem = QStringLiteral("stopped by the supervisor: %1").arg(s.faultText);
+                    break;
+                }
+                moving |= s.state == S::Moving;
+                if (!moving && msSince(m0) > 2000.0) {
+                    problem = QStringLiteral("the move did not start (state %1%2)")
+                                  .arg(QString::fromLatin1(core::describe(s.state)),
+                                       s.lastRefusal.isEmpty() ? QString() : QStringLiteral(": ") + s.lastRefusal);
+                    break;
+                }
+                worstFe = std::max(worstFe, std::abs(s.setpointQ[j] - s.measuredQ[j]));
+                if (moving && s.state == S::Ready && s.lastMoveRequestId == rid)
+                    break;
+                std::this_thread::sleep_for(2ms);
+            }
+            if (!problem.isEmpty())
+                break;
+            const double measured = msSince(m0) / 1000.0;
+            worstDuration = std::max(worstDuration, measured - profile.duration());
+            plannedDuration = std::max(plannedDuration, profile.duration());
+            if (std::abs(measured - profile.duration()) > 0.02 * profile.duration() + 0.050 && late.isEmpty())
+                late = QStringLiteral("took %1 s, planned %2 s").arg(measured, 0, 'f', 3).arg(profile.duration(), 0, 'f', 3);
         }
-    }
-
-    bool failed = false;
-    for (const SelfTestCheck &c : checks())
-        failed |= c.verdict == CheckVerdict::Failed;
-    return failed ? 1 : 0;
+        TimedSet t;
+        t.figure = QStringLiteral("following error %1%2 (limit %3%2), duration +%4 ms over %5 s planned")
+                       .arg(worstFe * displayScale(j), 0, 'f', 4).arg(displayUnit(j))
+                       .arg(allowance * displayScale(j), 0, 'f', 4).arg(worstDuration * 1000.0, 0, 'f', 0)
+                       .arg(plannedDuration, 0, 'f', 3);
+        t.summary = late.isEmpty() ? t.figure : late;
+        t.values = QJsonObject{{QStringLiteral("following_error"), worstFe}, {QStringLiteral("allowance"), allowance},
+                               {QStringLiteral("duration_excess_s"), worstDuration}, {QStringLiteral("planned_s"), plannedDuration}};
+        t.final = !problem.isEmpty() || worstFe > allowance;
+        t.within = !t.final && late.isEmpty();
+        t.failure = !problem.isEmpty() ? problem : worstFe > allowance ? QStringLiteral("following error beyond half the allowance") : late;
+        return t;
+    });
+    return stateOf(*loop) == S::Ready;
 }
 
 void SelfTest::plcSoftLimitProbe()
@@ -1167,6 +1328,7 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
             return 2;
         }
     }
+    bool stallDuringPicoRtt = false;
     if (const QString defect = qEnvironmentVariable("SURGEON_SIM_DEFECT"); !defect.isEmpty()) {
         if (!options.simulate) {
             err << "self-test: SURGEON_SIM_DEFECT needs --simulate" << Qt::endl;
@@ -1184,6 +1346,10 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
             system.camera()->simulateStall(std::chrono::minutes(10));
         else if (defect == QLatin1String("pico-no-watchdog"))
             system.picoSimulator()->setWatchdogEnabled(false);
+        else if (defect == QLatin1String("slow-pico"))
+            system.picoSimulator()->setAnswerDelay(25);
+        else if (defect == QLatin1String("stall-during-pico-rtt"))
+            stallDuringPicoRtt = true; // a sound robot, one stall of this computer: below
         else {
             err << "self-test: unknown SURGEON_SIM_DEFECT '" << defect << "'" << Qt::endl;
             return 2;
@@ -1194,6 +1360,10 @@ int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &con
     o.allowMotion = options.allowMotion;
     std::mutex outMutex;
     SelfTest test(system, o, [&](const SelfTestCheck &c) {
+        // The simulated Pico's thread loses its CPU for 40 ms once, with a command waiting, as
+        // when this computer stalls: one set of pico.rtt sees it, the next does not.
+        if (stallDuringPicoRtt && c.id == QLatin1String("pico.rtt") && c.verdict == CheckVerdict::Running)
+            system.picoSimulator()->stallOnce(40);
         if (c.verdict == CheckVerdict::Running || c.verdict == CheckVerdict::Pending)
             return;
         std::lock_guard lock(outMutex);

@@ -74,7 +74,36 @@ public:
 
 private:
     struct Impl;
+    /// One measurement of a timed check. A timed check judges a figure the console's own clock
+    /// takes part in, so one stall of the console's computer can fail one set while a slow link
+    /// or device fails every set (docs/self-test.md, "Timed checks are measured in sets").
+    struct TimedSet {
+        bool within = false; ///< the set meets the check's limit
+        bool final = false;  ///< a failure no other set can change (no answer, a failed read): measure no more
+        QString figure;      ///< what the set measured, in words with units
+        QString summary;     ///< the set in a few words, for the figure of a later set ("" = figure)
+        QString failure;     ///< why the set does not meet the limit
+        QJsonObject values;  ///< the set's figures as numbers
+    };
+    static constexpr int kTimedSets = 3; ///< sets measured at most
+    /// Measures \a id with \a measure until a set meets the limit, a set fails for good, or
+    /// kTimedSets sets were measured; the verdict is the last set's, the figure names the sets
+    /// before it, the values keep every set ("sets"). True when it passed.
+    bool timedCheck(const QString &id, const std::function<TimedSet()> &measure, const QString &passSuffix = {});
     int runChecks(const std::atomic<bool> *cancel);
+    bool checkPlcConnect(); ///< false: no link, nothing else can be checked
+    void checkPlcVersion();
+    void checkPlcTiming();  ///< plc.rtt, plc.clock
+    void checkPico();       ///< pico.hello, pico.rtt, pico.telemetry
+    void checkCamera();     ///< camera.rate, camera.changes
+    void checkInput();      ///< input.rest, input.clutch
+    void checkRecordingSpace();
+    void checkEStop();
+    void checkPlcWatchdog();
+    void checkPicoWatchdog();
+    void checkSoftLimits();
+    bool checkHome();          ///< false: not READY, the moves are skipped
+    bool checkAxisMove(int j); ///< motion.q<j+1>; false: the robot is not READY afterwards
     void plcSoftLimitProbe();
     bool writeReport(QString *error);
     SelfTestCheck &check(const QString &id);
@@ -131,8 +160,9 @@ private:
 /// starts the console headless, runs the self-test, prints a line per check on \a out.
 /// Test hooks (environment): SURGEON_SELF_TEST_INPUT=FILE plays a 3D-mouse script (docs/input.md)
 /// during the input checks; with --simulate, SURGEON_SIM_DEFECT=no-watchdog|no-soft-limits|
-/// no-soft-min|slow-plc|frozen-camera|pico-no-watchdog gives the simulated robot the defect a
-/// check must catch.
+/// no-soft-min|slow-plc|frozen-camera|pico-no-watchdog|slow-pico gives the simulated robot the
+/// defect a check must catch, and stall-during-pico-rtt a sound robot whose simulated Pico thread
+/// stalls once for 40 ms during pico.rtt (a stall of this computer, which the check must pass).
 int runSelfTestCommand(const ConsoleOptions &options, const drivers::Config &config, QTextStream &out,
                        QTextStream &err);
 

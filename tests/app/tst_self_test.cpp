@@ -165,6 +165,7 @@ private slots:
         QTest::newRow("PLC soft limit not enforced") << "no-soft-limits" << false << "" << "limits.plc" << true;
         QTest::newRow("PLC checks SOFT_MAX only") << "no-soft-min" << false << "" << "limits.plc" << true;
         QTest::newRow("slow PLC link") << "slow-plc" << false << "" << "plc.rtt" << false;
+        QTest::newRow("slow Pico link") << "slow-pico" << true << "" << "pico.rtt" << false;
     }
     void eachDefectFailsItsCheck()
     {
@@ -206,6 +207,33 @@ private slots:
             for (const QJsonValue &set : sets)
                 QVERIFY2(set.toObject().value(QStringLiteral("p99_ms")).toDouble() >= 5.0, qPrintable(r.out));
         }
+        if (check == QLatin1String("pico.rtt")) {
+            // A Pico that answers 25 ms late is slow in every set: measured three times, all over.
+            const QJsonArray sets = checkOf(r, check).value(QStringLiteral("values")).toObject().value(QStringLiteral("sets")).toArray();
+            QCOMPARE(sets.size(), 3);
+            for (const QJsonValue &set : sets)
+                QVERIFY2(set.toObject().value(QStringLiteral("max_ms")).toDouble() >= 20.0, qPrintable(r.out));
+        }
+    }
+
+    void aStallOfThisComputerIsMeasuredAgain()
+    {
+        // One 40 ms stall with a command waiting (the simulated Pico's thread loses its CPU, as on
+        // a loaded 2-core machine): the set it falls in is over the limit, the next one is not,
+        // and the check passes naming both sets. A check whose figure is one maximum of the whole
+        // session (before) failed here.
+        QTemporaryDir dir;
+        const Run r = selfTest(dir, {QStringLiteral("--config"), instrumentConfig(dir)},
+                               {{QStringLiteral("SURGEON_SIM_DEFECT"), QStringLiteral("stall-during-pico-rtt")}});
+        QVERIFY2(r.code == 0, qPrintable(r.out + r.err));
+        const QJsonObject c = checkOf(r, QStringLiteral("pico.rtt"));
+        QCOMPARE(c.value(QStringLiteral("verdict")).toString(), QStringLiteral("passed"));
+        const QJsonArray sets = c.value(QStringLiteral("values")).toObject().value(QStringLiteral("sets")).toArray();
+        QVERIFY2(sets.size() == 2, qPrintable(r.out));
+        QVERIFY2(sets[0].toObject().value(QStringLiteral("max_ms")).toDouble() >= 35.0, qPrintable(r.out));
+        QVERIFY2(!sets[0].toObject().value(QStringLiteral("within_limit")).toBool(), qPrintable(r.out));
+        QVERIFY2(sets[1].toObject().value(QStringLiteral("max_ms")).toDouble() < 20.0, qPrintable(r.out));
+        QVERIFY2(r.out.contains(QStringLiteral("[PASSED ] pico.rtt: ")) && r.out.contains(QStringLiteral("(set 2 of 3; set 1: max ")), qPrintable(r.out));
     }
 
     void noPlcCannotRun()

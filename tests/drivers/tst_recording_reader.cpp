@@ -17,6 +17,7 @@
 #include <QFileInfo>
 #include <QProcess>
 #include <QStandardPaths>
+#include <QSet>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -81,6 +82,15 @@ QStringList files(const QString &dir, const QString &pattern)
     QStringList out;
     for (const QString &n : QDir(dir).entryList({pattern}, QDir::Files, QDir::Name))
         out << QDir(dir).filePath(n);
+    return out;
+}
+
+/// The distinct sessions ("rec-yyyyMMdd-HHmmss") of the videos in \a dir.
+QSet<QString> sessionNames(const QString &dir)
+{
+    QSet<QString> out;
+    for (const QString &n : QDir(dir).entryList({QStringLiteral("rec-*.mkv")}, QDir::Files))
+        out.insert(n.left(QStringLiteral("rec-yyyyMMdd-HHmmss").size()));
     return out;
 }
 
@@ -434,8 +444,13 @@ private slots:
             QVERIFY(f.open(QIODevice::WriteOnly));
             f.write(QByteArray(4096, 'x'));
         } else if (path == QLatin1String("TWO")) {
-            copyDir(m_one.dir, dir.path());
-            copyDir(m_split.dir, dir.path());
+            // Two recordings started one after the other in one directory, most often within one
+            // second: the recorder names them apart (not two copies whose names carry the second
+            // they were made in, which were one session whenever that second was the same).
+            Recording first, second;
+            QVERIFY(record(dir.path(), 30, 0, Clock::now(), first));
+            QVERIFY(record(dir.path(), 30, 0, Clock::now(), second));
+            QCOMPARE(sessionNames(dir.path()).size(), 2);
             path = dir.path();
         }
         RecordingReader r;

@@ -398,6 +398,8 @@ void PicoClient::Worker::handleAnswer(std::uint32_t seq, std::optional<pico::Err
         st.rttLastMs = rtt;
         st.rttMaxMs = std::max(st.rttMaxMs, rtt);
         st.rttMeanMs = m_rttSumMs / static_cast<double>(m_rttCount);
+        st.rttRecentMs[(m_rttCount - 1) % PicoLinkStats::kRecentRtts] = rtt;
+        st.rttCount = m_rttCount;
         if (err) {
             ++st.commandsErr;
             ++st.errors;

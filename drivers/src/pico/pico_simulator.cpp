@@ -15,6 +15,8 @@
 #include <cmath>
 #include <deque>
 #include <optional>
+#include <thread>
+#include <utility>
 
 namespace sc::drivers {
 
@@ -76,6 +78,7 @@ public:
     void setWatchdogEnabled(bool on) { m_watchdogEnabled = on; log(QStringLiteral("defect injected: watchdog %1").arg(on ? "on" : "off")); }
     void setRefuseSets(bool on) { m_refuseSets = on; log(QStringLiteral("fault injected: SET answered ERR STATE: %1").arg(on ? "on" : "off")); }
     void setDelay(int ms) { m_answerDelayMs = std::max(0, ms); log(QStringLiteral("answer delay %1 ms").arg(m_answerDelayMs)); }
+    void stallOnce(int ms) { m_stallNextMs = std::clamp(ms, 0, 1000); log(QStringLiteral("fault injected: one %1 ms stall at the next command").arg(m_stallNextMs)); }
     void clearInjections()
     {
         m_overcurrentArmed = {};
@@ -84,6 +87,7 @@ public:
         m_dropAfterMs.reset();
         m_dropAt.reset();
         m_answerDelayMs = 0;
+        m_stallNextMs = 0;
         log(QStringLiteral("injected faults cleared"));
     }
 
@@ -154,6 +158,7 @@ private:
     std::optional<int> m_dropAfterMs;
     std::optional<Clock::time_point> m_dropAt;
     int m_answerDelayMs = 0;
+    int m_stallNextMs = 0;
 
     // Counters
     std::uint64_t m_sessions = 0, m_busyRejected = 0, m_commands = 0, m_statSent = 0, m_statDropped = 0,
@@ -261,6 +266,11 @@ void PicoSimulator::Server::onReadyRead()
         return;
     QPointer<QTcpSocket> session = m_session;
     const QByteArray bytes = session->readAll();
+    if (m_authenticated && m_stallNextMs > 0) {
+        // The host takes this thread's CPU away with a command waiting: nothing runs meanwhile,
+        // neither the answer nor STAT (a sleep of the thread, not a delayed answer).
+        std::this_thread::sleep_for(Ms(std::exchange(m_stallNextMs, 0)));
+    }
     m_splitter.feed(std::string_view(bytes.constData(), static_cast<std::size_t>(bytes.size())));
     const auto now = Clock::now();
     while (auto item = m_splitter.next()) {
@@ -735,6 +745,12 @@ void PicoSimulator::setAnswerDelay(int ms)
 {
     Server *s = m_server;
     QMetaObject::invokeMethod(s, [s, ms] { s->setDelay(ms); }, Qt::QueuedConnection);
+}
+
+void PicoSimulator::stallOnce(int ms)
+{
+    Server *s = m_server;
+    QMetaObject::invokeMethod(s, [s, ms] { s->stallOnce(ms); }, Qt::QueuedConnection);
 }
 
 void PicoSimulator::clearInjections()

@@ -84,6 +84,12 @@ struct PicoLinkStats {
     double rttLastMs = 0.0;       ///< [ms] round trip of the last answered command
     double rttMeanMs = 0.0;       ///< [ms] mean over all answered commands
     double rttMaxMs = 0.0;        ///< [ms]
+    /// The round trips of the last kRecentRtts answered commands, oldest overwritten first:
+    /// answered command n (1-based, n ≤ rttCount) is at rttRecentMs[(n − 1) % kRecentRtts].
+    /// Lets a caller take the round trips of just the commands answered since it last looked.
+    static constexpr std::size_t kRecentRtts = 64;
+    std::array<double, kRecentRtts> rttRecentMs{}; ///< [ms]
+    std::uint64_t rttCount = 0;   ///< answered commands (OK or ERR) since construction
     double telemetryHz = 0.0;     ///< [Hz] STAT lines received over the last second
     std::uint64_t commandsSent = 0;   ///< including PING
     std::uint64_t commandsOk = 0;

@@ -109,6 +109,10 @@ public:
     void setWatchdogEnabled(bool enabled);
     /// Holds every answer for \a ms before sending it (0: answer at once).
     void setAnswerDelay(int ms);
+    /// One stall of the simulator's thread, as when its computer takes the CPU away: at the next
+    /// command of an authenticated session the thread sleeps \a ms (at most 1000) before it reads
+    /// the command, so that command's answer and the STATs meanwhile come \a ms late, once.
+    void stallOnce(int ms);
     /// Removes every injected fault (not the latched Pico faults: DISABLE clears those).
     void clearInjections();
 
