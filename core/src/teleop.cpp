@@ -21,6 +21,21 @@ const char *describeNearLimit(std::uint32_t bits)
     return "";
 }
 
+namespace {
+
+/// Fastest a joint may move towards the limit \a room away [rad | m] this period of \a dt [s]:
+/// its max velocity at the zone edge and beyond, falling linearly to zero at the limit, and never
+/// further than the limit in one period (the last step shortened); never below the floor, so
+/// that a remnant of a joint that does not move never stops the motion. [rad/s | m/s]
+double approachCap(double room, double zone, double maxVelocity, double dt)
+{
+    const double r = std::max(room, 0.0);
+    const double ramp = zone > 0.0 ? maxVelocity * std::min(1.0, r / zone) : (r > 0.0 ? maxVelocity : 0.0);
+    return std::max(kApproachSpeedFloor * maxVelocity, std::min(ramp, r / dt));
+}
+
+} // namespace
+
 TeleopMapper::TeleopMapper(const Kinematics &kinematics, const TeleopParams &params)
     : m_kin(kinematics), m_params(params)
 {
@@ -127,29 +142,29 @@ TeleopOutput TeleopMapper::step(const TeleopInput &input, double dt)
     for (int j = 0; j < 3; ++j)
         if (std::abs(qdot[j]) > p.joints[j].maxVelocity)
             scale = std::min(scale, p.joints[j].maxVelocity / std::abs(qdot[j]));
-    // Slow down smoothly towards a limit the motion approaches: linear ramp to zero at the limit.
+    qdot *= scale;
+    // Near a limit: the whole vector is scaled so that no joint exceeds its approach cap. Each
+    // ratio cap/|q̇_j| is ≥ 1 for a joint that barely moves, so a rounding remnant never slows
+    // the motion, and the factor is continuous in q̇ and in q (docs/kinematics.md).
     double slow = 1.0;
     for (int j = 0; j < 3; ++j) {
-        if (qdot[j] < 0.0)
-            slow = std::min(slow, std::clamp((m_q[j] - lo[j]) / zone[j], 0.0, 1.0));
-        else if (qdot[j] > 0.0)
-            slow = std::min(slow, std::clamp((hi[j] - m_q[j]) / zone[j], 0.0, 1.0));
+        if (qdot[j] == 0.0)
+            continue;
+        const double cap = approachCap(qdot[j] < 0.0 ? m_q[j] - lo[j] : hi[j] - m_q[j], zone[j], p.joints[j].maxVelocity, dt);
+        slow = std::min(slow, cap / std::abs(qdot[j]));
     }
-    qdot *= scale * slow;
+    qdot *= slow;
+    // The cap keeps every joint faster than its floor inside its limits; a slower one (a remnant)
+    // or a rounding at the limit is clamped on its own, by at most the floor × dt.
     Eigen::Vector3d next = m_q + qdot * dt;
-    // Never leave the limits: the last step into a limit is shortened, never clamped sideways.
-    double shorten = 1.0;
     for (int j = 0; j < 3; ++j) {
-        if (next[j] < lo[j] && qdot[j] < 0.0)
-            shorten = std::min(shorten, std::max(0.0, (m_q[j] - lo[j]) / (-qdot[j] * dt)));
-        if (next[j] > hi[j] && qdot[j] > 0.0)
-            shorten = std::min(shorten, std::max(0.0, (hi[j] - m_q[j]) / (qdot[j] * dt)));
+        const double c = std::clamp(next[j], std::min(lo[j], m_q[j]), std::max(hi[j], m_q[j]));
+        if (c != next[j]) {
+            next[j] = c;
+            qdot[j] = (c - m_q[j]) / dt;
+        }
     }
-    qdot *= shorten;
-    next = m_q + qdot * dt;
-    for (int j = 0; j < 3; ++j)
-        next[j] = std::clamp(next[j], std::min(lo[j], m_q[j]), std::max(hi[j], m_q[j]));
-    out.slowdown = slow * shorten;
+    out.slowdown = slow;
     out.jointVelocity = qdot;
     out.tipVelocity = m_kin.jacobian(m_q) * qdot;
     out.targetQ = next;

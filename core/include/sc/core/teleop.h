@@ -15,6 +15,11 @@
 
 namespace sc::core {
 
+/// Smallest approach-speed cap near a limit, as a fraction of the joint's max velocity. A joint
+/// moving towards its limit more slowly than this (a rounding remnant) never slows the motion;
+/// the per-joint clamp keeps it inside (it moves at most this × max velocity × dt sideways).
+inline constexpr double kApproachSpeedFloor = 1e-6;
+
 struct TeleopParams {
     double motionScale = 0.2;          ///< 0.05..1.0
     double fullDeflectionSpeed = 0.25; ///< tip speed at full deflection and scale 1 [m/s]
@@ -48,7 +53,7 @@ struct TeleopOutput {
     Eigen::Vector3d tipVelocity = Eigen::Vector3d::Zero();   ///< applied tip velocity, base frame [m/s]
     WristPose wrist;                  ///< wrist targets
     std::uint32_t nearLimits = 0;     ///< NearLimit bits
-    double slowdown = 1.0;            ///< factor applied for the near limits, 0..1
+    double slowdown = 1.0;            ///< factor the approach caps applied to q̇ (after the velocity limits), 0..1; 1: no limit slowed the motion
     bool moving = false;
 };
 
@@ -58,7 +63,12 @@ public:
 
     /// Starts from where the robot is (commanded joint setpoints and wrist pose).
     void engage(const Eigen::Vector3d &q, const WristPose &wrist);
-    /// One control period of \a dt seconds.
+    /// One control period of \a dt seconds. q̇ = J⁻¹ v is scaled as a whole, first to the
+    /// velocity limits, then by f = min_j min(1, cap_j / |q̇_j|), where cap_j is the approach
+    /// cap of the limit joint j's velocity approaches: max velocity × min(1, room / zone), at most
+    /// room / dt, at least kApproachSpeedFloor × max velocity (docs/kinematics.md, Teleoperation).
+    /// f is continuous in the hand and in q; the targets never leave the limits.
+    /// \note Allocation-free; call from the control thread only.
     TeleopOutput step(const TeleopInput &input, double dt);
 
     void setMotionScale(double scale); ///< clamped to 0.05..1.0
