@@ -9,9 +9,11 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include <algorithm>
+#include <chrono>
 #include <cstring>
-
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include <sys/socket.h>
@@ -33,6 +35,48 @@ using sc::drivers::SpaceMouseInput;
 namespace {
 
 constexpr int kTimeoutMs = 5000;
+constexpr int kDevName = 0x2000;  // spacenavd request codes
+constexpr int kDevNaxes = 0x2002; // the liveness probe's question
+constexpr double kStaleMs = 100.0; // teleop.stale_input_ms by default
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t)
+{
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+/// How old the input's sample is now, ms.
+double ageMs(const SpaceMouseInput &in)
+{
+    return msSince(in.latest().time);
+}
+
+/// The oldest the sample gets while watched every ~2 ms for \a ms (the test's thread does nothing
+/// else meanwhile; signals wait in its queue).
+double worstAgeMs(const SpaceMouseInput &in, int ms)
+{
+    const Clock::time_point end = Clock::now() + std::chrono::milliseconds(ms);
+    double worst = 0.0;
+    while (Clock::now() < end) {
+        worst = std::max(worst, ageMs(in));
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return worst;
+}
+
+/// Waits up to \a limitMs for \a done, checking every ms; returns the ms it took, or -1.
+template<typename Pred>
+double msUntil(Pred done, int limitMs)
+{
+    const Clock::time_point start = Clock::now();
+    while (!done()) {
+        if (msSince(start) > limitMs)
+            return -1.0;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return msSince(start);
+}
 
 /// Records what an input emits, received queued in the test's thread.
 struct Recorder {
@@ -165,6 +209,90 @@ private slots:
         QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().isNeutral(), kTimeoutMs);
     }
 
+    // Issue #26: spacenavd forwards only changes, so a puck held perfectly still sends nothing.
+    // The console asks the daemon whether it is alive instead, and the sample stays fresh.
+    void steadyDeflectionStaysFresh()
+    {
+        QVERIFY(connectPair());
+        QCOMPARE(m_fake->sendMotion({175, 0, 0, 0, 0, -70}), 1);
+        QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().axes[0] > 0.0, kTimeoutMs);
+        const std::uint64_t sequence = m_input->latest().sequence;
+        const int asked = m_fake->requestCount(kDevNaxes);
+        const double worst = worstAgeMs(*m_input, 1200); // no event at all for 1.2 s
+        qInfo("held still 1.2 s: oldest sample %.1f ms, %d questions", worst, m_fake->requestCount(kDevNaxes) - asked);
+        QVERIFY2(worst < kStaleMs, qPrintable(QStringLiteral("a steady hand went stale: %1 ms old").arg(worst)));
+        QCOMPARE(m_input->latest().sequence, sequence); // nothing changed: it is only known to still stand
+        QVERIFY(axesNear(m_input->latest().axes, {0.5, 0, 0, 0, 0, -0.2}));
+        QVERIFY(m_fake->requestCount(kDevNaxes) - asked >= 20); // about every 20 ms
+        // Released: no more questions once the sample is neutral.
+        QCOMPARE(m_fake->sendMotion({0, 0, 0, 0, 0, 0}), 1);
+        QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().isNeutral(), kTimeoutMs);
+        QTest::qWait(50);
+        const int atRest = m_fake->requestCount(kDevNaxes);
+        QTest::qWait(300);
+        QCOMPARE(m_fake->requestCount(kDevNaxes), atRest);
+    }
+
+    // A frozen daemon (SIGSTOP, a deadlock) answers nothing: the sample ages past the stale time
+    // within stale_input_ms of the freeze, comes back when the daemon does, and a daemon killed
+    // while frozen neutralises at once.
+    void frozenDaemonAgesWithinTheStaleTime()
+    {
+        QVERIFY(connectPair());
+        QCOMPARE(m_fake->sendMotion({0, -175, 0, 0, 0, 0}), 1);
+        QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().axes[1] < 0.0, kTimeoutMs);
+        QVERIFY2(worstAgeMs(*m_input, 300) < kStaleMs, "not fresh while the daemon answers");
+        for (int round = 0; round < 3; ++round) {
+            m_fake->setFrozen(true);
+            const double staleAfter = msUntil([&] { return ageMs(*m_input) > kStaleMs; }, 1000);
+            qInfo("frozen: stale after %.1f ms", staleAfter);
+            QVERIFY2(staleAfter >= 0.0, "a frozen daemon was taken for a steady hand");
+            QVERIFY2(staleAfter <= kStaleMs + 50.0, qPrintable(QStringLiteral("stale only %1 ms after the freeze").arg(staleAfter)));
+            QVERIFY2(staleAfter >= kStaleMs - 70.0, qPrintable(QStringLiteral("stale already %1 ms after the freeze").arg(staleAfter)));
+            QCOMPARE(m_input->state(), InputLinkState::Connected); // a hold, not a disconnection
+            QVERIFY(!m_input->latest().isNeutral());
+            m_fake->setFrozen(false);
+            const double freshAfter = msUntil([&] { return ageMs(*m_input) < 30.0; }, 1000);
+            qInfo("thawed: fresh after %.1f ms", freshAfter);
+            QVERIFY2(freshAfter >= 0.0, "the sample did not recover after the daemon did");
+            QVERIFY(axesNear(m_input->latest().axes, {0, -0.5, 0, 0, 0, 0}));
+        }
+        m_fake->setFrozen(true);
+        QTest::qWait(150);
+        m_fake->stop(); // killed while frozen: its sockets close
+        const double neutralAfter = msUntil([&] { return m_input->latest().isNeutral(); }, 1000);
+        QVERIFY2(neutralAfter >= 0.0 && neutralAfter < kStaleMs, qPrintable(QStringLiteral("neutral after %1 ms").arg(neutralAfter)));
+        QTRY_COMPARE_WITH_TIMEOUT(m_input->state(), InputLinkState::Disconnected, kTimeoutMs);
+    }
+
+    // libspnav 1.0's request calls discard unread socket data and read the first 32 bytes as the
+    // answer: an event that arrives while the console waits for an answer was lost. The "back to
+    // zero" must never be (HZ-003).
+    void eventDuringARequestIsNotLost_data()
+    {
+        QTest::addColumn<int>("code");
+        QTest::newRow("the device name asked after a device-add") << kDevName;
+        QTest::newRow("the liveness question") << kDevNaxes;
+    }
+
+    void eventDuringARequestIsNotLost()
+    {
+        QFETCH(int, code);
+        QVERIFY(connectPair());
+        QCOMPARE(m_fake->sendMotion({0, 0, 175, 0, 0, 0}), 1);
+        QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().axes[2] > 0.0, kTimeoutMs);
+        const int asked = m_fake->requestCount(code);
+        m_fake->setMotionBeforeReply(code, {0, 0, 0, 0, 0, 0}); // released just then
+        if (code == kDevName)
+            QCOMPARE(m_fake->sendDevice(true), 1);
+        QTRY_VERIFY_WITH_TIMEOUT(m_fake->requestCount(code) > asked, kTimeoutMs);
+        QTRY_VERIFY_WITH_TIMEOUT(m_input->latest().isNeutral(), kTimeoutMs);
+        QTRY_COMPARE_WITH_TIMEOUT(m_input->state(), InputLinkState::Connected, kTimeoutMs);
+        QCOMPARE(m_input->name(), QStringLiteral("3Dconnexion SpaceNavigator (fake)"));
+        QCOMPARE(m_fake->sendMotion({35, 0, 0, 0, 0, 0}), 1); // and the stream is still in step
+        QTRY_COMPARE_WITH_TIMEOUT(m_input->latest().axes[0], 0.1, kTimeoutMs);
+    }
+
     void buttonsPressAndRelease()
     {
         QVERIFY(connectPair());
@@ -268,6 +396,11 @@ private slots:
         QVERIFY(m_input->name().contains(QStringLiteral("v0")));
         QCOMPARE(m_fake->sendMotion({0, 0, 0, 0, 175, 0}), 1);
         QTRY_COMPARE_WITH_TIMEOUT(m_input->latest().axes[4], 0.5, kTimeoutMs);
+        // Protocol v0 has no requests: nothing is asked, and a steady deflection keeps its event's
+        // time, so it goes stale (the loop holds) as it always did.
+        QTest::qWait(300);
+        QVERIFY2(ageMs(*m_input) > 250.0, qPrintable(QStringLiteral("%1 ms").arg(ageMs(*m_input))));
+        QCOMPARE(m_fake->requestCount(), 0);
     }
 
     void onlyOneConnectionPerProcess()

@@ -1,5 +1,6 @@
 #include "sc/drivers/input.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace sc::drivers {
@@ -84,6 +85,12 @@ InputSample LatestSample::publish(InputSample s)
     s.sequence = m_sample.sequence + 1;
     m_sample = s;
     return s;
+}
+
+void LatestSample::refresh(std::chrono::steady_clock::time_point t)
+{
+    std::lock_guard lock(m_mutex);
+    m_sample.time = std::max(m_sample.time, t);
 }
 
 bool LatestSample::neutralise(InputSample *out, std::uint32_t *releasedButtons)

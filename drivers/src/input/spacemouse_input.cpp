@@ -1,6 +1,7 @@
 #include "sc/drivers/spacemouse_input.h"
 #include "sc/drivers/realtime.h"
 
+#include "daemon_probe.h"
 #include "spnav_client.h"
 
 #include <QStringList>
@@ -16,7 +17,12 @@ namespace sc::drivers {
 
 namespace {
 
-constexpr int kMaxEventsPerWake = 256; // bounded work per wake-up, then re-check stop
+using Clock = std::chrono::steady_clock;
+using detail::SpnavClient;
+using detail::SpnavMessage;
+namespace request = detail::spnav_request;
+
+constexpr int kMaxMessagesPerWake = 256; // bounded work per wake-up, then re-check stop
 constexpr int kPollTimeoutMs = 250;
 
 QString pathList()
@@ -85,6 +91,11 @@ void SpaceMouseInput::setRetryInterval(std::chrono::milliseconds interval)
     m_retryInterval = std::clamp(interval, std::chrono::milliseconds(50), std::chrono::milliseconds(10000));
 }
 
+void SpaceMouseInput::setProbePeriod(std::chrono::milliseconds period)
+{
+    m_probePeriod = std::clamp(period, std::chrono::milliseconds(2), std::chrono::milliseconds(1000));
+}
+
 InputSample SpaceMouseInput::latest() const
 {
     return m_latest.get();
@@ -149,17 +160,17 @@ void SpaceMouseInput::neutralise()
     emit sampleReceived(s);
 }
 
-void SpaceMouseInput::onMotion(const std::array<int, 6> &raw)
+void SpaceMouseInput::onMotion(const std::array<int, 6> &raw, Clock::time_point now)
 {
     const double fs = m_fullScale.load();
     InputSample s = m_latest.get();
-    s.time = std::chrono::steady_clock::now();
+    s.time = now;
     for (int i = 0; i < InputAxisCount; ++i)
         s.axes[i] = clampUnit(raw[i] / fs);
     emit sampleReceived(m_latest.publish(s));
 }
 
-void SpaceMouseInput::onButton(int button, bool pressed)
+void SpaceMouseInput::onButton(int button, bool pressed, Clock::time_point now)
 {
     if (button < 0 || button > 31)
         return; // the mask has 32 bits; higher buttons cannot be assigned anyway
@@ -167,22 +178,200 @@ void SpaceMouseInput::onButton(int button, bool pressed)
     const std::uint32_t bit = 1U << button;
     const bool was = (s.buttons & bit) != 0;
     s.buttons = pressed ? (s.buttons | bit) : (s.buttons & ~bit);
-    s.time = std::chrono::steady_clock::now();
+    s.time = now;
     s = m_latest.publish(s);
     if (was != pressed)
         emit buttonChanged(button, pressed);
     emit sampleReceived(s);
 }
 
+/// The worker's view of its connection to spacenavd, reset by connectToDaemon() on every new one.
+struct SpaceMouseInput::Session {
+    SpnavClient &client;
+    detail::DaemonProbe probe;
+    detail::SpnavStringReply name; // the DEV_NAME answer being reassembled
+    int namesAsked = 0;            // DEV_NAME requests not answered yet
+    bool devicePresent = false;
+    QString connectedDetail;
+    QString retryText;
+};
+
+void SpaceMouseInput::lose(Session &session, const QString &why)
+{
+    neutralise();
+    session.client.close();
+    m_protocol.store(-1);
+    session.devicePresent = false;
+    setLink(InputLinkState::Disconnected, why);
+}
+
+bool SpaceMouseInput::askDeviceName(Session &session)
+{
+    if (!session.client.request(request::DevName))
+        return false;
+    ++session.namesAsked;
+    return true;
+}
+
+// A DEV_NAME answer, one chunk at a time. Answers come in the order asked; a failure means the
+// daemon has no device.
+void SpaceMouseInput::onDeviceName(Session &session, const SpnavMessage &chunk)
+{
+    if (session.namesAsked <= 0)
+        return; // not ours
+    const auto status = session.name.add(chunk);
+    if (status == detail::SpnavStringReply::Outcome::More)
+        return;
+    --session.namesAsked;
+    const int proto = session.client.protocol();
+    if (status == detail::SpnavStringReply::Outcome::Failed || session.name.text().empty()) {
+        session.devicePresent = false;
+        setLink(InputLinkState::Disconnected,
+                QStringLiteral("spacenavd running (protocol %1), no 3D mouse connected").arg(proto));
+        return;
+    }
+    setDeviceName(QString::fromStdString(session.name.text()));
+    session.devicePresent = true;
+    session.connectedDetail = QStringLiteral("%1 via spacenavd protocol %2").arg(name()).arg(proto);
+    setLink(InputLinkState::Connected, session.connectedDetail);
+}
+
+// Connects once. True when connected (or stopped); false when the caller should wait and retry.
+bool SpaceMouseInput::connectToDaemon(Session &session)
+{
+    const QString &retryText = session.retryText;
+    if (!SpnavClient::anySocketPresent()) {
+        setLink(InputLinkState::Disconnected,
+                QStringLiteral("spacenavd not running (no socket at %1); %2").arg(pathList(), retryText));
+        return false;
+    }
+    setLink(InputLinkState::Connecting, QStringLiteral("connecting to spacenavd"));
+    // A daemon that died during the handshake can leave libspnav "open" on a dead socket (it
+    // falls back to v0 after the 300 ms timeout): check before trusting it.
+    SpnavClient &client = session.client;
+    if (!client.open() || client.peerClosed()) {
+        client.close();
+        setLink(InputLinkState::Disconnected,
+                QStringLiteral("spacenavd socket found but connecting failed (%1); %2").arg(pathList(), retryText));
+        return false;
+    }
+    m_connections.fetch_add(1);
+    const int proto = client.protocol();
+    m_protocol.store(proto);
+    session.probe.reset();
+    session.namesAsked = 0;
+    session.devicePresent = false;
+    session.connectedDetail.clear();
+    if (proto < 1) { // v0: no requests, no name, no device events; the first event proves a device
+        setDeviceName(QStringLiteral("3D mouse (spacenavd protocol v%1)").arg(proto));
+        session.devicePresent = true;
+        session.connectedDetail = QStringLiteral("%1 via spacenavd protocol %2").arg(name()).arg(proto);
+        setLink(InputLinkState::Connected, session.connectedDetail);
+        return true;
+    }
+    // Device add/remove events are not in every spacenavd's default mask for a new client.
+    // Deliberately no sensitivity: over protocol v1, libspnav 1.0's spnav_sensitivity() sends 0.
+    // Nothing here waits: the answers arrive in the stream and serve() reads them.
+    const std::array<std::int32_t, 7> mask{detail::kSpnavEvmaskMotion | detail::kSpnavEvmaskButton
+                                           | detail::kSpnavEvmaskDevice};
+    if (!client.setClientName("surgeon-console") || !client.request(request::SetEvmask, mask) || !askDeviceName(session)) {
+        lose(session, QStringLiteral("spacenavd did not take our requests; reconnecting (%1)").arg(retryText));
+        return false;
+    }
+    setLink(InputLinkState::Connecting, QStringLiteral("connected to spacenavd protocol %1, asking for its device").arg(proto));
+    return true;
+}
+
+void SpaceMouseInput::handle(Session &session, const SpnavMessage &m)
+{
+    const Clock::time_point now = Clock::now();
+    switch (m.type) {
+    case SpnavMessage::Type::Motion:
+    case SpnavMessage::Type::Button:
+        session.probe.heardAt(now);
+        if (!session.devicePresent) { // an event proves a device is there (e.g. v0, missed add)
+            session.devicePresent = true;
+            setLink(InputLinkState::Connected, session.connectedDetail.isEmpty()
+                                                   ? QStringLiteral("%1 via spacenavd").arg(name())
+                                                   : session.connectedDetail);
+        }
+        if (m.type == SpnavMessage::Type::Motion)
+            onMotion(m.axes, now);
+        else
+            onButton(m.button, m.pressed, now);
+        break;
+    case SpnavMessage::Type::DeviceRemoved:
+        neutralise();
+        session.devicePresent = false;
+        setLink(InputLinkState::Disconnected, QStringLiteral("3D mouse unplugged (spacenavd still running); waiting for it"));
+        break;
+    case SpnavMessage::Type::DeviceAdded:
+        // No need to drain first: nothing here discards unread events.
+        if (!askDeviceName(session))
+            lose(session, QStringLiteral("spacenavd did not take our requests; reconnecting (%1)").arg(session.retryText));
+        break;
+    case SpnavMessage::Type::Reply:
+        if (m.request == request::DevNaxes) {
+            // The daemon answered our question: alive when we asked, with everything it had
+            // forwarded before read. A failed status (no device) is an answer too.
+            if (const auto askedAt = session.probe.answered())
+                m_latest.refresh(*askedAt);
+        } else if (m.request == request::DevName) {
+            onDeviceName(session, m);
+        }
+        break; // SET_EVMASK's answer and anything else: nothing to do
+    case SpnavMessage::Type::Other:
+        break;
+    }
+}
+
+// Asks the daemon whether it is alive when a deflection stands and nothing proved it for a
+// probe period. Never waits for the answer.
+void SpaceMouseInput::probeIfDue(Session &session)
+{
+    if (!session.client.isOpen() || session.client.protocol() < 1)
+        return;
+    const Clock::time_point now = Clock::now();
+    if (!session.probe.due(now, !m_latest.get().isNeutral()))
+        return;
+    if (!session.client.request(request::DevNaxes)) {
+        lose(session, QStringLiteral("spacenavd stopped taking requests; reconnecting (%1)").arg(session.retryText));
+        return;
+    }
+    session.probe.sent(now);
+}
+
+void SpaceMouseInput::serve(Session &session)
+{
+    SpnavClient &client = session.client;
+    const bool probing = client.protocol() >= 1 && !m_latest.get().isNeutral();
+    const int timeoutMs = session.probe.waitMs(Clock::now(), probing, kPollTimeoutMs);
+    pollfd fds[2] = {{client.fd(), POLLIN, 0}, {m_wakeFd, POLLIN, 0}};
+    const int ready = ::poll(fds, 2, timeoutMs);
+    if (m_stop.load())
+        return;
+    if (ready > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR))) {
+        SpnavMessage m;
+        for (int n = 0; n < kMaxMessagesPerWake && client.isOpen(); ++n) {
+            const SpnavClient::ReadResult r = client.read(m);
+            if (r == SpnavClient::ReadResult::Empty)
+                break;
+            if (r == SpnavClient::ReadResult::Closed) {
+                lose(session, QStringLiteral("spacenavd closed the connection; reconnecting (%1)").arg(session.retryText));
+                return;
+            }
+            handle(session, m);
+        }
+    }
+    probeIfDue(session);
+}
+
 void SpaceMouseInput::run()
 {
     // The 3D mouse's samples start the loop's extra cycle: their reader is part of input → wire.
     (void)makeThreadRealtime(kInputPriority);
-    using detail::SpnavClient;
-    using detail::SpnavEvent;
 
     const int retryMs = static_cast<int>(m_retryInterval.count());
-    const QString retryText = QStringLiteral("retrying every %1 s").arg(retryMs / 1000.0, 0, 'g', 3);
     // Sleeps up to ms, returns true when stop() was requested.
     auto pause = [this](int ms) {
         pollfd p{m_wakeFd, POLLIN, 0};
@@ -201,104 +390,15 @@ void SpaceMouseInput::run()
         return;
     }
 
-    bool devicePresent = false;
-    QString connectedDetail;
-    auto lookUpDevice = [&] {
-        const std::string devName = client->deviceName();
-        const int proto = client->protocol();
-        if (proto >= 1 && devName.empty()) {
-            devicePresent = false;
-            setLink(InputLinkState::Disconnected,
-                    QStringLiteral("spacenavd running (protocol %1), no 3D mouse connected").arg(proto));
-            return;
-        }
-        setDeviceName(devName.empty() ? QStringLiteral("3D mouse (spacenavd protocol v%1)").arg(proto)
-                                      : QString::fromStdString(devName));
-        devicePresent = true;
-        connectedDetail = QStringLiteral("%1 via spacenavd protocol %2").arg(name()).arg(proto);
-        setLink(InputLinkState::Connected, connectedDetail);
-    };
-    auto lose = [&](const QString &why) {
-        neutralise();
-        client->close();
-        m_protocol.store(-1);
-        devicePresent = false;
-        setLink(InputLinkState::Disconnected, why);
-    };
-
+    Session session{*client, detail::DaemonProbe(m_probePeriod), {}, 0, false, {},
+                    QStringLiteral("retrying every %1 s").arg(retryMs / 1000.0, 0, 'g', 3)};
     while (!m_stop.load()) {
         if (!client->isOpen()) {
-            if (!SpnavClient::anySocketPresent()) {
-                setLink(InputLinkState::Disconnected,
-                        QStringLiteral("spacenavd not running (no socket at %1); %2").arg(pathList(), retryText));
-                if (pause(retryMs))
-                    break;
-                continue;
-            }
-            setLink(InputLinkState::Connecting, QStringLiteral("connecting to spacenavd"));
-            // A daemon that died during the handshake can leave libspnav "open" on a dead
-            // socket (it falls back to v0 after the 300 ms timeout): check before trusting it.
-            if (!client->open() || client->peerClosed()) {
-                client->close();
-                setLink(InputLinkState::Disconnected,
-                        QStringLiteral("spacenavd socket found but connecting failed (%1); %2")
-                            .arg(pathList(), retryText));
-                if (pause(retryMs))
-                    break;
-                continue;
-            }
-            m_connections.fetch_add(1);
-            m_protocol.store(client->protocol());
-            client->configure("surgeon-console");
-            lookUpDevice();
+            if (!connectToDaemon(session) && pause(retryMs))
+                break;
             continue;
         }
-
-        pollfd fds[2] = {{client->fd(), POLLIN, 0}, {m_wakeFd, POLLIN, 0}};
-        const int ready = ::poll(fds, 2, kPollTimeoutMs);
-        if (m_stop.load())
-            break;
-        if (ready <= 0 || !(fds[0].revents & (POLLIN | POLLHUP | POLLERR)))
-            continue;
-        // libspnav 1.0 reports a closed daemon socket as "no event" forever: look for EOF ourselves.
-        if (client->peerClosed()) {
-            lose(QStringLiteral("spacenavd closed the connection; reconnecting (%1)").arg(retryText));
-            continue;
-        }
-        bool deviceAdded = false;
-        SpnavEvent ev;
-        for (int n = 0; n < kMaxEventsPerWake && client->pollEvent(ev); ++n) {
-            switch (ev.type) {
-            case SpnavEvent::Type::Motion:
-            case SpnavEvent::Type::Button:
-                if (!devicePresent) { // an event proves a device is there (e.g. v0, missed add)
-                    devicePresent = true;
-                    setLink(InputLinkState::Connected,
-                            connectedDetail.isEmpty() ? QStringLiteral("%1 via spacenavd").arg(name()) : connectedDetail);
-                }
-                if (ev.type == SpnavEvent::Type::Motion)
-                    onMotion(ev.axes);
-                else
-                    onButton(ev.button, ev.pressed);
-                break;
-            case SpnavEvent::Type::DeviceRemoved:
-                neutralise();
-                devicePresent = false;
-                deviceAdded = false;
-                setLink(InputLinkState::Disconnected,
-                        QStringLiteral("3D mouse unplugged (spacenavd still running); waiting for it"));
-                break;
-            case SpnavEvent::Type::DeviceAdded:
-                deviceAdded = true;
-                break;
-            case SpnavEvent::Type::Other:
-                break;
-            }
-        }
-        // Ask for the new device's name only once the queue is drained: libspnav discards unread
-        // socket data before every request.
-        if (deviceAdded)
-            lookUpDevice();
+        serve(session);
     }
 
     neutralise();

@@ -1,26 +1,69 @@
 #pragma once
 /// \file spnav_client.h
-/// A Qt-free C++ wrapper around libspnav 1.0. spnav.h pulls in Xlib.h (Debian builds libspnav
-/// with X11), whose macros (Bool, None, Status, …) break Qt headers, so spnav.h is included only
-/// in spnav_client.cpp, and this header includes nothing from libspnav or Qt.
+/// A Qt-free C++ wrapper around libspnav 1.0 and the spacenavd socket. spnav.h pulls in Xlib.h
+/// (Debian builds libspnav with X11), whose macros (Bool, None, Status, …) break Qt headers (and
+/// any C++ name they spell: hence ReadResult::Empty and Outcome, not None and Status), so
+/// spnav.h is included only in spnav_client.cpp, and this header includes nothing from libspnav
+/// or Qt.
+///
+/// libspnav opens and closes the connection (socket lookup, protocol handshake, v0 fallback). The
+/// stream itself is read and written here, not through spnav_poll_event() and libspnav's request
+/// calls: those discard unread socket data before each request (flush_resp, which can lose a
+/// motion event such as the "back to zero"), block up to 400 ms for the answer, and
+/// spnav_poll_event() swallows an answer that arrives in the stream (it returns 0, "no event", for
+/// any message whose type is not an event). Reading the stream ourselves, every message is
+/// seen once, in order: events, and the answers to our requests (docs/input.md).
 /// libspnav keeps one connection in global state: at most one SpnavClient may exist at a time
 /// (acquire()), and all its calls must come from one thread.
 
 #include <array>
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace sc::drivers::detail {
 
-/// One event read from spacenavd.
-struct SpnavEvent {
-    enum class Type { Motion, Button, DeviceAdded, DeviceRemoved, Other };
+/// spacenavd protocol v1 request codes (the low 16 bits of a request's type).
+namespace spnav_request {
+inline constexpr int SetName = 0x1000;   ///< client name, 24-byte chunks, no answer
+inline constexpr int SetEvmask = 0x1003; ///< data[0] = event mask; answered
+inline constexpr int DevName = 0x2000;   ///< answered with the name in chunks, or data[6] < 0 (no device)
+inline constexpr int DevNaxes = 0x2002;  ///< answered with data[0] = axes, data[6] < 0 without a device
+} // namespace spnav_request
+
+/// Event mask bits for SetEvmask.
+inline constexpr std::int32_t kSpnavEvmaskMotion = 0x01;
+inline constexpr std::int32_t kSpnavEvmaskButton = 0x02;
+inline constexpr std::int32_t kSpnavEvmaskDevice = 0x04;
+
+/// One 32-byte message read from spacenavd: an event, or the answer to a request.
+struct SpnavMessage {
+    enum class Type { Motion, Button, DeviceAdded, DeviceRemoved, Reply, Other };
     Type type = Type::Other;
     std::array<int, 6> axes{}; ///< raw x y z rx ry rz (Motion)
     int periodMs = 0;          ///< ms since the previous motion event (Motion)
     int button = -1;           ///< button number (Button)
     bool pressed = false;      ///< press (true) or release (Button)
+    int request = 0;           ///< the request code answered, e.g. spnav_request::DevNaxes (Reply)
+    /// The answer's data[0..6] (Reply): results from data[0]; data[6] is the status (< 0: failed)
+    /// or, for a string, its length (first chunk) or the remaining length | 0x10000.
+    std::array<std::int32_t, 7> data{};
+};
+
+/// Reassembles a string answer (DevName) from its 24-byte chunks.
+class SpnavStringReply final {
+public:
+    enum class Outcome { More, Done, Failed };
+    /// Adds the next chunk (a Reply to the string request). Failed: the daemon refused
+    /// (data[6] < 0) or the chunks do not fit together.
+    Outcome add(const SpnavMessage &chunk);
+    const std::string &text() const { return m_text; }
+
+private:
+    std::string m_text;
+    int m_remaining = -1; // bytes still expected; -1 before the first chunk
 };
 
 class SpnavClient final {
@@ -54,22 +97,35 @@ public:
     int fd() const;
     int protocol() const;
 
-    /// After the fd polled readable: true when the daemon closed the connection (recv MSG_PEEK
-    /// returns 0) or the socket failed. libspnav 1.0 itself keeps reporting "no event".
+    /// Right after open(): true when the daemon already closed the connection (recv MSG_PEEK
+    /// returns 0) or the socket failed.
     bool peerClosed() const;
 
-    /// Protocol v1 set-up: client name and event mask (motion, buttons, device add/remove).
-    void configure(const std::string &clientName);
-    /// Device name (protocol v1). Empty when unavailable (v0, no device, or timeout).
-    /// \note libspnav discards unread socket data before each request: drain events first.
-    std::string deviceName();
+    enum class ReadResult {
+        Message, ///< \a out holds the next message
+        Empty,   ///< no complete message has arrived yet
+        Closed   ///< end of file or a socket error; every message received before it came first
+    };
+    /// The next message from the daemon, without blocking.
+    ReadResult read(SpnavMessage &out);
 
-    /// spnav_poll_event(): one pending event, without blocking. False when none.
-    bool pollEvent(SpnavEvent &event);
+    /// Writes a protocol v1 request (tagged, 32 bytes) without blocking and without waiting for
+    /// the answer, which read() delivers in the stream. False when it could not be written whole:
+    /// the connection is then unusable (close it). Only when protocol() >= 1.
+    bool request(int code, const std::array<std::int32_t, 7> &data = {});
+    /// SET_NAME as libspnav 1.0 sends it (untagged 24-byte chunks; spacenavd does not answer).
+    bool setClientName(const std::string &name);
 
 private:
     SpnavClient() = default;
+    bool sendWhole(const std::int32_t (&msg)[8]);
+
     bool m_open = false;
+    // Bytes read and not yet delivered: whole messages from m_begin, a partial one at the end.
+    std::array<unsigned char, 32 * 64> m_buf{};
+    std::size_t m_begin = 0;
+    std::size_t m_end = 0;
+    bool m_closed = false; // end of file or error seen; delivered after the buffered messages
 };
 
 } // namespace sc::drivers::detail

@@ -42,6 +42,22 @@ void FakeSpnavd::setDeviceName(const std::string &name)
     m_deviceName = name;
 }
 
+void FakeSpnavd::setFrozen(bool frozen)
+{
+    m_frozen.store(frozen);
+    if (m_running.load()) {
+        const char c = 0;
+        [[maybe_unused]] const ssize_t n = ::write(m_wakePipe[1], &c, 1); // re-evaluate at once
+    }
+}
+
+void FakeSpnavd::setMotionBeforeReply(int code, const std::array<int, 6> &axes)
+{
+    std::lock_guard lock(m_mutex);
+    m_motionBeforeReplyCode = code;
+    m_motionBeforeReply = axes;
+}
+
 bool FakeSpnavd::start()
 {
     if (m_running.load())
@@ -141,6 +157,8 @@ bool FakeSpnavd::writeAll(int fd, const void *data, std::size_t size)
 int FakeSpnavd::broadcast(const std::int32_t (&ev)[8], std::uint32_t needMask)
 {
     std::lock_guard lock(m_mutex);
+    if (m_frozen.load())
+        return 0; // a stopped daemon sends nothing
     int sent = 0;
     for (Client &c : m_clients) {
         if (c.handshaken && (c.evmask & needMask) == needMask && writeAll(c.fd, ev, sizeof ev))
@@ -171,16 +189,22 @@ int FakeSpnavd::sendDevice(bool added)
 void FakeSpnavd::serve()
 {
     while (!m_stop.load()) {
-        std::vector<pollfd> fds{{m_wakePipe[0], POLLIN, 0}, {m_listenFd, POLLIN, 0}};
-        {
+        // Frozen: wait only for the wake pipe (thaw, stop); sockets are left unread.
+        const bool frozen = m_frozen.load();
+        std::vector<pollfd> fds{{m_wakePipe[0], POLLIN, 0}, {frozen ? -1 : m_listenFd, POLLIN, 0}};
+        if (!frozen) {
             std::lock_guard lock(m_mutex);
             for (const Client &c : m_clients)
                 fds.push_back({c.fd, POLLIN, 0});
         }
-        if (::poll(fds.data(), fds.size(), 500) <= 0)
+        const int ready = ::poll(fds.data(), fds.size(), 500);
+        if (fds[0].revents & POLLIN) {
+            char drain[64];
+            while (::read(m_wakePipe[0], drain, sizeof drain) > 0) {
+            }
+        }
+        if (ready <= 0 || m_stop.load() || m_frozen.load())
             continue;
-        if (m_stop.load())
-            break;
         if (fds[1].revents & POLLIN) {
             const int fd = ::accept4(m_listenFd, nullptr, nullptr, SOCK_CLOEXEC);
             if (fd >= 0) {
@@ -263,6 +287,13 @@ void FakeSpnavd::handleRequest(Client &c, const std::int32_t (&rr)[8])
     }
     if ((rr[0] & 0xffff0000) != kReqTag)
         return; // not a request: ignored, as spacenavd does
+    if (code == m_motionBeforeReplyCode) {
+        m_motionBeforeReplyCode = -1;
+        const auto &a = m_motionBeforeReply;
+        const std::int32_t ev[8] = {0, a[0], a[1], a[2], a[3], a[4], a[5], 16};
+        if (c.handshaken && (c.evmask & 0x01))
+            writeAll(c.fd, ev, sizeof ev);
+    }
     std::int32_t reply[8] = {rr[0], 0, 0, 0, 0, 0, 0, 0};
     switch (code) {
     case kDevName:

@@ -3,7 +3,8 @@
 /// A fake spacenavd for tests: an AF_UNIX stream server at a path of the test's choosing that
 /// speaks the libspnav 1.0 protocol (see /work/shared/reference/spacenavd-protocol.md):
 /// the v1 handshake, DEV_NAME and the other v1 requests, 32-byte motion/button/device events.
-/// It can disappear (close everything, unlink the socket) and come back.
+/// It can disappear (close everything, unlink the socket) and come back, and freeze (as a daemon
+/// stopped with SIGSTOP: it reads, answers and sends nothing, its connections stay open).
 /// Plain POSIX sockets on a thread of its own: it answers within the client's 300/400 ms
 /// timeouts even while the test's thread is busy.
 
@@ -37,6 +38,15 @@ public:
     void setDeviceName(const std::string &name);
     /// Without a device, DEV_NAME and DEV_PATH fail (status -1), like spacenavd.
     void setDevicePresent(bool present) { m_devicePresent.store(present); }
+
+    /// Frozen: reads no request, answers nothing, accepts no connection and sends no event (the
+    /// send* calls return 0), like a daemon under SIGSTOP; the requests wait in the sockets and
+    /// are answered once thawed, as after SIGCONT. Takes effect within a few ms.
+    void setFrozen(bool frozen);
+    bool isFrozen() const { return m_frozen.load(); }
+    /// The next request with \a code is answered only after a motion event \a axes, written
+    /// first: the event that arrives while a client waits for an answer (one shot).
+    void setMotionBeforeReply(int code, const std::array<int, 6> &axes);
 
     // ---- events, to every client that completed the handshake; return the clients written ----
     int sendMotion(const std::array<int, 6> &axes, int periodMs = 16);
@@ -83,6 +93,7 @@ private:
 
     std::atomic<int> m_protocolVersion{1};
     std::atomic<bool> m_devicePresent{true};
+    std::atomic<bool> m_frozen{false};
     std::atomic<int> m_connections{0};
     std::atomic<int> m_handshakes{0};
 
@@ -93,4 +104,6 @@ private:
     std::string m_clientName;
     std::uint32_t m_lastEvmask = 0;
     int m_sensRequests = 0;
+    int m_motionBeforeReplyCode = -1;
+    std::array<int, 6> m_motionBeforeReply{};
 };

@@ -70,6 +70,10 @@ public:
     /// the neutral sample (sequence + 1), writes it to \a out and the buttons that were held to
     /// \a releasedButtons.
     bool neutralise(InputSample *out = nullptr, std::uint32_t *releasedButtons = nullptr);
+    /// Moves the time of the standing sample forward to \a t (never back) without counting a
+    /// change (sequence unchanged): the source proved at \a t that the value still stands (the
+    /// 3D mouse's daemon answered, docs/input.md). Under the same lock as the value it vouches for.
+    void refresh(std::chrono::steady_clock::time_point t);
 
 private:
     mutable std::mutex m_mutex;

@@ -14,6 +14,10 @@
 
 namespace sc::drivers {
 
+namespace detail {
+struct SpnavMessage;
+}
+
 /// Reads a 3D mouse through spacenavd (AF_UNIX socket, libspnav 1.0).
 ///
 /// - Motion events give axes = raw / fullScale, clamped to ±1; the value stands until the next
@@ -24,6 +28,17 @@ namespace sc::drivers {
 /// - Device removed (protocol v1 device event) or no device at connect time: Disconnected until a
 ///   device-add event (or any motion/button event) arrives.
 /// - On every loss the axes are zeroed and held buttons released (buttonChanged(b, false)).
+/// - A steady hand is not a frozen daemon (protocol v1): spacenavd forwards only changes, so
+///   while a deflection stands and nothing has come from the daemon for probePeriod(), the worker
+///   asks it a question (DEV_NAXES) without waiting for the answer. The sample's time is then the
+///   last moment the daemon proved alive: the newest event, or the time the newest answered
+///   question was sent. A constant deflection stays fresh for as long as it is held; a frozen
+///   daemon (SIGSTOP, a deadlock) stops answering and the sample ages, so the control loop's
+///   stale-input rule holds within stale_input_ms. Over protocol v0 (no requests) the time stays
+///   the last event's: a steady hand then holds after stale_input_ms, as a frozen daemon does.
+/// - The socket stream is read here, not through spnav_poll_event(), and requests are written
+///   without libspnav's blocking request calls (which discard unread events): no event is lost
+///   to a request, and the worker never waits for an answer.
 ///
 /// libspnav holds one global connection per process: only one SpaceMouseInput can run at a
 /// time; a second one stays Disconnected with a detail saying so. Every libspnav call is made
@@ -50,6 +65,11 @@ public:
     /// Delay between connection attempts while spacenavd is unreachable (clamped to 50 ms..10 s).
     /// Set before start().
     void setRetryInterval(std::chrono::milliseconds interval);
+    /// The longest a standing deflection goes without a proof that spacenavd is alive (default
+    /// 20 ms, clamped to 2 ms..1 s): a question is sent when nothing came for this long. Keep it
+    /// well below teleop.stale_input_ms (a fifth, as the GUI heartbeat). Set before start().
+    void setProbePeriod(std::chrono::milliseconds period);
+    std::chrono::milliseconds probePeriod() const { return m_probePeriod; }
 
     InputSample latest() const override;
     /// Device name from spacenavd (protocol v1), or a generic name.
@@ -63,16 +83,26 @@ public:
     int connectionCount() const;
 
 private:
+    struct Session; // the worker's view of one connection (spacemouse_input.cpp)
+
     void run();
+    bool connectToDaemon(Session &session);
+    void serve(Session &session);
+    void handle(Session &session, const detail::SpnavMessage &message);
+    void probeIfDue(Session &session);
+    bool askDeviceName(Session &session);
+    void onDeviceName(Session &session, const detail::SpnavMessage &chunk);
+    void lose(Session &session, const QString &why);
     void setLink(InputLinkState state, const QString &detail);
     void setDeviceName(const QString &name);
     void neutralise();
-    void onMotion(const std::array<int, 6> &raw);
-    void onButton(int button, bool pressed);
+    void onMotion(const std::array<int, 6> &raw, std::chrono::steady_clock::time_point now);
+    void onButton(int button, bool pressed, std::chrono::steady_clock::time_point now);
 
     LatestSample m_latest;
     std::atomic<double> m_fullScale;
     std::chrono::milliseconds m_retryInterval{1000};
+    std::chrono::milliseconds m_probePeriod{20};
 
     mutable std::mutex m_infoMutex; // guards the three fields below
     InputLinkState m_state = InputLinkState::Disconnected;
