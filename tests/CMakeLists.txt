@@ -13,6 +13,7 @@ function(surgeon_add_qtest name)
   target_compile_definitions(${name} PRIVATE
       SURGEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SURGEON_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+      SURGEON_BUILD_DIR="${CMAKE_BINARY_DIR}"
       SURGEON_TEST_ARTIFACTS="${SURGEON_TEST_ARTIFACTS}")
   add_test(NAME ${name} COMMAND ${name})
   if(NOT T_TIMEOUT)

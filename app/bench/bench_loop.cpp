@@ -8,6 +8,8 @@
 #include "sc/core/stats.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_client.h"
+#include "sc/drivers/pico_simulator.h"
 #include "sc/drivers/plc_client.h"
 #include "sc/drivers/plc_icd.h"
 #include "sc/drivers/plc_simulator.h"
@@ -178,8 +180,10 @@ struct Figures {
 
 /// One repetition at \a hz: homed and at A, teleoperation engaged, then 200 input steps, the
 /// loop's own period figures, 20 E-stops. Latencies end where the simulated PLC receives the
-/// write (its own timestamp), so the bench's polling does not enter the figure.
-bool measure(int hz, Figures &f)
+/// write (its own timestamp), so the bench's polling does not enter the figure. \a instrument:
+/// the instrument profile with the real PicoClient against pico-sim over TCP, the input steps
+/// turning the wrist too (a SET per STAT period).
+bool measure(int hz, bool instrument, Figures &f)
 {
     using S = sc::core::SystemState;
     sc::drivers::Config config = sc::drivers::ConfigStore::defaults();
@@ -191,15 +195,30 @@ bool measure(int hz, Figures &f)
         return false;
     }
     config.plc.endpoint = {QStringLiteral("127.0.0.1"), sim.port()};
+    sc::drivers::PicoSimulator picoSim;
+    if (instrument) {
+        config.robot.activeTool = sc::core::ToolKind::Instrument;
+        if (!picoSim.start()) {
+            std::fprintf(stderr, "loop: Pico simulator did not start\n");
+            return false;
+        }
+        config.pico.endpoint = {QStringLiteral("127.0.0.1"), picoSim.port()};
+        config.pico.token = picoSim.options().token;
+    }
     sc::drivers::PlcClient plc(config.plc, config.robot);
     if (!plc.configure().ok || !plc.activate().ok) {
         std::fprintf(stderr, "loop: PLC link did not start\n");
         return false;
     }
+    sc::drivers::PicoClient pico(config.pico);
+    if (instrument && (!pico.configure().ok || !pico.activate().ok)) {
+        std::fprintf(stderr, "loop: Pico link did not start\n");
+        return false;
+    }
     sc::drivers::EventLog log;
     BenchInput input;
     input.set({}, 0, Clock::now());
-    sc::drivers::ControlLoop loop(config, &plc, nullptr, &log);
+    sc::drivers::ControlLoop loop(config, &plc, instrument ? &pico : nullptr, &log);
     loop.setInput(&input);
     loop.start();
     auto state = [&] { return loop.latest().state; };
@@ -242,7 +261,7 @@ bool measure(int hz, Figures &f)
     for (int i = 0; i < 200; ++i) {
         const double dir = (i % 2) ? 1.0 : -1.0;
         const auto t0 = Clock::now();
-        input.set({0, dir, 0, 0, 0, 0}, 1, t0);
+        input.set({0, dir, 0, instrument ? 0.5 * dir : 0.0, 0, 0}, 1, t0);
         while (sim.targetsChangedAt() < t0 && Clock::now() - t0 < 200ms)
             std::this_thread::sleep_for(200us);
         latency.push_back(us(sim.targetsChangedAt() - t0));
@@ -276,6 +295,10 @@ bool measure(int hz, Figures &f)
     loop.stop();
     plc.deactivate();
     sim.stop();
+    if (instrument) {
+        pico.deactivate();
+        picoSim.stop();
+    }
     return true;
 }
 
@@ -299,12 +322,12 @@ void benchLoop(sc::bench::Reporter &r)
             std::fprintf(stderr, "loop: the camera load did not start\n");
             return;
         }
-        for (int hz : {500, 1000}) {
+        for (const auto &[hz, instrument] : {std::pair{500, false}, std::pair{1000, false}, std::pair{500, true}, std::pair{1000, true}}) {
             std::vector<double> in50, in99, per99, jit99, es50, es99, alloc;
             bool realtime = true;
             for (int i = 0; i < reps; ++i) {
                 Figures f;
-                if (!measure(hz, f))
+                if (!measure(hz, instrument, f))
                     return;
                 in50.push_back(f.inputP50);
                 in99.push_back(f.inputP99);
@@ -315,7 +338,7 @@ void benchLoop(sc::bench::Reporter &r)
                 alloc.push_back(f.allocPerCycle);
                 realtime = realtime && f.realtime;
             }
-            const std::string sfx = "_" + std::to_string(hz) + "hz" + (camera ? "_camera" : "_quiet");
+            const std::string sfx = "_" + std::to_string(hz) + "hz" + (camera ? "_camera" : "_quiet") + (instrument ? "_instrument" : "");
             auto both = [&](const std::string &name, const std::vector<double> &v) {
                 r.figure(name + sfx + "_median", median(v), "us");
                 r.figure(name + sfx + "_worst", worst(v), "us");

@@ -226,6 +226,9 @@ void ConsoleSystem::createLoop(const std::optional<core::FaultInfo> &carry)
     m_keyboard->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
     m_input->setButtonAssignment(m_config.input.clutchButton, m_config.input.gripButton);
     m_guiHeartbeat->start(heartbeatPeriodFor(m_config.teleop.staleInputMs));
+    // A deflection held still is proved alive by asking spacenavd as often as the GUI beats: the
+    // same fifth of the stale-input time (docs/input.md, HZ-049).
+    m_spaceMouse->setProbePeriod(heartbeatPeriodFor(m_config.teleop.staleInputMs));
     m_loop = std::make_unique<drivers::ControlLoop>(m_config, m_plc.get(), m_pico.get(), m_log.get());
     if (carry)
         m_loop->carryFault(*carry);
@@ -267,6 +270,26 @@ bool ConsoleSystem::setTool(core::ToolKind tool, QString *error)
 
 std::uint32_t ConsoleSystem::applyPlcParameters(const drivers::Config &config, QString *error)
 {
+    if (m_motionBusy.load()) {
+        const QString why = QStringLiteral("a validation or self-test run owns the motion: wait until it ends");
+        m_log->log(drivers::EventKind::Config, QStringLiteral("technician"), QStringLiteral("Apply to PLC refused: %1").arg(why));
+        if (error)
+            *error = why;
+        return 0;
+    }
+    QString refusal;
+    const drivers::PlcTicket t = writePlcParameters(drivers::PlcParameters::fromRobot(config.robot, config.plc.watchdogMs),
+                                                    QStringLiteral("technician"), &refusal);
+    if (!t.ok()) {
+        if (error)
+            *error = refusal.isEmpty() ? t.error.describe() : refusal;
+        return 0;
+    }
+    return t.id;
+}
+
+drivers::PlcTicket ConsoleSystem::writePlcParameters(const drivers::PlcParameters &parameters, const QString &origin, QString *refusal)
+{
     using S = core::SystemState;
     QString why;
     // No motion may start between the check and the write: the loop refuses every start while
@@ -279,30 +302,24 @@ std::uint32_t ConsoleSystem::applyPlcParameters(const drivers::Config &config, Q
         if (m_loop)
             m_loop->unblockMotion();
     });
-    if (m_motionBusy)
-        why = QStringLiteral("a validation or self-test run owns the motion: wait until it ends");
-    else if (!state)
+    if (!state)
         why = QStringLiteral("the control loop did not answer within 500 ms: nothing written");
     else if (*state == S::Homing || *state == S::Moving || *state == S::Teleoperation)
         why = QStringLiteral("the robot is in %1: stop the motion first").arg(QString::fromLatin1(core::describe(*state)));
     if (!why.isEmpty()) {
-        m_log->log(drivers::EventKind::Config, QStringLiteral("technician"), QStringLiteral("Apply to PLC refused: %1").arg(why));
-        if (error)
-            *error = why;
-        return 0;
+        const QString what = origin == QLatin1String("technician") ? QStringLiteral("Apply to PLC")
+                                                                    : QStringLiteral("PLC parameter write (%1)").arg(origin);
+        m_log->log(drivers::EventKind::Config, origin, QStringLiteral("%1 refused: %2").arg(what, why));
+        if (refusal)
+            *refusal = why;
+        return drivers::PlcTicket{0, drivers::PlcError::invalid(why)};
     }
-    const drivers::PlcTicket t = m_plc->writeParameters(drivers::PlcParameters::fromRobot(config.robot, config.plc.watchdogMs));
-    if (!t.ok()) {
-        if (error)
-            *error = t.error.describe();
-        return 0;
-    }
-    return t.id;
+    return m_plc->writeParameters(parameters);
 }
 
 bool ConsoleSystem::applyConfig(const drivers::Config &config, QString *error)
 {
-    if (m_motionBusy) {
+    if (m_motionBusy.load()) {
         if (error)
             *error = QStringLiteral("a validation run is moving the robot: wait until it ends");
         return false;

@@ -10,10 +10,13 @@
 
 #include "sc/core/supervisor.h"
 #include "sc/drivers/config.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_parameters.h"
 
 #include <QDateTime>
 #include <QObject>
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <optional>
@@ -81,10 +84,21 @@ public:
     /// motion, so that the PLC's limits never change under a moving robot (HZ-038); or the
     /// client's own refusal (not connected, a value outside the ICD).
     std::uint32_t applyPlcParameters(const drivers::Config &config, QString *error);
+    /// The one route for every write of the PLC's parameters, the technician's and the
+    /// self-test's (HZ-038): the loop is blocked from starting any motion (ControlLoop::
+    /// blockMotion), the state of a cycle decided under the block is checked, the write is queued
+    /// (the PLC client writes it before any later MOVE or HOME) and the block is lifted. Refused,
+    /// logged with \a origin and nothing written, while the robot is Homing, Moving or in
+    /// Teleoperation, or when the loop does not answer within 500 ms (a ticket with an error and
+    /// the reason in words in \a refusal); otherwise the client's own ticket.
+    /// \note Any thread but the loop's; blocks for about one loop cycle.
+    drivers::PlcTicket writePlcParameters(const drivers::PlcParameters &parameters, const QString &origin,
+                                          QString *refusal = nullptr);
 
     /// Set while an in-process validation run moves the robot through the loop: the
     /// configuration (and with it the loop) is not replaced meanwhile.
-    void setMotionBusy(bool busy) { m_motionBusy = busy; }
+    /// Thread-safe (set by a run's worker thread, read by the GUI thread).
+    void setMotionBusy(bool busy) { m_motionBusy.store(busy); }
 
     /// The last self-test of this session (the surgeon screen shows it; with
     /// safety.require_self_test = block, teleoperation needs a passed one).
@@ -96,7 +110,7 @@ public:
     };
     const SelfTestRecord &lastSelfTest() const { return m_selfTest; }
     void setSelfTestResult(bool passed, const QString &report);
-    bool motionBusy() const { return m_motionBusy; }
+    bool motionBusy() const { return m_motionBusy.load(); }
 
 signals:
     void loopRecreated();
@@ -124,7 +138,7 @@ private:
     std::unique_ptr<drivers::ControlLoop> m_loop;
     std::unique_ptr<drivers::DdsBridge> m_dds; ///< follows the loop (stopped before it is replaced)
     bool m_started = false;
-    bool m_motionBusy = false;
+    std::atomic<bool> m_motionBusy{false};
     SelfTestRecord m_selfTest;
     quint64 m_picoRefusals = 0; ///< consecutive AUTH/VERSION refusals
     std::chrono::steady_clock::time_point m_picoRefusalLogged{};

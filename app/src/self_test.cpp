@@ -1071,8 +1071,10 @@ void SelfTest::plcSoftLimitProbe()
         narrowed.axes[static_cast<std::size_t>(j)].softMin = here[j] - stepOf(j) / 2.0;
         narrowed.axes[static_cast<std::size_t>(j)].softMax = here[j] + stepOf(j) / 2.0;
     }
+    // Through the console's one guarded route for parameter writes (HZ-038): refused while a
+    // motion runs, and no motion starts while it is queued.
     auto write = [&](const drivers::PlcParameters &p) {
-        const drivers::PlcTicket t = plc->writeParameters(p);
+        const drivers::PlcTicket t = m_system.writePlcParameters(p, origin);
         return t.ok() && plc->waitFor(t, 3s).ok();
     };
     auto toReady = [&] {

@@ -373,6 +373,54 @@ private slots:
         system.shutdown();
     }
 
+    void everyParameterWriteIsRefusedWhileAMotionRuns()
+    {
+        // HZ-038, one route: the technician's Apply to PLC and the self-test's write of narrowed
+        // soft limits (limits.plc) both go through ConsoleSystem::writePlcParameters, and both
+        // are refused while a planned move runs: nothing reaches the PLC.
+        using S = core::SystemState;
+        SimConsole sim;
+        const drivers::Config config = smallConfig(QStringLiteral("rec-param-route"));
+        QString why = start(sim, config, false);
+        QVERIFY2(why.isEmpty(), qPrintable(why));
+        app::ConsoleSystem &system = *sim.system;
+        auto stop = qScopeGuard([&] { system.shutdown(); });
+        why = toReady(system);
+        QVERIFY2(why.isEmpty(), qPrintable(why));
+        const auto vmaxOnPlc = [&] { return drivers::icd::getI32(&system.plcSimulator()->holdingRegisters()[16]); };
+        const std::int32_t vmaxBefore = vmaxOnPlc();
+        drivers::Config faster = config;
+        faster.robot.joints[0].maxVelocity *= 0.5;
+        const drivers::PlcParameters narrowed = drivers::PlcParameters::fromRobot(faster.robot, faster.plc.watchdogMs);
+
+        drivers::MoveRequest move;
+        move.target = system.loop()->kinematics().inverse(config.validation.from, core::LimitSet::Soft).q;
+        QVERIFY2(system.loop()->requestMove(move, &why), qPrintable(why));
+        why = reach(system, {S::Moving}, 5000);
+        QVERIFY2(why.isEmpty(), qPrintable(why));
+        QString refusal;
+        const drivers::PlcTicket selfTests = system.writePlcParameters(narrowed, QStringLiteral("self-test"), &refusal);
+        QVERIFY(!selfTests.ok());
+        QVERIFY2(refusal.contains(QStringLiteral("Moving")), qPrintable(refusal));
+        QCOMPARE(system.applyPlcParameters(faster, &why), 0u);
+        QVERIFY2(why.contains(QStringLiteral("Moving")), qPrintable(why));
+        QTest::qWait(100);
+        QCOMPARE(vmaxOnPlc(), vmaxBefore);
+        int logged = 0;
+        for (const drivers::Event &e : system.eventLog()->recent())
+            logged += e.message.startsWith(QStringLiteral("PLC parameter write (self-test) refused: the robot is in Moving"))
+                      + e.message.startsWith(QStringLiteral("Apply to PLC refused: the robot is in Moving"));
+        QCOMPARE(logged, 2);
+
+        // Once the move has ended, the same write goes through and is read back.
+        why = reach(system, {S::Ready}, 60000);
+        QVERIFY2(why.isEmpty(), qPrintable(why));
+        const drivers::PlcTicket later = system.writePlcParameters(narrowed, QStringLiteral("self-test"), &refusal);
+        QVERIFY2(later.ok(), qPrintable(later.error.describe()));
+        QVERIFY(system.plc()->waitFor(later, std::chrono::seconds(3)).ok());
+        QCOMPARE(vmaxOnPlc(), static_cast<std::int32_t>(std::lround(faster.robot.joints[0].maxVelocity * 1e6)));
+    }
+
     void videoStallHoldsTeleoperation()
     {
         // HZ-020: the synthetic camera freezes during teleoperation with the jog held. Within one

@@ -6,6 +6,8 @@
 #include "test_input.h"
 #include "sc/drivers/control_loop.h"
 #include "sc/drivers/event_log.h"
+#include "sc/drivers/pico_client.h"
+#include "sc/drivers/pico_simulator.h"
 
 #include <QTest>
 
@@ -279,6 +281,84 @@ private slots:
             QVERIFY2(r.p.cycles > 100, r.phase);
             QCOMPARE(r.p.allocations, std::uint64_t{0});
         }
+        expectTheCounterCounts();
+    }
+
+    void noAllocationPerCycleWithTheRealPicoClient()
+    {
+        // The instrument profile with the real PicoClient against pico-sim over TCP: its SETs
+        // (≈ 50 Hz) go through the client's fixed command queue and its eventfd wake. Before,
+        // each SET queued a QMetaObject::invokeMethod from the loop thread (2 allocations).
+        drivers::ControlLoop::setAllocationCounter(&threadAllocations);
+        drivers::Config config = drivers::ConfigStore::defaults();
+        config.teleop.loopHz = 500;
+        config.robot.activeTool = core::ToolKind::Instrument;
+        drivers::PicoSimulator sim;
+        QString error;
+        QVERIFY2(sim.start(&error), qPrintable(error));
+        drivers::PicoSettings ps = config.pico;
+        ps.endpoint = {QStringLiteral("127.0.0.1"), sim.port()};
+        ps.token = sim.options().token;
+        config.pico = ps;
+        drivers::PicoClient pico(ps);
+        TestRobot robot;
+        testing::TestInput input;
+        input.setHeld(true);
+        drivers::EventLog log;
+        drivers::ControlLoop loop(config, &robot, &pico, &log);
+        loop.setInput(&input);
+        const core::Kinematics kin(config.robot);
+        robot.setLinkUp(kin.inverse(config.validation.from, core::LimitSet::Soft).q);
+        QVERIFY(pico.configure().ok);
+        QVERIFY(pico.activate().ok);
+        QTRY_VERIFY_WITH_TIMEOUT(pico.latest().authenticated, 5000);
+        loop.start();
+        using S = core::SystemState;
+        auto state = [&] { return loop.latest().state; };
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Connected, 5000);
+
+        struct Row {
+            const char *phase;
+            Phase p;
+        };
+        std::vector<Row> rows;
+        rows.push_back({"instrument: idle (Connected)", measure(loop, 400ms)});
+        loop.request(core::Request::Enable, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Enabled, 5000); // the wrist is not homed yet
+        QVERIFY(loop.requestHome(0, QStringLiteral("test")));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Ready, 10000);
+        QVERIFY(pico.latest().flags.homed && pico.latest().flags.enabled);
+        loop.request(core::Request::EngageTeleop, QStringLiteral("test"));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Teleoperation, 5000);
+        // Translation and the wrist's rotations, clutch held: arm targets and wrist SETs.
+        input.set({0.0, 0.3, 0.1, 0.4, 0.3, 0.2}, 1u << config.input.clutchButton);
+        const std::uint64_t sentBefore = pico.latest().stats.commandsOk;
+        const std::uint64_t targetsBefore = robot.targets();
+        rows.push_back({"instrument: teleoperation, wrist streamed", measure(loop, 1000ms)});
+        QVERIFY2(robot.targets() - targetsBefore > 300, "the loop did not stream");
+        const std::uint64_t answered = pico.latest().stats.commandsOk - sentBefore;
+        QVERIFY2(answered > 40, qPrintable(QStringLiteral("only %1 commands answered in 1 s").arg(answered)));
+        QVERIFY2(pico.latest().flags.moving || std::abs(pico.latest().position.roll) > 0.01, "the wrist did not move");
+        input.set({}, 0);
+        loop.emergencyStop(QStringLiteral("test"));
+        QTRY_COMPARE(state(), S::EStop);
+        rows.push_back({"instrument: E-stop", measure(loop, 400ms)});
+        loop.stop();
+        pico.deactivate();
+        sim.stop();
+        drivers::ControlLoop::setAllocationCounter(nullptr);
+        for (const Row &r : rows) {
+            qInfo("%-45s %6llu cycles, %llu allocations on the loop thread", r.phase,
+                  static_cast<unsigned long long>(r.p.cycles), static_cast<unsigned long long>(r.p.allocations));
+            QVERIFY2(r.p.cycles > 100, r.phase);
+            QCOMPARE(r.p.allocations, std::uint64_t{0});
+        }
+        expectTheCounterCounts();
+    }
+
+private:
+    void expectTheCounterCounts()
+    {
         // The counter counts: the same hook sees an allocation made on this thread.
         const std::uint64_t before = threadAllocations();
         auto *p = new int(7);

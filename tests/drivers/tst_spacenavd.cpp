@@ -13,6 +13,7 @@
 
 #include <QDir>
 #include <QFile>
+#include <QFileInfo>
 #include <QProcess>
 #include <QStandardPaths>
 #include <QTemporaryDir>
@@ -97,10 +98,14 @@ private:
 private slots:
     void initTestCase()
     {
-        const QString exe = QStandardPaths::findExecutable(QStringLiteral("spacenavd"), {QStringLiteral("/usr/sbin"), QStringLiteral("/usr/bin"), QStringLiteral("/sbin")});
+        // Debian's binary as scripts/setup unpacks it into the build tree (no system service),
+        // else an installed one.
+        QString exe = QStringLiteral(SURGEON_BUILD_DIR "/third-party/spacenavd/usr/bin/spacenavd");
+        if (!QFileInfo(exe).isExecutable())
+            exe = QStandardPaths::findExecutable(QStringLiteral("spacenavd"), {QStringLiteral("/usr/sbin"), QStringLiteral("/usr/bin"), QStringLiteral("/sbin")});
         if (exe.isEmpty())
-            QFAIL("spacenavd is not installed: this test needs the real daemon (Debian package "
-                  "`spacenavd`; scripts/setup installs it: apt-get install spacenavd)");
+            QFAIL("spacenavd not found: this test needs the real daemon (Debian's `spacenavd`; scripts/setup "
+                  "unpacks it into build/third-party/spacenavd)");
         QVERIFY(m_dir.isValid());
         QVERIFY(QDir(m_dir.path()).mkpath(QStringLiteral("run")));
         QVERIFY2(m_device.open(), "cannot open a pty");

@@ -93,7 +93,7 @@ void SpaceMouseInput::setRetryInterval(std::chrono::milliseconds interval)
 
 void SpaceMouseInput::setProbePeriod(std::chrono::milliseconds period)
 {
-    m_probePeriod = std::clamp(period, std::chrono::milliseconds(2), std::chrono::milliseconds(1000));
+    m_probePeriodMs.store(static_cast<int>(std::clamp(period, std::chrono::milliseconds(2), std::chrono::milliseconds(1000)).count()));
 }
 
 InputSample SpaceMouseInput::latest() const
@@ -344,6 +344,7 @@ void SpaceMouseInput::probeIfDue(Session &session)
 void SpaceMouseInput::serve(Session &session)
 {
     SpnavClient &client = session.client;
+    session.probe.setPeriod(probePeriod()); // follows teleop.stale_input_ms (ConsoleSystem)
     const bool probing = client.protocol() >= 1 && !m_latest.get().isNeutral();
     const int timeoutMs = session.probe.waitMs(Clock::now(), probing, kPollTimeoutMs);
     pollfd fds[2] = {{client.fd(), POLLIN, 0}, {m_wakeFd, POLLIN, 0}};
@@ -390,7 +391,7 @@ void SpaceMouseInput::run()
         return;
     }
 
-    Session session{*client, detail::DaemonProbe(m_probePeriod), {}, 0, false, {},
+    Session session{*client, detail::DaemonProbe(probePeriod()), {}, 0, false, {},
                     QStringLiteral("retrying every %1 s").arg(retryMs / 1000.0, 0, 'g', 3)};
     while (!m_stop.load()) {
         if (!client->isOpen()) {

@@ -4,15 +4,20 @@
 #include <QHostAddress>
 #include <QMutex>
 #include <QMutexLocker>
+#include <QSocketNotifier>
 #include <QTcpSocket>
 #include <QThread>
 #include <QTimer>
 
 #include <algorithm>
+#include <cstdio>
 #include <atomic>
 #include <deque>
 #include <optional>
 #include <vector>
+
+#include <sys/eventfd.h>
+#include <unistd.h>
 
 namespace sc::drivers {
 
@@ -113,6 +118,47 @@ PicoAxisFaults PicoAxisFaults::fromBits(std::uint8_t b)
 }
 
 /// State shared between the caller threads and the client's thread (guarded by mutex).
+namespace {
+
+/// Commands accepted and not yet written, in sequence order, in fixed storage: the window counts
+/// them (outstanding ≤ kMaxOutstanding), so they never exceed it, and a push never allocates.
+class CommandQueue {
+public:
+    struct Item {
+        pico::Command command;
+        bool internal = false; ///< a PING of the client itself
+    };
+    static constexpr std::size_t kCapacity = PicoClient::kMaxOutstanding;
+    bool push(const pico::Command &command, bool internal)
+    {
+        if (m_size == kCapacity)
+            return false;
+        m_items[m_size++] = Item{command, internal};
+        return true;
+    }
+    void removeAt(std::size_t i)
+    {
+        for (std::size_t j = i; j + 1 < m_size; ++j)
+            m_items[j] = m_items[j + 1];
+        --m_size;
+    }
+    /// Moves every item out into \a out (emptying this queue).
+    void takeAll(CommandQueue &out)
+    {
+        out = *this;
+        m_size = 0;
+    }
+    std::size_t size() const { return m_size; }
+    bool empty() const { return m_size == 0; }
+    const Item &operator[](std::size_t i) const { return m_items[i]; }
+
+private:
+    std::array<Item, kCapacity> m_items{};
+    std::size_t m_size = 0;
+};
+
+} // namespace
+
 struct PicoClient::Shared {
     mutable QMutex mutex;
     std::atomic<std::int64_t> keepAliveHeldUntilNs{0}; ///< self-test watchdog probe: no PING before this
@@ -122,8 +168,24 @@ struct PicoClient::Shared {
     PicoSnapshot snapshot;
     std::uint32_t lastSeq = 0;          // last sequence number handed out
     int outstanding = 0;                // queued + in flight, ≤ kMaxOutstanding
-    std::deque<pico::Command> queue;    // accepted, not yet written (in seq order)
-    std::deque<bool> queueInternal;     // parallel to queue: PING of the client itself
+    CommandQueue queue;                 // accepted, not yet written (in seq order)
+    /// Wakes the worker from any thread without allocating (an eventfd the worker's
+    /// QSocketNotifier watches; a QMetaObject::invokeMethod per SET allocated twice on the loop
+    /// thread). wakePending: a wake is written and not yet taken, so at most one is in the fd.
+    int wakeFd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    std::atomic<bool> wakePending{false};
+    void wake()
+    {
+        if (wakeFd >= 0 && !wakePending.exchange(true)) {
+            const std::uint64_t one = 1;
+            [[maybe_unused]] const ssize_t n = ::write(wakeFd, &one, sizeof one);
+        }
+    }
+    ~Shared()
+    {
+        if (wakeFd >= 0)
+            ::close(wakeFd);
+    }
 };
 
 /// Lives on the client's thread and owns the socket.
@@ -165,6 +227,7 @@ private:
     std::shared_ptr<Shared> m_shared;
     QTcpSocket *m_socket = nullptr;
     QTimer *m_tick = nullptr;
+    QSocketNotifier *m_wake = nullptr; ///< Shared::wakeFd readable: commands were queued
     pico::LineSplitter m_splitter;
     Phase m_phase = Phase::Idle;
     bool m_running = false;
@@ -192,6 +255,15 @@ void PicoClient::Worker::ensureObjects()
     m_tick->setTimerType(Qt::PreciseTimer);
     m_tick->setInterval(kTickMs);
     connect(m_tick, &QTimer::timeout, this, &Worker::tick);
+    if (m_shared->wakeFd >= 0) {
+        m_wake = new QSocketNotifier(m_shared->wakeFd, QSocketNotifier::Read, this);
+        connect(m_wake, &QSocketNotifier::activated, this, [this] {
+            std::uint64_t n = 0;
+            [[maybe_unused]] const ssize_t r = ::read(m_shared->wakeFd, &n, sizeof n);
+            m_shared->wakePending.store(false); // before draining: a command queued after this wakes again
+            drainQueue();
+        });
+    }
     connect(m_socket, &QTcpSocket::connected, this, &Worker::onConnected);
     connect(m_socket, &QTcpSocket::readyRead, this, &Worker::onReadyRead);
     connect(m_socket, &QTcpSocket::disconnected, this, [this] { onSocketGone(QStringLiteral("connection closed by the Pico")); });
@@ -240,6 +312,8 @@ void PicoClient::Worker::destroyObjects()
     m_socket = nullptr;
     delete m_tick;
     m_tick = nullptr;
+    delete m_wake;
+    m_wake = nullptr;
 }
 
 void PicoClient::Worker::attempt()
@@ -464,8 +538,7 @@ bool PicoClient::Worker::enqueuePing()
     if (m_shared->outstanding >= kMaxOutstandingNonStop)
         return false;
     ++m_shared->outstanding;
-    m_shared->queue.push_back(pico::Command{pico::CommandType::Ping, ++m_shared->lastSeq, {}});
-    m_shared->queueInternal.push_back(true);
+    m_shared->queue.push(pico::Command{pico::CommandType::Ping, ++m_shared->lastSeq, {}}, true);
     return true;
 }
 
@@ -473,12 +546,10 @@ void PicoClient::Worker::drainQueue()
 {
     if (m_phase != Phase::Session)
         return;
-    std::deque<pico::Command> commands;
-    std::deque<bool> internal;
+    CommandQueue commands;
     {
         QMutexLocker lock(&m_shared->mutex);
-        commands.swap(m_shared->queue);
-        internal.swap(m_shared->queueInternal);
+        m_shared->queue.takeAll(commands);
         m_shared->snapshot.stats.commandsSent += commands.size();
     }
     if (commands.empty())
@@ -486,8 +557,8 @@ void PicoClient::Worker::drainQueue()
     std::string bytes;
     const auto now = Clock::now();
     for (std::size_t i = 0; i < commands.size(); ++i) {
-        bytes += pico::format(commands[i]);
-        m_inFlight.push_back(InFlight{commands[i], internal[i], now});
+        bytes += pico::format(commands[i].command);
+        m_inFlight.push_back(InFlight{commands[i].command, commands[i].internal, now});
     }
     m_socket->write(bytes.data(), static_cast<qint64>(bytes.size()));
     m_socket->flush();
@@ -569,12 +640,10 @@ void PicoClient::Worker::tick()
 
 void PicoClient::Worker::failOutstanding(PicoResult result, const QString &text)
 {
-    std::deque<pico::Command> queued;
-    std::deque<bool> queuedInternal;
+    CommandQueue queued;
     {
         QMutexLocker lock(&m_shared->mutex);
-        queued.swap(m_shared->queue);
-        queuedInternal.swap(m_shared->queueInternal);
+        m_shared->queue.takeAll(queued);
         m_shared->outstanding = 0;
     }
     std::deque<InFlight> inFlight;
@@ -584,8 +653,8 @@ void PicoClient::Worker::failOutstanding(PicoResult result, const QString &text)
             emit m_client->commandFinished(f.command.seq, f.command.type, result, text);
     }
     for (std::size_t i = 0; i < queued.size(); ++i) {
-        if (!queuedInternal[i])
-            emit m_client->commandFinished(queued[i].seq, queued[i].type, result, text);
+        if (!queued[i].internal)
+            emit m_client->commandFinished(queued[i].command.seq, queued[i].command.type, result, text);
     }
 }
 
@@ -718,62 +787,73 @@ void PicoClient::setClientName(const QString &name)
     m_shared->clientName = name;
 }
 
-PicoCommandTicket PicoClient::submit(pico::CommandType type, const pico::Counts &target)
+PicoClient::Admission PicoClient::admit(pico::CommandType type, const pico::Counts &target)
 {
-    PicoCommandTicket ticket;
-    std::vector<std::uint32_t> cancelled;
-    struct Report { // after the lock: the cancelled SETs' outcomes
-        PicoClient *client;
-        std::vector<std::uint32_t> &seqs;
-        ~Report()
-        {
-            for (std::uint32_t seq : seqs)
-                emit client->commandFinished(seq, pico::CommandType::Set, PicoResult::Cancelled,
-                                             QStringLiteral("superseded by STOP before it was sent"));
-        }
-    } report{this, cancelled};
+    // No allocation on this path (the control loop's SET, at ≈ 50 Hz): fixed-size text, the fixed
+    // queue, the eventfd wake. The reasons are short and built in place.
+    Admission a;
+    char why[sizeof a.why.chars];
+    const std::string_view typeName = pico::toString(type);
+    const int nameLen = static_cast<int>(typeName.size());
+    const char *name = typeName.data();
     if (type == pico::CommandType::Set) {
         if (auto e = pico::checkTargets(target)) {
-            ticket.error = QStringLiteral("SET refused: %1").arg(QString::fromStdString(e->text));
-            return ticket;
+            std::snprintf(why, sizeof why, "SET refused: %s", e->text.c_str());
+            a.why.assign(why);
+            return a;
         }
     }
-    {
-        QMutexLocker lock(&m_shared->mutex);
-        if (!m_shared->snapshot.authenticated) {
-            ticket.error = QStringLiteral("%1 refused: not connected to the Pico").arg(QString::fromLatin1(pico::toString(type)));
-            return ticket;
-        }
-        if (type == pico::CommandType::Stop) {
-            // STOP's lane: queued SETs never go out after it.
-            for (std::size_t i = 0; i < m_shared->queue.size();) {
-                if (m_shared->queue[i].type == pico::CommandType::Set && !m_shared->queueInternal[i]) {
-                    cancelled.push_back(m_shared->queue[i].seq);
-                    m_shared->queue.erase(m_shared->queue.begin() + static_cast<std::ptrdiff_t>(i));
-                    m_shared->queueInternal.erase(m_shared->queueInternal.begin() + static_cast<std::ptrdiff_t>(i));
-                    --m_shared->outstanding;
-                } else {
-                    ++i;
-                }
+    QMutexLocker lock(&m_shared->mutex);
+    if (!m_shared->snapshot.authenticated) {
+        std::snprintf(why, sizeof why, "%.*s refused: not connected to the Pico", nameLen, name);
+        a.why.assign(why);
+        return a;
+    }
+    if (type == pico::CommandType::Stop) {
+        // STOP's lane: queued SETs never go out after it.
+        for (std::size_t i = 0; i < m_shared->queue.size();) {
+            if (m_shared->queue[i].command.type == pico::CommandType::Set && !m_shared->queue[i].internal) {
+                a.cancelled[a.cancelledCount++] = m_shared->queue[i].command.seq;
+                m_shared->queue.removeAt(i);
+                --m_shared->outstanding;
+            } else {
+                ++i;
             }
         }
-        const int limit = type == pico::CommandType::Stop ? kMaxOutstanding : kMaxOutstandingNonStop;
-        if (m_shared->outstanding >= limit) {
-            ticket.error = QStringLiteral("%1 refused: %2 commands already unanswered")
-                               .arg(QString::fromLatin1(pico::toString(type))).arg(m_shared->outstanding);
-            return ticket;
-        }
-        if (m_shared->lastSeq == 0xFFFFFFFFu) {
-            ticket.error = QStringLiteral("sequence numbers exhausted");
-            return ticket;
-        }
-        ++m_shared->outstanding;
-        ticket.seq = ++m_shared->lastSeq;
-        m_shared->queue.push_back(pico::Command{type, ticket.seq, type == pico::CommandType::Set ? target : pico::Counts{}});
-        m_shared->queueInternal.push_back(false);
     }
-    Worker *w = m_worker;
-    QMetaObject::invokeMethod(w, [w] { w->drainQueue(); }, Qt::QueuedConnection);
+    const int limit = type == pico::CommandType::Stop ? kMaxOutstanding : kMaxOutstandingNonStop;
+    if (m_shared->outstanding >= limit) {
+        std::snprintf(why, sizeof why, "%.*s refused: %d commands already unanswered", nameLen, name, m_shared->outstanding);
+        a.why.assign(why);
+        return a;
+    }
+    if (m_shared->lastSeq == 0xFFFFFFFFu) {
+        a.why.assign("sequence numbers exhausted");
+        return a;
+    }
+    ++m_shared->outstanding;
+    a.seq = ++m_shared->lastSeq;
+    m_shared->queue.push(pico::Command{type, a.seq, type == pico::CommandType::Set ? target : pico::Counts{}}, false);
+    lock.unlock();
+    m_shared->wake();
+    return a;
+}
+
+void PicoClient::reportCancelled(const Admission &a)
+{
+    for (std::size_t i = 0; i < a.cancelledCount; ++i)
+        emit commandFinished(a.cancelled[i], pico::CommandType::Set, PicoResult::Cancelled,
+                             QStringLiteral("superseded by STOP before it was sent"));
+}
+
+PicoCommandTicket PicoClient::submit(pico::CommandType type, const pico::Counts &target)
+{
+    const Admission a = admit(type, target);
+    reportCancelled(a);
+    PicoCommandTicket ticket;
+    ticket.seq = a.seq;
+    if (!a.seq)
+        ticket.error = QString::fromUtf8(a.why.c_str());
     return ticket;
 }
 

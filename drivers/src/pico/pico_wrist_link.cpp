@@ -3,7 +3,10 @@
 // a lock-free queue.
 #include "sc/drivers/pico_client.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
+#include <string_view>
 
 namespace sc::drivers {
 
@@ -35,11 +38,20 @@ std::optional<core::WristOpKind> opOf(pico::CommandType t)
     return std::nullopt;
 }
 
-LinkResult fromTicket(const PicoCommandTicket &t)
+/// "instrument answered SET STATE: <text>" into \a out without allocating (the text narrowed to
+/// ASCII character by character, cut at the end of \a out).
+void formatOutcome(core::ReasonText &out, pico::CommandType type, PicoResult result, const QString &text)
 {
-    if (t.accepted())
-        return LinkResult::accepted(t.seq);
-    return LinkResult::refused(t.error.toStdString());
+    char buf[sizeof out.chars];
+    const std::string_view name = pico::toString(type);
+    int n = std::snprintf(buf, sizeof buf, "instrument answered %.*s %s: ", static_cast<int>(name.size()), name.data(), toString(result));
+    n = std::clamp(n, 0, static_cast<int>(sizeof buf) - 1);
+    for (const QChar c : text) {
+        if (n >= static_cast<int>(sizeof buf) - 1)
+            break;
+        buf[n++] = c.unicode() >= 0x20 && c.unicode() < 0x7f ? static_cast<char>(c.unicode()) : '?';
+    }
+    out.assign(std::string_view(buf, static_cast<std::size_t>(n)));
 }
 
 } // namespace
@@ -89,10 +101,8 @@ LinkResult PicoClient::activate()
                     o.ok = result == PicoResult::Ok;
                     o.code = static_cast<std::uint16_t>(result);
                     o.stateRefusal = result == PicoResult::State;
-                    if (!o.ok)
-                        o.reason.assign(QStringLiteral("instrument answered %1 %2: %3")
-                                            .arg(QString::fromLatin1(pico::toString(type)), QString::fromLatin1(toString(result)), text)
-                                            .toStdString());
+                    if (!o.ok) // in place: this runs on the loop thread for a STOP's cancelled SETs
+                        formatOutcome(o.reason, type, result, text);
                     side->outcomes.push(o);
                 }, Qt::DirectConnection);
     }
@@ -136,14 +146,27 @@ core::WristLinkStatus PicoClient::status(Clock::time_point now) const
 
 LinkResult PicoClient::execute(const core::WristOp &op)
 {
+    // The loop thread's path: admit() decides without allocating (no QString, no queued call).
+    pico::CommandType type = pico::CommandType::Ping;
+    pico::Counts counts{};
     switch (op.kind) {
-    case core::WristOpKind::Enable: return fromTicket(enable());
-    case core::WristOpKind::Disable: return fromTicket(disable());
-    case core::WristOpKind::Home: return fromTicket(home());
-    case core::WristOpKind::Stop: return fromTicket(stop());
-    case core::WristOpKind::Set: return fromTicket(set(op.target));
+    case core::WristOpKind::Enable: type = pico::CommandType::Enable; break;
+    case core::WristOpKind::Disable: type = pico::CommandType::Disable; break;
+    case core::WristOpKind::Home: type = pico::CommandType::Home; break;
+    case core::WristOpKind::Stop: type = pico::CommandType::Stop; break;
+    case core::WristOpKind::Set: {
+        core::WristCounts c;
+        if (const core::WristStatus st = core::toCounts(op.target, c); st != core::WristStatus::Ok)
+            return LinkResult::refused(core::describe(st));
+        type = pico::CommandType::Set;
+        counts = pico::Counts{c.rollMdeg, c.pitchMdeg, c.yawMdeg, c.gripPermille};
+        break;
     }
-    return LinkResult::refused("unknown command");
+    default: return LinkResult::refused("unknown command");
+    }
+    const Admission a = admit(type, counts);
+    reportCancelled(a);
+    return a.seq ? LinkResult::accepted(a.seq) : LinkResult::refused(a.why.c_str());
 }
 
 bool PicoClient::nextOutcome(core::CommandOutcome &out)

@@ -224,6 +224,16 @@ signals:
     void errorOccurred(const QString &text);
 
 private:
+    /// What a command call decided, without allocating (the control loop's path): the sequence
+    /// number, or 0 and why; the SETs a STOP cancelled.
+    struct Admission {
+        std::uint32_t seq = 0;
+        core::ReasonText why;
+        std::array<std::uint32_t, kMaxOutstanding> cancelled{};
+        std::size_t cancelledCount = 0;
+    };
+    Admission admit(pico::CommandType type, const pico::Counts &target);
+    void reportCancelled(const Admission &a); ///< commandFinished(Cancelled) for each
     PicoCommandTicket submit(pico::CommandType type, const pico::Counts &target);
 
     struct LinkSide;

@@ -67,9 +67,10 @@ public:
     void setRetryInterval(std::chrono::milliseconds interval);
     /// The longest a standing deflection goes without a proof that spacenavd is alive (default
     /// 20 ms, clamped to 2 ms..1 s): a question is sent when nothing came for this long. Keep it
-    /// well below teleop.stale_input_ms (a fifth, as the GUI heartbeat). Set before start().
+    /// well below teleop.stale_input_ms (a fifth, as the GUI heartbeat). Thread-safe; takes
+    /// effect at the worker's next wake.
     void setProbePeriod(std::chrono::milliseconds period);
-    std::chrono::milliseconds probePeriod() const { return m_probePeriod; }
+    std::chrono::milliseconds probePeriod() const { return std::chrono::milliseconds(m_probePeriodMs.load()); }
 
     InputSample latest() const override;
     /// Device name from spacenavd (protocol v1), or a generic name.
@@ -102,7 +103,7 @@ private:
     LatestSample m_latest;
     std::atomic<double> m_fullScale;
     std::chrono::milliseconds m_retryInterval{1000};
-    std::chrono::milliseconds m_probePeriod{20};
+    std::atomic<int> m_probePeriodMs{20}; ///< [ms]
 
     mutable std::mutex m_infoMutex; // guards the three fields below
     InputLinkState m_state = InputLinkState::Disconnected;
