@@ -5,11 +5,20 @@ project(SurgeonConsole VERSION 0.1.0 LANGUAGES CXX
 option(SURGEON_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(SURGEON_BUILD_TESTS "Build the test suite" ON)
 option(SURGEON_SANITIZE_TESTS "Build sanitizer test variants (ASan+UBSan)" ON)
+option(SURGEON_TSAN "Build everything with ThreadSanitizer (scripts/test --tsan, build-tsan/)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+if(SURGEON_TSAN)
+  # Every target of the tree, so that both sides of a race are instrumented; the ASan variants
+  # cannot be linked with it.
+  set(SURGEON_SANITIZE_TESTS OFF CACHE BOOL "" FORCE)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_program(CCACHE_PROGRAM ccache)
