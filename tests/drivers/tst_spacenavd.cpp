@@ -1,14 +1,21 @@
-// SpaceMouseInput against the real spacenavd (Debian's 1.1, package `spacenavd`, installed by
-// scripts/setup) through the real libspnav 1.0, with a pty playing a serial Magellan SpaceMouse.
+// SpaceMouseInput against the real spacenavd (Debian's 1.1, package `spacenavd`, unpacked by
+// scripts/setup into build/third-party) through the real libspnav 1.0, with a pty playing a serial Magellan SpaceMouse.
 // Issue #26: the daemon forwards only changes, so a puck held still sends nothing; the console
 // must tell that steady hand from a daemon that froze (SIGSTOP) or died.
 //
 // The daemon runs from a temporary directory without root: Debian's binary binds the relative
 // path run/spnav.sock. Its device probe takes about 2.3 s (a Spaceball reset first, 2 s), so one
 // daemon serves the whole suite, started in initTestCase.
-// SURGEON_SPACENAVD_HOLD_MS lengthens the steady hold (default 1000 ms), for measurements.
+// SURGEON_SPACENAVD_HOLD_MS lengthens the steady hold (default 1000 ms), for measurements;
+// SURGEON_SPACENAVD_SPEED_TABLE=1 measures the speed for every raw value 160..190.
 #include "magellan_pty.h"
 
+#include "sc/core/teleop.h"
+#include "sc/drivers/config.h"
+#include "sc/drivers/control_loop.h"
+#include "sc/drivers/event_log.h"
+#include "sc/drivers/plc_client.h"
+#include "sc/drivers/plc_simulator.h"
 #include "sc/drivers/spacemouse_input.h"
 
 #include <QDir>
@@ -20,6 +27,7 @@
 #include <QTest>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -67,6 +75,28 @@ double median(std::vector<double> v)
     const std::size_t n = v.size();
     return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2.0;
 }
+
+/// The 3D mouse with its clutch button held (the pty plays no key packets): the axes are the real
+/// daemon's, only the dead-man bit is added.
+class ClutchHeld final : public sc::drivers::InputSource {
+public:
+    ClutchHeld(sc::drivers::InputSource &device, int clutchButton) : m_device(device), m_clutch(clutchButton) {}
+    sc::drivers::InputSample latest() const override
+    {
+        sc::drivers::InputSample s = m_device.latest();
+        if (m_held.load())
+            s.buttons |= 1u << m_clutch;
+        return s;
+    }
+    QString name() const override { return m_device.name(); }
+    sc::drivers::InputLinkState state() const override { return m_device.state(); }
+    void setHeld(bool held) { m_held.store(held); }
+
+private:
+    sc::drivers::InputSource &m_device;
+    int m_clutch;
+    std::atomic<bool> m_held{false};
+};
 
 } // namespace
 
@@ -205,6 +235,91 @@ private slots:
         qInfo("SIGSTOP -> sample older than %.0f ms after (ms):%s; median %.1f, worst %.1f", kStaleMs,
               qPrintable(all), median(staleAfter), worst);
         QVERIFY2(worst <= kStaleMs + 30.0, qPrintable(QStringLiteral("stale only %1 ms after SIGSTOP").arg(worst)));
+    }
+
+    // The whole path: Magellan → spacenavd → libspnav → SpaceMouseInput → the control loop → the
+    // PLC client → plc-sim. A pure push along the tool at q2's homed 5 mm (3 mm above its soft
+    // limit, inside its slow-down zone) runs at the documented speed for every raw value, in and
+    // out: (|raw|/350 − dead band)/(1 − dead band) × 250 mm/s × motion scale 0.2 (issue #26: 7 of
+    // those values ran at about 30 % before). Held still, the puck keeps the robot moving.
+    // SURGEON_SPACENAVD_SPEED_TABLE=1 measures every raw value 160..190 and prints the table.
+    void drivesTheRobotAtTheDocumentedSpeed()
+    {
+        using S = sc::core::SystemState;
+        sc::drivers::Config config = sc::drivers::ConfigStore::defaults();
+        config.teleop.loopHz = 500;
+        sc::drivers::PlcSimulator sim;
+        QVERIFY(sim.start());
+        config.plc.endpoint = {QStringLiteral("127.0.0.1"), sim.port()};
+        sc::drivers::PlcClient plc(config.plc, config.robot);
+        QVERIFY(plc.configure().ok && plc.activate().ok);
+        sc::drivers::EventLog log;
+        ClutchHeld input(*m_input, config.input.clutchButton);
+        sc::drivers::ControlLoop loop(config, &plc, nullptr, &log);
+        loop.setInput(&input);
+        loop.start();
+        auto state = [&] { return loop.latest().state; };
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Connected, 10000);
+        loop.request(sc::core::Request::Enable);
+        QTRY_VERIFY_WITH_TIMEOUT(state() == S::Enabled || state() == S::Ready, 5000);
+        if (state() == S::Enabled) {
+            loop.request(sc::core::Request::Home);
+            QTRY_COMPARE_WITH_TIMEOUT(state(), S::Ready, 60000);
+        }
+        // q3 to the middle of its travel (q1 and q2 stay homed): room to push both ways.
+        const Eigen::Vector3d home = loop.latest().measuredQ;
+        sc::drivers::MoveRequest mid;
+        mid.target = home;
+        mid.target[2] = 0.5 * (config.robot.joints[2].softMin + config.robot.joints[2].softMax);
+        mid.mask = 0b100;
+        QVERIFY(loop.requestMove(mid));
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Moving, 5000);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Ready, 60000);
+        loop.request(sc::core::Request::EngageTeleop);
+        QTRY_COMPARE_WITH_TIMEOUT(state(), S::Teleoperation, 5000);
+        input.setHeld(true);
+
+        const double scale = config.teleop.motionScale, band = config.input.deadBand;
+        std::vector<int> raws = {160, 170, 173, 174, 175, 180, 190};
+        if (qEnvironmentVariableIsSet("SURGEON_SPACENAVD_SPEED_TABLE")) {
+            raws.clear();
+            for (int r = 160; r <= 190; ++r)
+                raws.push_back(r);
+        }
+        QString table = QStringLiteral("raw  documented  in  out [mm/s]");
+        double worstError = 0.0;
+        for (const int raw : raws) {
+            const double documented = (raw / kFullScale - band) / (1.0 - band) * sc::core::TeleopParams{}.fullDeflectionSpeed * scale * 1000.0;
+            double speeds[2] = {0, 0}, dq3[2] = {0, 0};
+            for (int dir = 0; dir < 2; ++dir) {
+                // A pure z deflection, one way and back (spacenavd negates z on the way).
+                m_device.setAxes({0, 0, dir == 0 ? -raw : raw, 0, 0, 0});
+                std::this_thread::sleep_for(std::chrono::milliseconds(60)); // the event is through
+                const sc::drivers::ControlSnapshot a = loop.latest();
+                std::this_thread::sleep_for(std::chrono::milliseconds(400)); // held still: no event
+                const sc::drivers::ControlSnapshot b = loop.latest();
+                // The commanded tip (the stream targets sent to the PLC), over the loop's own
+                // time: the PLC follows it under its acceleration limit (ICD-PLC), which is not
+                // what is measured here.
+                const double s = std::chrono::duration<double>(b.time - a.time).count();
+                const auto tipOf = [&](const Eigen::Vector3d &q) { return loop.kinematics().forward(q).tip; };
+                speeds[dir] = (tipOf(b.targetQ) - tipOf(a.targetQ)).norm() / s * 1000.0;
+                QVERIFY2(std::abs(b.targetQ[1] - home[1]) < 1e-5, "q2 moved in a pure insertion");
+                dq3[dir] = b.targetQ[2] - a.targetQ[2];
+                m_device.setAxes({0, 0, 0, 0, 0, 0});
+                std::this_thread::sleep_for(std::chrono::milliseconds(60));
+            }
+            QVERIFY2(dq3[0] * dq3[1] < 0.0, "the two pushes did not move the tool in and out");
+            table += QStringLiteral("\n%1  %2  %3  %4").arg(raw).arg(documented, 0, 'f', 2).arg(speeds[0], 0, 'f', 2).arg(speeds[1], 0, 'f', 2);
+            for (const double v : speeds)
+                worstError = std::max(worstError, std::abs(v - documented) / documented);
+        }
+        input.setHeld(false);
+        loop.stop();
+        plc.deactivate();
+        sim.stop();
+        qInfo("%s\nworst deviation from the documented speed: %.2f %%", qPrintable(table), 100.0 * worstError);
+        QVERIFY2(worstError < 0.02, qPrintable(table));
     }
 
     // Killed: end of file on the socket, neutral at once.
