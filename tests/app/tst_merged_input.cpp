@@ -199,11 +199,22 @@ private slots:
         QCOMPARE(system.guiHeartbeat()->thread(), system.keyboard()->thread());
 
         drivers::KeyboardJogInput *keys = system.keyboard();
-        keys->setActionHeld(drivers::JogAction::Clutch, true);
         keys->setActionHeld(drivers::JogAction::XPlus, true);
-        QTest::qWait(300); // held for a while, the GUI alive: never stale
-        QVERIFY2(system.loop()->latest().holdReason.isEmpty(), qPrintable(system.loop()->latest().holdReason));
-        QVERIFY(system.loop()->latest().clutch);
+        // Held with the GUI alive: not stale. On a loaded 2-core machine this process's GUI
+        // thread can itself be starved past stale_input_ms, and the console then holds, rightly
+        // (a run beside a CPU hog did once): the block below is measured from a state that is
+        // clutched, fresh and not held, reached by re-clutching after such a hold, not assumed.
+        const auto clutchedAndFresh = [&] {
+            keys->setActionHeld(drivers::JogAction::Clutch, false);
+            QTest::qWait(2 * static_cast<int>(1000 / config.teleop.loopHz) + 20);
+            keys->setActionHeld(drivers::JogAction::Clutch, true);
+            QTest::qWait(100);
+            const drivers::ControlSnapshot s = system.loop()->latest();
+            if (!s.holdReason.isEmpty())
+                qInfo("held before the block (this machine stalled the GUI thread): %s", qPrintable(s.holdReason));
+            return s.holdReason.isEmpty() && s.clutch;
+        };
+        QVERIFY2(QTest::qWaitFor(clutchedAndFresh, 10000), qPrintable(system.loop()->latest().holdReason));
 
         const QString notResponding = QStringLiteral("console display not responding: holding");
         std::atomic<bool> watching{true};

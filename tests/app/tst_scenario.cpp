@@ -10,6 +10,8 @@
 #include <QFile>
 #include <QFileInfo>
 #include <QImage>
+#include <QJsonDocument>
+#include <QJsonObject>
 #include <QProcess>
 #include <QRegularExpression>
 #include <QTemporaryDir>
@@ -32,7 +34,7 @@ private:
         QProcess p;
         p.setProgram(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console"));
         QStringList args{QStringLiteral("--simulate"), QStringLiteral("--camera"), QStringLiteral("synthetic"),
-                         QStringLiteral("--scenario"), file};
+                         QStringLiteral("--config"), m_config, QStringLiteral("--scenario"), file};
         if (headless)
             args << QStringLiteral("--headless");
         p.setArguments(args);
@@ -76,6 +78,22 @@ private slots:
     void initTestCase()
     {
         QVERIFY(m_dir.isValid());
+        // The shipped defaults with a 640×360 synthetic camera: rendering the 1080p picture at
+        // 30 fps took most of a core, so that with a second test and a CPU hog beside it the
+        // console's own GUI thread (which plays the scripts) was starved past stale_input_ms and
+        // teleoperation held, rightly, in the middle of an `input` step (limitsDemoPasses failed
+        // so once in a run beside `sha256sum /dev/zero`).
+        QFile in(QStringLiteral(SURGEON_SOURCE_DIR "/resources/config/default-config.json"));
+        QVERIFY(in.open(QIODevice::ReadOnly));
+        QJsonObject root = QJsonDocument::fromJson(in.readAll()).object();
+        QJsonObject camera = root.value(QStringLiteral("camera")).toObject();
+        camera.insert(QStringLiteral("width"), 640);
+        camera.insert(QStringLiteral("height"), 360);
+        root.insert(QStringLiteral("camera"), camera);
+        m_config = m_dir.filePath(QStringLiteral("scenario-config.json"));
+        QFile out(m_config);
+        QVERIFY(out.open(QIODevice::WriteOnly));
+        out.write(QJsonDocument(root).toJson());
         QVERIFY(QFileInfo::exists(QStringLiteral(SURGEON_BIN_DIR "/surgeon-console")));
     }
 
@@ -398,6 +416,7 @@ private slots:
 
 private:
     QTemporaryDir m_dir;
+    QString m_config; ///< the defaults with a small camera (initTestCase)
 };
 
 QTEST_MAIN(TestScenario)

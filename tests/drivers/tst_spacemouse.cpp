@@ -252,10 +252,17 @@ private slots:
             QCOMPARE(m_input->state(), InputLinkState::Connected); // a hold, not a disconnection
             QVERIFY(!m_input->latest().isNeutral());
             m_fake->setFrozen(false);
+            // Thawed, the daemon answers again, but what the device sent meanwhile may still be
+            // on its way: the standing deflection is not revived by an answer (DaemonProbe::
+            // answered), only by the next event.
+            QVERIFY2(msUntil([&] { return ageMs(*m_input) <= kStaleMs; }, 100) < 0.0,
+                     "an answer after a freeze revived the standing deflection");
+            QCOMPARE(m_fake->sendMotion({0, -175, 0, 0, 0, 0}), 1); // the hand, still there
             const double freshAfter = msUntil([&] { return ageMs(*m_input) < 30.0; }, 1000);
-            qInfo("thawed: fresh after %.1f ms", freshAfter);
+            qInfo("thawed: fresh %.1f ms after the next event", freshAfter);
             QVERIFY2(freshAfter >= 0.0, "the sample did not recover after the daemon did");
             QVERIFY(axesNear(m_input->latest().axes, {0, -0.5, 0, 0, 0, 0}));
+            QVERIFY2(worstAgeMs(*m_input, 200) < kStaleMs, "answers did not keep it fresh after the event");
         }
         m_fake->setFrozen(true);
         QTest::qWait(150);

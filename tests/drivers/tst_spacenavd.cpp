@@ -216,7 +216,12 @@ private slots:
                 m_device.setAxes({0, 0, 0, 0, 0, 0});
             QVERIFY(signalDaemon(SIGCONT));
             if (!release) {
-                QVERIFY2(msUntil([&] { return ageMs(*m_input) < 30.0; }, 1000) >= 0.0, "no recovery after SIGCONT");
+                // An answer after the stop never revives the standing deflection (the device's
+                // input of the stop may still be on its way); the hand's next change does.
+                QVERIFY2(msUntil([&] { return ageMs(*m_input) <= kStaleMs; }, 60) < 0.0,
+                         "an answer after SIGCONT revived the standing deflection");
+                m_device.setAxes({0, 0, 0, 0, 90 + (round % 2 ? -1 : 1), 0});
+                QVERIFY2(msUntil([&] { return ageMs(*m_input) < 30.0; }, 1000) >= 0.0, "no recovery after SIGCONT and a new event");
                 continue;
             }
             bool revived = false;

@@ -33,11 +33,16 @@ public:
     void reset()
     {
         m_outstanding = false;
+        m_needEvent = false;
         m_lastProof = Clock::time_point{};
     }
 
     /// An event was read at \a t: the daemon was alive then.
-    void heardAt(Clock::time_point t) { m_lastProof = std::max(m_lastProof, t); }
+    void heardAt(Clock::time_point t)
+    {
+        proved(t);
+        m_needEvent = false;
+    }
 
     /// Whether to ask now: a deflection stands, no question is outstanding, and nothing proved
     /// the daemon alive for a period.
@@ -63,16 +68,29 @@ public:
         m_sentAt = now;
     }
 
-    /// The outstanding question was answered: returns the time it was sent, the last moment the
-    /// daemon is proved alive; nullopt when none was outstanding (an answer to someone else).
-    std::optional<Clock::time_point> answered()
+    /// The outstanding question was answered at \a now: returns the time it was sent, the last
+    /// moment the daemon is proved alive; nullopt when none was outstanding (an answer to someone
+    /// else), or when the daemon stood still for about the stale time. An answer more than
+    /// kLateAfter periods after its question means the daemon (or this worker) stopped long enough
+    /// for the sample to go stale, and after such a stop the daemon was seen to answer before it
+    /// forwarded what the device sent meanwhile (a release during a SIGSTOP arrived after the
+    /// answers): the standing deflection then counts as fresh again only with a new event from
+    /// the daemon (heardAt), never by an answer.
+    std::optional<Clock::time_point> answered(Clock::time_point now)
     {
         if (!m_outstanding)
             return std::nullopt;
         m_outstanding = false;
-        heardAt(m_sentAt);
+        if (now - m_sentAt > kLateAfter * m_period)
+            m_needEvent = true;
+        if (m_needEvent)
+            return std::nullopt;
+        proved(m_sentAt);
         return m_sentAt;
     }
+    /// After a stop of the daemon: only an event makes the standing deflection fresh again.
+    bool needsEvent() const { return m_needEvent; }
+    static constexpr int kLateAfter = 4; ///< periods: the GUI heartbeat's 4 of the stale time's 5
 
     bool outstanding() const { return m_outstanding; }
 
@@ -81,6 +99,8 @@ private:
     Clock::time_point m_lastProof{}; // the newest proof of life: an event read, an answered question's send time
     Clock::time_point m_sentAt{};
     bool m_outstanding = false;
+    bool m_needEvent = false; // a late answer: the deflection revives only with an event
+    void proved(Clock::time_point t) { m_lastProof = std::max(m_lastProof, t); }
 };
 
 } // namespace sc::drivers::detail

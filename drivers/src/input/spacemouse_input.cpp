@@ -314,7 +314,7 @@ void SpaceMouseInput::handle(Session &session, const SpnavMessage &m)
         if (m.request == request::DevNaxes) {
             // The daemon answered our question: alive when we asked, with everything it had
             // forwarded before read. A failed status (no device) is an answer too.
-            if (const auto askedAt = session.probe.answered())
+            if (const auto askedAt = session.probe.answered(Clock::now()))
                 m_latest.refresh(*askedAt);
         } else if (m.request == request::DevName) {
             onDeviceName(session, m);
