@@ -48,15 +48,19 @@ public:
     /// the daemon alive for a period.
     bool due(Clock::time_point now, bool deflected) const
     {
-        return deflected && !m_outstanding && now - m_lastProof >= m_period;
+        return deflected && !m_outstanding && !m_needEvent && now - m_lastProof >= m_period;
     }
 
     /// How long the worker may wait for input before a question can be due, in ms (0: now);
     /// \a idleMs when none can become due without something happening first.
     int waitMs(Clock::time_point now, bool deflected, int idleMs) const
     {
-        if (!deflected || m_outstanding)
+        if (!deflected || m_needEvent) // nothing to ask until an event comes
             return idleMs;
+        if (m_outstanding) { // wake when the answer is a period late, to see the daemon silent
+            const auto left = std::chrono::ceil<std::chrono::milliseconds>(m_sentAt + m_period - now).count() + 1;
+            return static_cast<int>(std::clamp<long long>(left, 0, idleMs));
+        }
         const auto left = std::chrono::ceil<std::chrono::milliseconds>(m_lastProof + m_period - now).count();
         return static_cast<int>(std::clamp<long long>(left, 0, idleMs));
     }
@@ -68,21 +72,26 @@ public:
         m_sentAt = now;
     }
 
-    /// The outstanding question was answered at \a now: returns the time it was sent, the last
-    /// moment the daemon is proved alive; nullopt when none was outstanding (an answer to someone
-    /// else), or when the daemon stood still for about the stale time. An answer more than
-    /// kLateAfter periods after its question means the daemon (or this worker) stopped long enough
-    /// for the sample to go stale, and after such a stop the daemon was seen to answer before it
-    /// forwarded what the device sent meanwhile (a release during a SIGSTOP arrived after the
-    /// answers): the standing deflection then counts as fresh again only with a new event from
-    /// the daemon (heardAt), never by an answer.
-    std::optional<Clock::time_point> answered(Clock::time_point now)
+    /// The worker was awake at \a now and nothing was readable from the daemon: if the
+    /// outstanding question is older than a period, the daemon itself stood still (a stall of this
+    /// worker cannot look like this: it would not have been awake to see it). After such a stop
+    /// the daemon was seen to answer before it forwarded what the device sent meanwhile (a release
+    /// during a SIGSTOP arrived after the answers), so from here on answers refresh nothing and the
+    /// standing deflection counts as fresh again only with the daemon's next event (heardAt).
+    void silentAt(Clock::time_point now)
+    {
+        if (m_outstanding && now - m_sentAt > m_period)
+            m_needEvent = true;
+    }
+
+    /// The outstanding question was answered: returns the time it was sent, the last moment the
+    /// daemon is proved alive; nullopt when none was outstanding (an answer to someone else) or
+    /// while an event is needed (silentAt).
+    std::optional<Clock::time_point> answered()
     {
         if (!m_outstanding)
             return std::nullopt;
         m_outstanding = false;
-        if (now - m_sentAt > kLateAfter * m_period)
-            m_needEvent = true;
         if (m_needEvent)
             return std::nullopt;
         proved(m_sentAt);
@@ -90,7 +99,6 @@ public:
     }
     /// After a stop of the daemon: only an event makes the standing deflection fresh again.
     bool needsEvent() const { return m_needEvent; }
-    static constexpr int kLateAfter = 4; ///< periods: the GUI heartbeat's 4 of the stale time's 5
 
     bool outstanding() const { return m_outstanding; }
 
@@ -99,7 +107,7 @@ private:
     Clock::time_point m_lastProof{}; // the newest proof of life: an event read, an answered question's send time
     Clock::time_point m_sentAt{};
     bool m_outstanding = false;
-    bool m_needEvent = false; // a late answer: the deflection revives only with an event
+    bool m_needEvent = false; // the daemon was seen silent: the deflection revives only with an event
     void proved(Clock::time_point t) { m_lastProof = std::max(m_lastProof, t); }
 };
 

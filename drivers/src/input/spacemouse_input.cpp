@@ -314,7 +314,7 @@ void SpaceMouseInput::handle(Session &session, const SpnavMessage &m)
         if (m.request == request::DevNaxes) {
             // The daemon answered our question: alive when we asked, with everything it had
             // forwarded before read. A failed status (no device) is an answer too.
-            if (const auto askedAt = session.probe.answered(Clock::now()))
+            if (const auto askedAt = session.probe.answered())
                 m_latest.refresh(*askedAt);
         } else if (m.request == request::DevName) {
             onDeviceName(session, m);
@@ -351,6 +351,8 @@ void SpaceMouseInput::serve(Session &session)
     const int ready = ::poll(fds, 2, timeoutMs);
     if (m_stop.load())
         return;
+    if (ready == 0)
+        session.probe.silentAt(Clock::now()); // awake, and the daemon said nothing
     if (ready > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR))) {
         SpnavMessage m;
         for (int n = 0; n < kMaxMessagesPerWake && client.isOpen(); ++n) {
