@@ -57,9 +57,9 @@ public:
     {
         if (!deflected || m_needEvent) // nothing to ask until an event comes
             return idleMs;
-        if (m_outstanding) { // wake when the answer is a period late, to see the daemon silent
-            const auto left = std::chrono::ceil<std::chrono::milliseconds>(m_sentAt + m_period - now).count() + 1;
-            return static_cast<int>(std::clamp<long long>(left, 0, idleMs));
+        if (m_outstanding) { // wake when the daemon would have been silent for kSilentPeriods
+            const auto left = std::chrono::ceil<std::chrono::milliseconds>(m_lastProof + kSilentPeriods * m_period - now).count() + 1;
+            return static_cast<int>(std::clamp<long long>(left, 1, idleMs));
         }
         const auto left = std::chrono::ceil<std::chrono::milliseconds>(m_lastProof + m_period - now).count();
         return static_cast<int>(std::clamp<long long>(left, 0, idleMs));
@@ -72,17 +72,21 @@ public:
         m_sentAt = now;
     }
 
-    /// The worker was awake at \a now and nothing was readable from the daemon: if the
-    /// outstanding question is older than a period, the daemon itself stood still (a stall of this
-    /// worker cannot look like this: it would not have been awake to see it). After such a stop
-    /// the daemon was seen to answer before it forwarded what the device sent meanwhile (a release
-    /// during a SIGSTOP arrived after the answers), so from here on answers refresh nothing and the
-    /// standing deflection counts as fresh again only with the daemon's next event (heardAt).
+    /// The worker was awake at \a now and nothing was readable from the daemon: if a question is
+    /// outstanding and nothing proved the daemon alive for kSilentPeriods periods (the sample is
+    /// about to go stale), the daemon itself stood still (a stall of this worker cannot look like
+    /// this: it would not have been awake to see it). After such a stop the daemon was seen to
+    /// answer before it forwarded what the device sent meanwhile (a release during a SIGSTOP
+    /// arrived after the answers), so from here on answers refresh nothing and the standing
+    /// deflection counts as fresh again only with the daemon's next event (heardAt). A shorter
+    /// silence (a daemon starved of CPU for a few periods) changes nothing: the sample stays
+    /// fresh meanwhile, so what the daemon forwards late is at most what the stale rule allows.
     void silentAt(Clock::time_point now)
     {
-        if (m_outstanding && now - m_sentAt > m_period)
+        if (m_outstanding && now - m_lastProof >= kSilentPeriods * m_period)
             m_needEvent = true;
     }
+    static constexpr int kSilentPeriods = 4; ///< of the 5 in stale_input_ms (the console's period)
 
     /// The outstanding question was answered: returns the time it was sent, the last moment the
     /// daemon is proved alive; nullopt when none was outstanding (an answer to someone else) or
