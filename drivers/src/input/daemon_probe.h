@@ -101,8 +101,6 @@ public:
         proved(m_sentAt);
         return m_sentAt;
     }
-    /// After a stop of the daemon: only an event makes the standing deflection fresh again.
-    bool needsEvent() const { return m_needEvent; }
 
     bool outstanding() const { return m_outstanding; }
 
